@@ -1,0 +1,1 @@
+"""What to run: campaign files, their expansion into runs, run identity."""

@@ -1,0 +1,127 @@
+"""The ``wetshear`` command line (click). Thin: each command calls one function of the
+module that owns the work; errors of type :class:`wetshear.errors.WetshearError` become one
+sentence and an exit status (2 bad input, 1 failed runs) unless ``--debug``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from wetshear import __version__
+
+
+class _Group(click.Group):
+    def invoke(self, ctx):
+        from wetshear.errors import WetshearError
+
+        try:
+            return super().invoke(ctx)
+        except WetshearError as exc:
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(f"wetshear: error: {exc}", err=True)
+            sys.exit(exc.exit_code)
+
+
+CAMPAIGN = click.Path(exists=True, dir_okay=False, path_type=Path)
+
+
+@click.group(cls=_Group)
+@click.version_option(__version__, prog_name="wetshear")
+@click.option("--debug", is_flag=True, help="Show full tracebacks.")
+@click.pass_context
+def main(ctx, debug):
+    """Steady-shear campaigns of wet granular materials and dense suspensions."""
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+
+
+@main.command()
+@click.argument("campaign", type=CAMPAIGN)
+@click.option("--json", "as_json", is_flag=True, help="Print the runs as a JSON list.")
+def expand(campaign, as_json):
+    """List the runs CAMPAIGN defines (no side effects)."""
+    from wetshear.campaign.commands import expand_command
+
+    expand_command(campaign, as_json=as_json)
+
+
+@main.command()
+@click.argument("campaign", type=CAMPAIGN)
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, help="Concurrent runs.")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default=None)
+@click.option("--scheduler", default=None, help="Dask scheduler address (tcp://host:port).")
+@click.option("--only", default=None, help="Select runs, e.g. 'Pstar=1,I<0.1'.")
+@click.option("--dry-run", is_flag=True, help="Say what would run, run nothing.")
+def run(campaign, jobs, executor, scheduler, only, dry_run):
+    """Run (or resume, or extend) every run of CAMPAIGN."""
+    from wetshear.execution.commands import run_command
+
+    sys.exit(run_command(campaign, jobs=jobs, executor=executor, scheduler=scheduler,
+                         only=only, dry_run=dry_run))
+
+
+@main.command()
+@click.argument("campaign", type=CAMPAIGN)
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+def status(campaign, as_json):
+    """Table of the runs of CAMPAIGN: state, strain, mu*, Phi."""
+    from wetshear.execution.commands import status_command
+
+    status_command(campaign, as_json=as_json)
+
+
+@main.command()
+@click.argument("campaign", type=CAMPAIGN)
+def merge(campaign):
+    """Merge all runs of CAMPAIGN into <output>/dataset.nc."""
+    from wetshear.analysis.commands import merge_command
+
+    merge_command(campaign)
+
+
+@main.command()
+@click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--include-localized", is_flag=True, help="Also fit localized runs.")
+@click.option("--no-figures", is_flag=True, help="Skip the standard figures.")
+def analyse(source, include_localized, no_figures):
+    """Fit the constitutive laws (CAMPAIGN.yaml or dataset.nc); write fits and figures."""
+    from wetshear.analysis.commands import analyse_command
+
+    analyse_command(source, include_localized=include_localized, figures=not no_figures)
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--no-plots", is_flag=True)
+def show(run_dir, no_plots):
+    """Summary of one run; writes its time-series and microstructure plots."""
+    from wetshear.analysis.show import show_command
+
+    show_command(run_dir, plots=not no_plots)
+
+
+@main.command()
+@click.option("--engine", type=click.Choice(["dem", "suspension"]), default="dem")
+@click.option("--N", "N", type=click.IntRange(min=2), default=None)
+@click.option("--threads", type=click.IntRange(min=1), default=1)
+@click.option("--Pstar", "Pstar", type=float, default=float("inf"))
+@click.option("--Vi", "Vi", type=float, default=None, help="Viscous number (suspension).")
+@click.option("--steps", type=click.IntRange(min=1), default=None)
+@click.option("--json", "as_json", is_flag=True)
+def bench(engine, N, threads, Pstar, Vi, steps, as_json):
+    """Engine throughput after the flow is established."""
+    if engine == "dem":
+        from wetshear.dem.bench import bench_command
+
+        bench_command(N=N, threads=threads, Pstar=Pstar, steps=steps, as_json=as_json)
+    else:
+        from wetshear.suspension.bench import bench_command
+
+        bench_command(N=N, threads=threads, Vi=Vi, steps=steps, as_json=as_json)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,1 @@
+"""The ``dem`` engine: sheared wet frictional spheres (SPEC §1)."""

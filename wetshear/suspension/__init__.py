@@ -1,0 +1,1 @@
+"""The ``suspension`` engine: dense non-Brownian suspensions with pair lubrication (SPEC §2)."""
