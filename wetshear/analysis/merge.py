@@ -1,0 +1,441 @@
+"""Merge the runs of a campaign into one labelled :class:`xarray.Dataset` (PRODUCT.md:
+"Dataset conventions").
+
+The dataset's dimensions are the campaign axes (``I``, ``Pstar``, ``V``, ``Vi`` ...) plus
+``seed``; ``inf`` stays a coordinate value for dry runs. For every averaged scalar found in
+a run's ``result.json`` (``values``) there is a variable ``<name>`` and ``<name>_err``
+(blocking error) with ``long_name`` and ``units`` ("1" = dimensionless), and a flag
+``<name>_plateau`` (1 = blocking plateau reached, 0 = not: the error bar is then a lower
+bound). Per run: ``run_id``, ``state``, ``strain``, ``localized``, ``transient_strain``.
+
+Missing runs (not started, running, failed) are NaN with their ``state``; grid points that
+the campaign excludes have ``state = "excluded"``. Nothing is dropped.
+
+Merging only reads ``status.json`` and ``result.json`` of each run folder, so it is cheap
+to redo and safe while a campaign runs: a run without a readable ``result.json`` is simply
+NaN (``result.json`` is written atomically by the runner; a half-written file would be
+reported and skipped, never fatal).
+
+Microstructure arrays (``result.json`` -> ``microstructure``) get their own extra
+dimensions named after their ``coords`` (e.g. ``h`` for z(h), ``tau_cl`` for <S>_m);
+when two arrays use one coordinate name with different values, or one array's coordinate
+differs between runs, the dimension is renamed ``<name>_<coord>`` and, in the second case,
+the coordinate is stored per run as the variable ``<name>_<coord>_values`` (NaN-padded).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import xarray as xr
+
+from wetshear.campaign.spec import Campaign, RunSpec
+from wetshear.provenance import provenance
+
+log = logging.getLogger(__name__)
+
+#: Stable variable names (PRODUCT.md) with their default long names and units. They are
+#: always present in a merged dataset (NaN when no run provides them), so scripts can rely
+#: on them; the run's own ``long_name``/``units`` take precedence when given.
+STABLE_VARIABLES: dict[str, tuple[str, str]] = {
+    "mu": ("effective friction coefficient mu* = <|sigma_12|/sigma_22>", "1"),
+    "Phi": ("solid fraction", "1"),
+    "sigma22_over_P": ("sigma_22 / P", "1"),
+    "N1": ("first normal stress difference sigma_11 - sigma_22", "P"),
+    "N2": ("second normal stress difference sigma_22 - sigma_33", "P"),
+    "z_c": ("contacts per grain", "1"),
+    "z_d": ("distant bridges per grain", "1"),
+    "z_plus": ("repulsive bonds per grain", "1"),
+    "z_minus": ("attractive bonds per grain", "1"),
+    "rattlers": ("fraction of rattlers", "1"),
+    "F12_c": ("contact fabric component F_12", "1"),
+    "F12_d": ("distant-bridge fabric component F_12", "1"),
+    "Delta_mean": ("time-averaged velocity-profile deviation <Delta>_t (T2.9)", "1"),
+    "S_w": ("saturation S_w (T2.2)", "1"),
+    "sigma12_distant_share": ("distant-bridge share of sigma_12", "1"),
+    "sigma12_capillary_share": ("capillary share of sigma_12", "1"),
+    "sigma12_tangential_share": ("tangential-force share of sigma_12", "1"),
+    "sigma12_contact_share": ("contact share of sigma_12", "1"),
+    "eta_r": ("relative viscosity eta/eta0 = mu*/Vi (T1.67)", "1"),
+}
+
+#: Per-run bookkeeping variables (not averages, no ``_err``).
+RUN_VARIABLES = ("run_id", "state", "strain", "localized", "transient_strain", "n_samples",
+                 "wall_time")
+
+DATASET_NAME = "dataset.nc"
+
+
+# -- reading run folders ------------------------------------------------------------------
+def _read_json(path: Path) -> dict[str, Any] | None:
+    """The JSON object in ``path``; ``None`` when missing or unreadable (a run being written
+    or a truncated file — logged, never fatal)."""
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as exc:
+        log.warning("skipping unreadable %s (%s)", path, exc)
+        return None
+
+
+def _as_float(value: Any) -> float:
+    """JSON number (or null / 'inf' / 'nan' strings) as a float; NaN when not a number."""
+    if value is None:
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def read_run(run_dir: Path) -> dict[str, Any]:
+    """State and result of one run folder.
+
+    Returns
+    -------
+    dict with ``state`` (str), ``strain`` (float), ``wall_time`` (float, s) and ``result``
+    (the ``result.json`` object or ``None``).
+    """
+    status = _read_json(run_dir / "status.json") or {}
+    result = _read_json(run_dir / "result.json")
+    state = status.get("state")
+    if state is None:
+        state = (result or {}).get("state") or ("pending" if not run_dir.exists() else "pending")
+    strain = _as_float(status.get("strain", (result or {}).get("strain")))
+    wall = _as_float(status.get("wall_time", status.get("wall_seconds", status.get("wall"))))
+    if result is not None and result.get("state") == "localized":
+        state = "localized"
+    return {"state": str(state), "strain": strain, "wall_time": wall, "result": result}
+
+
+# -- coordinates ----------------------------------------------------------------------------
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+
+
+def _axis_coordinate(values: Iterable[Any]) -> np.ndarray:
+    """Coordinate array of one axis: floats sorted ascending (``inf`` last) when numeric,
+    else the string values in campaign order."""
+    values = list(dict.fromkeys(values))  # unique, order kept
+    if all(_is_number(v) for v in values):
+        return np.array(sorted(float(v) for v in values), dtype=float)
+    return np.array([str(v) for v in values], dtype=object)
+
+
+def _index_of(coord: np.ndarray, value: Any) -> int:
+    """Position of ``value`` in ``coord`` (floats compared with a relative tolerance, since
+    a logspace grid written to JSON may lose the last bit)."""
+    if coord.dtype.kind == "f":
+        v = float(value)
+        if math.isinf(v):
+            hits = np.flatnonzero(coord == v)
+        else:
+            hits = np.flatnonzero(np.isclose(coord, v, rtol=1e-9, atol=0.0))
+    elif coord.dtype.kind in "iu":
+        hits = np.flatnonzero(coord == int(value))
+    else:
+        hits = np.flatnonzero(coord == str(value))
+    if hits.size == 0:
+        raise KeyError(value)
+    return int(hits[0])
+
+
+def _coords_of(campaign: Campaign) -> dict[str, np.ndarray]:
+    coords = {axis: _axis_coordinate(values) for axis, values in campaign.axes.items()}
+    if "seed" not in coords:
+        coords["seed"] = np.array(sorted({int(r.seed) for r in campaign.runs}) or [0], dtype=int)
+    return coords
+
+
+def _position(coords: dict[str, np.ndarray], run: RunSpec) -> tuple[int, ...]:
+    axes = dict(run.axes)
+    axes.setdefault("seed", run.seed)
+    return tuple(_index_of(coord, axes[axis]) for axis, coord in coords.items())
+
+
+# -- merging -------------------------------------------------------------------------------
+class _Builder:
+    """Accumulates per-run values into NaN-filled arrays over the campaign grid."""
+
+    def __init__(self, coords: dict[str, np.ndarray]):
+        self.coords = coords
+        self.dims = tuple(coords)
+        self.shape = tuple(len(c) for c in coords.values())
+        self.scalars: dict[str, np.ndarray] = {}
+        self.attrs: dict[str, dict[str, str]] = {}
+        # microstructure: name -> list of (position, mean array, err array, coords dict)
+        self.micro: dict[str, list[tuple[tuple[int, ...], np.ndarray, np.ndarray | None,
+                                         dict[str, np.ndarray]]]] = {}
+        self.micro_attrs: dict[str, dict[str, str]] = {}
+
+    def scalar(self, name: str, pos: tuple[int, ...], value: float, *, long_name: str | None = None,
+               units: str | None = None) -> None:
+        arr = self.scalars.get(name)
+        if arr is None:
+            arr = self.scalars[name] = np.full(self.shape, np.nan)
+        arr[pos] = value
+        attrs = self.attrs.setdefault(name, {})
+        if long_name and "long_name" not in attrs:
+            attrs["long_name"] = str(long_name)
+        if units is not None and "units" not in attrs:
+            attrs["units"] = str(units) if str(units) else "1"
+
+    def add_result(self, pos: tuple[int, ...], result: dict[str, Any]) -> None:
+        for name, entry in (result.get("values") or {}).items():
+            if not isinstance(entry, dict):
+                entry = {"mean": entry}
+            self.scalar(name, pos, _as_float(entry.get("mean")), long_name=entry.get("long_name"),
+                        units=entry.get("units"))
+            self.scalar(f"{name}_err", pos, _as_float(entry.get("err")))
+            plateau = entry.get("plateau")
+            self.scalar(f"{name}_plateau", pos, math.nan if plateau is None else float(bool(plateau)))
+        for name, entry in (result.get("microstructure") or {}).items():
+            if not isinstance(entry, dict):
+                entry = {"mean": entry}
+            mean = np.asarray(entry.get("mean"), dtype=float) if entry.get("mean") is not None else None
+            if mean is None:
+                continue
+            err = entry.get("err")
+            err = None if err is None else np.asarray(err, dtype=float)
+            if mean.ndim == 0:
+                # a scalar microstructure measure is an averaged scalar like any other
+                self.scalar(name, pos, float(mean), long_name=entry.get("long_name"),
+                            units=entry.get("units"))
+                self.scalar(f"{name}_err", pos, math.nan if err is None or err.ndim else float(err))
+                continue
+            coords = {str(k): np.asarray(v) for k, v in (entry.get("coords") or {}).items()}
+            self.micro.setdefault(name, []).append((pos, mean, err, coords))
+            attrs = self.micro_attrs.setdefault(name, {})
+            for key in ("long_name", "units"):
+                if entry.get(key) is not None and key not in attrs:
+                    attrs[key] = str(entry[key]) or "1"
+
+    # microstructure arrays ----------------------------------------------------------------
+    def _micro_dims(self) -> dict[str, list[tuple[str, np.ndarray | None]]]:
+        """For each microstructure variable its extra dimensions as (name, shared coord or
+        None when the coordinate differs between runs)."""
+        plan: dict[str, list[tuple[str, np.ndarray | None]]] = {}
+        usage: dict[str, list[np.ndarray]] = {}
+        for name, entries in self.micro.items():
+            pos0, mean0, _, coords0 = entries[0]
+            names = list(coords0) if len(coords0) == mean0.ndim else [f"{name}_dim{k}" for k in range(mean0.ndim)]
+            dims = []
+            for k, cname in enumerate(names):
+                values = [e[3].get(cname) for e in entries]
+                same = all(v is not None and values[0] is not None and v.shape == values[0].shape
+                           and np.array_equal(v, values[0]) for v in values)
+                same = same and all(e[1].ndim == mean0.ndim for e in entries)
+                shared = values[0] if same and values[0] is not None else None
+                dims.append((cname, shared))
+                if shared is not None:
+                    usage.setdefault(cname, []).append(shared)
+            plan[name] = dims
+        renamed: dict[str, list[tuple[str, np.ndarray | None]]] = {}
+        for name, dims in plan.items():
+            out = []
+            for cname, shared in dims:
+                clash = (shared is None or cname in self.coords
+                         or any(u.shape != shared.shape or not np.array_equal(u, shared)
+                                for u in usage.get(cname, [])))
+                out.append((f"{name}_{cname}" if clash and not cname.startswith(f"{name}_") else cname,
+                            shared))
+            renamed[name] = out
+        return renamed
+
+    def microstructure_variables(self) -> dict[str, xr.DataArray]:
+        out: dict[str, xr.DataArray] = {}
+        for name, dims in self._micro_dims().items():
+            entries = self.micro[name]
+            ndim = len(dims)
+            # the extra shape is the largest seen (runs with other lengths are NaN-padded)
+            extra = tuple(max(e[1].shape[k] if e[1].ndim == ndim else 0 for e in entries)
+                          for k in range(ndim))
+            mean = np.full(self.shape + extra, np.nan)
+            err = np.full(self.shape + extra, np.nan)
+            varying = [k for k, (_, shared) in enumerate(dims) if shared is None]
+            per_run = {k: np.full(self.shape + (extra[k],), np.nan) for k in varying}
+            for pos, m, e, coords in entries:
+                if m.ndim != ndim:
+                    log.warning("microstructure %r has shape %s in one run, expected %d dims; skipped",
+                                name, m.shape, ndim)
+                    continue
+                sl = pos + tuple(slice(0, s) for s in m.shape)
+                mean[sl] = m
+                if e is not None and e.shape == m.shape:
+                    err[sl] = e
+                for k in varying:
+                    c = coords.get(dims[k][0].removeprefix(f"{name}_"))
+                    if c is not None and c.dtype.kind in "fiu" and c.ndim == 1:
+                        per_run[k][pos + (slice(0, c.size),)] = c
+            dim_names = self.dims + tuple(d for d, _ in dims)
+            coords = {d: shared for d, shared in dims if shared is not None}
+            attrs = dict(self.micro_attrs.get(name, {}))
+            attrs.setdefault("units", "1")
+            attrs.setdefault("long_name", name.replace("_", " "))
+            out[name] = xr.DataArray(mean, dims=dim_names, coords=coords, attrs=attrs)
+            out[f"{name}_err"] = xr.DataArray(err, dims=dim_names, coords=coords,
+                                              attrs={"long_name": f"blocking error of {attrs['long_name']}",
+                                                     "units": attrs["units"]})
+            for k in varying:
+                out[f"{dims[k][0]}_values"] = xr.DataArray(
+                    per_run[k], dims=self.dims + (dims[k][0],),
+                    attrs={"long_name": f"coordinate {dims[k][0]} of {name} (per run)", "units": "1"})
+        return out
+
+
+def merge_campaign(campaign: Campaign) -> xr.Dataset:
+    """One Dataset for all runs of ``campaign`` (PRODUCT.md "Dataset conventions").
+
+    Parameters
+    ----------
+    campaign : Campaign
+        An expanded campaign (``wetshear.campaign.expand.load_campaign``).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions: the campaign axes and ``seed``. Variables: every averaged scalar with
+        ``_err`` (and ``_plateau``), the stable names of :data:`STABLE_VARIABLES` (NaN when
+        no run provides them), ``run_id``, ``state``, ``strain``, ``localized``,
+        ``transient_strain``, microstructure arrays with their own dimensions.
+        For suspensions ``eta_r = mu/Vi`` (T1.67) is derived when the engine does not give it.
+    """
+    coords = _coords_of(campaign)
+    b = _Builder(coords)
+    run_id = np.full(b.shape, "", dtype=object)
+    state = np.full(b.shape, "excluded", dtype=object)
+    strain = np.full(b.shape, np.nan)
+    localized = np.full(b.shape, np.nan)
+    transient = np.full(b.shape, np.nan)
+    n_samples = np.full(b.shape, np.nan)
+    wall = np.full(b.shape, np.nan)
+    vi = np.full(b.shape, np.nan)
+    engines = set()
+    n_done = 0
+    for run in campaign.runs:
+        try:
+            pos = _position(coords, run)
+        except KeyError as exc:
+            log.warning("run %s has axis value %r outside the campaign axes; skipped",
+                        run.run_id, exc.args[0])
+            continue
+        engines.add(run.engine)
+        info = read_run(campaign.run_dir(run))
+        run_id[pos] = run.run_id
+        state[pos] = info["state"]
+        strain[pos] = info["strain"]
+        wall[pos] = info["wall_time"]
+        vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
+        result = info["result"]
+        if result is None:
+            continue
+        n_done += 1
+        if not math.isfinite(strain[pos]):
+            strain[pos] = _as_float(result.get("strain"))
+        loc = bool(result.get("localized", False)) or info["state"] == "localized"
+        localized[pos] = float(loc)
+        steady = result.get("steady") or {}
+        transient[pos] = _as_float(steady.get("transient_strain"))
+        n_samples[pos] = _as_float(steady.get("n_samples"))
+        b.add_result(pos, result)
+
+    # suspensions: eta/eta0 = sigma_12/(eta0 gamma_dot) = mu*/Vi in units eta0 = P = 1 (T1.67)
+    if "eta_r" not in b.scalars and "mu" in b.scalars and np.isfinite(vi).any():
+        b.scalars["eta_r"] = b.scalars["mu"] / vi
+        b.scalars["eta_r_err"] = b.scalars.get("mu_err", np.full(b.shape, np.nan)) / vi
+        b.attrs["eta_r"] = {"long_name": STABLE_VARIABLES["eta_r"][0] + " (derived at merge)",
+                            "units": "1"}
+
+    data: dict[str, xr.DataArray] = {}
+    dims = b.dims
+    names = list(b.scalars)
+    for name in STABLE_VARIABLES:
+        if name not in b.scalars:
+            names.append(name)
+            names.append(f"{name}_err")
+    for name in names:
+        arr = b.scalars.get(name, np.full(b.shape, np.nan))
+        attrs = dict(b.attrs.get(name, {}))
+        base = name.removesuffix("_err").removesuffix("_plateau")
+        default_long, default_units = STABLE_VARIABLES.get(base, (base.replace("_", " "), "1"))
+        base_attrs = b.attrs.get(base, {})
+        if name.endswith("_err"):
+            attrs = {"long_name": f"blocking error of {base_attrs.get('long_name', default_long)}",
+                     "units": base_attrs.get("units", default_units)}
+        elif name.endswith("_plateau") and base in b.scalars:
+            attrs = {"long_name": f"blocking plateau reached for {base} (1 yes, 0 no)", "units": "1"}
+        else:
+            attrs.setdefault("long_name", default_long)
+            attrs.setdefault("units", default_units)
+        data[name] = xr.DataArray(arr, dims=dims, attrs=attrs)
+    data.update(b.microstructure_variables())
+    data["run_id"] = xr.DataArray(run_id.astype(str), dims=dims, attrs={"long_name": "run id"})
+    data["state"] = xr.DataArray(state.astype(str), dims=dims, attrs={
+        "long_name": "run state (pending/running/done/failed/localized/excluded)"})
+    data["strain"] = xr.DataArray(strain, dims=dims, attrs={"long_name": "strain done", "units": "1"})
+    data["localized"] = xr.DataArray(localized, dims=dims, attrs={
+        "long_name": "flow localized (<Delta>_t > 0.05, SPEC 1.8): 1 yes, 0 no, NaN unknown",
+        "units": "1"})
+    data["transient_strain"] = xr.DataArray(transient, dims=dims, attrs={
+        "long_name": "strain discarded as transient", "units": "1"})
+    data["n_samples"] = xr.DataArray(n_samples, dims=dims, attrs={
+        "long_name": "samples in the steady-state average", "units": "1"})
+    data["wall_time"] = xr.DataArray(wall, dims=dims, attrs={"long_name": "wall time", "units": "s"})
+
+    coord_attrs = {
+        "I": {"long_name": "inertial number I (T1.37)", "units": "1"},
+        "Pstar": {"long_name": "reduced pressure P* = P a^2/F0 (T1.38); inf = dry", "units": "1"},
+        "V": {"long_name": "meniscus volume V/a^3", "units": "1"},
+        "Vi": {"long_name": "viscous number eta0 gamma_dot / P (T1.66)", "units": "1"},
+        "seed": {"long_name": "random seed of the initial packing", "units": "1"},
+    }
+    ds = xr.Dataset(data, coords={k: xr.DataArray(v, dims=(k,), attrs=coord_attrs.get(k, {"units": "1"}))
+                                  for k, v in coords.items()})
+    engine = campaign.engine or (sorted(engines)[0] if engines else "")
+    ds.attrs.update({
+        "title": f"wetshear campaign {campaign.name}",
+        "campaign": campaign.name,
+        "campaign_file": str(campaign.path),
+        "engine": engine,
+        "units": ("reduced units a = m = P = 1 (grain diameter, mass, imposed sigma_22)"
+                  if engine == "dem" else "reduced units a = eta0 = P = 1"),
+        "sign_convention": "compressive stresses positive; 1 = flow, 2 = gradient, 3 = vorticity",
+        "n_runs": len(campaign.runs),
+        "n_results": n_done,
+        "campaign_json": json.dumps(campaign.raw, default=str, sort_keys=True),
+        "Conventions": "CF-1.8 (partial); wetshear dataset conventions (PRODUCT.md)",
+    })
+    ds.attrs.update({f"provenance_{k}": str(v) for k, v in provenance().items()})
+    return ds
+
+
+def write_dataset(ds: xr.Dataset, path: Path) -> Path:
+    """Write ``ds`` to ``path`` (netCDF4) atomically: temporary file in the same folder,
+    fsync, ``os.replace`` — a reader never sees a half-written dataset."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def open_dataset(path: Path) -> xr.Dataset:
+    """Read a merged dataset fully into memory (the file is closed afterwards, so a later
+    merge may replace it)."""
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        return ds.load()
