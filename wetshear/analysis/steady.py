@@ -1,0 +1,248 @@
+"""Steady state of one run: transient detection, time averages, blocking error bars and the
+localization flag (SPEC §1.8–1.9). :func:`summarize` produces the ``steady``, ``values``,
+``localized`` and ``microstructure`` entries of ``result.json`` (docs/architecture.md).
+
+Transient detection (documented method, stored as ``steady.method``)
+---------------------------------------------------------------------
+MSER-5 (marginal standard error rule, White 1997; Franklin & White 2008) on each key state
+variable (``mu`` — i.e. |sigma_12|/sigma_22 — and ``Phi``, those present): the series is cut
+into batches of 5 samples, batch means y_1..y_b; the truncation d minimizes
+``MSER(d) = sum_{i>d} (y_i - mean_{>d} y)^2 / (b - d)^2`` over d <= b/2. The transient
+ends at the latest truncation over the key variables. When the minimum sits at the b/2
+bound, the series has not clearly settled: the cut is kept but ``plateau_reached`` is
+False.
+
+Averages and errors
+-------------------
+Every scalar column except strain and time is averaged over the steady window; ``mu`` is
+the average of the instantaneous ratio (T1.45, 2.11), never a ratio of averages. Errors are
+Flyvbjerg–Petersen blocking errors (:mod:`wetshear.analysis.blocking`) with a per-column
+``plateau`` flag. ``steady.plateau_reached`` = a settled transient and a plateau for every
+key variable.
+
+Localization (T2.9): ``Delta_mean`` = <Delta>_t over the window, from the ``Delta_loc``
+column or else from the ``velocity_profile`` microstructure samples; ``localized`` =
+``Delta_mean > 0.05``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wetshear.analysis.blocking import blocking, blocking_columns
+from wetshear.measure.catalog import describe
+
+KEY_COLUMNS = ("mu", "Phi")
+MSER_BATCH = 5
+LOCALIZATION_THRESHOLD = 0.05
+NOT_AVERAGED = ("strain", "time", "step", "steps")
+METHOD = (f"MSER-{MSER_BATCH} on {'/'.join(KEY_COLUMNS)} (latest cut); "
+          "Flyvbjerg-Petersen blocking, plateau: Wolff/Lee optimal block with >= 16 blocks "
+          "and no significant rise above it")
+
+
+def mser_truncation(x: np.ndarray, batch: int = MSER_BATCH) -> tuple[int, bool]:
+    """MSER-``batch`` truncation point of a series (module docstring).
+
+    Parameters
+    ----------
+    x : (n,) float
+
+    Returns
+    -------
+    (index, settled) : the first sample of the steady part, and False if the minimum lies
+    at the allowed bound (half the series) or the series is too short (< 4 batches).
+    """
+    x = np.asarray(x, float)
+    b = len(x) // batch
+    if b < 4:
+        return 0, False
+    y = x[: b * batch].reshape(b, batch).mean(axis=1)
+    # Suffix sums give MSER(d) for every d in O(b).
+    rs1 = np.cumsum(y[::-1])[::-1]
+    rs2 = np.cumsum((y**2)[::-1])[::-1]
+    m = b - np.arange(b)
+    sse = rs2 - rs1**2 / m
+    mser = sse / m**2
+    dmax = b // 2
+    d = int(np.argmin(mser[: dmax + 1]))
+    settled = d < dmax
+    return d * batch, settled
+
+
+def detect_transient(timeseries: dict[str, np.ndarray], *, strain_key: str = "strain",
+                     columns=KEY_COLUMNS) -> dict:
+    """End of the transient: dict with ``index`` (first steady sample), ``strain``,
+    ``settled`` (bool) and ``per_column`` {column: index}."""
+    n = len(np.asarray(timeseries[strain_key]))
+    per, settled = {}, True
+    for c in columns:
+        if c in timeseries:
+            x = np.asarray(timeseries[c], float)
+            ok = np.isfinite(x)
+            if not ok.all():  # MSER needs a contiguous series: fill gaps with the mean
+                x = np.where(ok, x, np.nanmean(x) if ok.any() else 0.0)
+            i, s = mser_truncation(x)
+            per[c] = i
+            settled &= s
+    if not per:
+        per = {}
+        i = 0
+        settled = False
+    index = max(per.values(), default=0)
+    strain = np.asarray(timeseries[strain_key], float)
+    return {"index": int(index), "strain": float(strain[index]) if n else float("nan"),
+            "settled": bool(settled and n > 0), "per_column": per}
+
+
+def _num(v):
+    """JSON-able float (NaN/inf -> None)."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _scalar_columns(timeseries, n):
+    for k, v in timeseries.items():
+        if k in NOT_AVERAGED:
+            continue
+        a = np.asarray(v)
+        if a.ndim == 1 and len(a) == n and np.issubdtype(a.dtype, np.number):
+            yield k, a.astype(float)
+
+
+def summarize(timeseries: dict[str, np.ndarray],
+              microstructure: dict[str, np.ndarray] | None = None, *,
+              strain_key: str = "strain") -> dict:
+    """Steady-state summary of one run (the ``result.json`` entries of docs/architecture.md).
+
+    Parameters
+    ----------
+    timeseries : {column: (n,) array}
+        Scalar samples in strain order; must contain ``strain_key``.
+    microstructure : {name: (n_micro, ...) array} or None
+        Microstructure samples stacked along a leading sample axis; a ``strain`` (and
+        ``time``) entry of shape (n_micro,) selects the samples past the transient (all
+        samples are used without it). Coordinates of known arrays come from
+        :func:`wetshear.measure.sampling.microstructure_coords`.
+
+    Returns
+    -------
+    dict (JSON-able: NaN -> None) with keys ``steady``, ``values``, ``localized``,
+    ``microstructure``.
+    """
+    strain = np.asarray(timeseries.get(strain_key, []), float)
+    n = len(strain)
+    tr = detect_transient(timeseries, strain_key=strain_key) if n else \
+        {"index": 0, "strain": float("nan"), "settled": False, "per_column": {}}
+    i0 = tr["index"]
+    values = {}
+    for k, a in _scalar_columns(timeseries, n):
+        r = blocking(a[i0:])
+        units, long_name = describe(k)
+        values[k] = {"mean": _num(r.mean), "err": _num(r.err), "plateau": bool(r.plateau),
+                     "units": units, "long_name": long_name}
+
+    micro_out, delta_series = {}, None
+    if "Delta_loc" in timeseries:
+        delta_series = np.asarray(timeseries["Delta_loc"], float)[i0:]
+    if microstructure:
+        micro_out, delta_micro = _summarize_microstructure(microstructure, tr["strain"])
+        if delta_series is None:
+            delta_series = delta_micro
+    if delta_series is not None and np.isfinite(delta_series).any():
+        r = blocking(delta_series)
+        units, long_name = describe("Delta_mean")
+        values["Delta_mean"] = {"mean": _num(r.mean), "err": _num(r.err),
+                                "plateau": bool(r.plateau), "units": units,
+                                "long_name": long_name}
+        from wetshear.measure.localization import band_thickness
+
+        units, long_name = describe("H_over_L2")
+        values["H_over_L2"] = {"mean": _num(band_thickness(r.mean)), "err": None,
+                               "plateau": bool(r.plateau), "units": units,
+                               "long_name": long_name}
+        localized = bool(r.mean > LOCALIZATION_THRESHOLD)
+    else:
+        localized = False
+
+    keys_plateau = all(values[c]["plateau"] for c in KEY_COLUMNS if c in values)
+    steady = {
+        "transient_strain": _num(tr["strain"]),
+        "method": METHOD,
+        "n_samples": int(n - i0),
+        "window": [_num(strain[i0]) if n else None, _num(strain[-1]) if n else None],
+        "plateau_reached": bool(tr["settled"] and keys_plateau and n > 0),
+        "transient_per_column": {c: _num(strain[i]) for c, i in tr["per_column"].items()},
+    }
+    return {"steady": steady, "values": values, "localized": localized,
+            "microstructure": micro_out}
+
+
+def _summarize_microstructure(micro: dict[str, np.ndarray], transient_strain):
+    try:
+        from wetshear.measure.sampling import microstructure_coords
+    except ImportError:  # pragma: no cover - measure package incomplete
+        def microstructure_coords():
+            return {}
+
+    coords_all = microstructure_coords()
+    strain = micro.get("strain")
+    arrays = {k: np.asarray(v) for k, v in micro.items() if k not in NOT_AVERAGED}
+    n = len(next(iter(arrays.values()))) if arrays else 0
+    sel = np.arange(n)
+    if strain is not None and transient_strain is not None and np.isfinite(transient_strain):
+        s = np.asarray(strain, float)
+        keep = np.flatnonzero(s >= transient_strain)
+        sel = keep if len(keep) else sel
+    out, delta = {}, None
+    for k, a in arrays.items():
+        if a.ndim == 0 or len(a) != n or not np.issubdtype(a.dtype, np.number):
+            continue
+        x = a[sel].astype(float)
+        shape = x.shape[1:]
+        flat = x.reshape(len(x), -1)
+        with np.errstate(invalid="ignore"):
+            mean = np.nanmean(flat, axis=0) if len(flat) else np.full(flat.shape[1], np.nan)
+        err = None
+        if len(flat) >= 2 and np.isfinite(flat).all():
+            _, e, _, _ = blocking_columns(flat)
+            err = e.reshape(shape)
+        mean = mean.reshape(shape)
+        out[k] = {"mean": _jsonable(mean), "err": None if err is None else _jsonable(err),
+                  "coords": {d: _jsonable(np.asarray(c)) for d, c in coords_all.get(k, {}).items()}}
+        if k == "velocity_profile":
+            from wetshear.measure.localization import localization_index
+
+            delta = np.atleast_1d(localization_index(x))
+    return out, delta
+
+
+def _jsonable(a: np.ndarray):
+    a = np.asarray(a, float)
+    if a.ndim == 0:
+        return _num(a)
+    return [_jsonable(v) for v in a] if a.ndim > 1 else [_num(v) for v in a]
+
+
+def relative_error_reached(timeseries: dict[str, np.ndarray], column: str = "mu",
+                           target: float = 0.01, min_strain: float | None = None, *,
+                           strain_key: str = "strain") -> bool:
+    """Campaign ``stop.rel_error``: True when, past the detected transient, the blocking
+    error of the average of ``column`` is below ``target * |mean|`` on a plateau.
+
+    Requires a settled transient (MSER minimum inside the allowed range), a blocking
+    plateau (an unconverged bar never stops a run) and, if given, a total strain of at least
+    ``min_strain``.
+    """
+    strain = np.asarray(timeseries.get(strain_key, []), float)
+    if len(strain) == 0 or column not in timeseries:
+        return False
+    if min_strain is not None and strain[-1] < min_strain:
+        return False
+    tr = detect_transient(timeseries, strain_key=strain_key)
+    if not tr["settled"]:
+        return False
+    r = blocking(np.asarray(timeseries[column], float)[tr["index"]:])
+    return bool(r.plateau and np.isfinite(r.err) and r.err < target * abs(r.mean))

@@ -1,0 +1,172 @@
+"""Velocity and solid-fraction profiles across the gap and the localization index
+(SPEC §1.8: T2.3, T2.9, T2.10).
+
+Profiles are binned in slices of thickness ``L2 / n_slices`` (default 100, i.e. 0.01 L2)
+along direction 2. Each grain's mass (volume) is shared between the slices it overlaps in
+proportion to the volume of the sphere inside each slice (T2.3); grains crossing the
+2-boundary contribute through their Lees–Edwards image, whose 1-velocity differs by
++-gamma_dot L2.
+
+Reduced profile: ``u(s) = v1 / (gamma_dot L2)`` against ``s = x2 / L2`` (both
+dimensionless), so that an affine flow is ``u = s + const``.
+
+Localization index (T2.9): ``Delta = 12/(L2^3 gamma_dot^2) ∫_0^L2 (v1 - gamma_dot x2 - c)^2 dx2
+= 12 ∫_0^1 (u - s - c)^2 ds``, where the constant ``c`` is the mean of ``u - s``. The
+written T2.9 has no ``c``; we subtract it because the velocity of the cell as a whole and
+the origin of x2 are arbitrary in a Lees–Edwards cell (with ``c`` the index is invariant
+under both): 0 for a linear profile, 1 for a slip plane anywhere, ``(1 - H/L2)^2`` for a
+linear band of thickness H between two rigid blocks (T2.10).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+N_SLICES = 100
+
+
+def slice_centres(n_slices: int = N_SLICES) -> np.ndarray:
+    """(n_slices,) slice centres s = x2/L2."""
+    return (np.arange(n_slices) + 0.5) / n_slices
+
+
+def _cap(t: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Volume of a sphere of radius r below height t (measured from its centre)."""
+    t = np.clip(t, -r, r)
+    return np.pi * (r**2 * (t + r) - (t**3 + r**3) / 3.0)
+
+
+def slice_weights(x2: np.ndarray, radius: np.ndarray, L2: float,
+                  n_slices: int = N_SLICES) -> tuple[np.ndarray, np.ndarray]:
+    """Volume of each grain inside each slice, with periodic images along 2.
+
+    Parameters
+    ----------
+    x2 : (N,) positions along 2 in [0, L2) (length units)
+    radius : (N,) grain radii
+    L2 : cell height
+
+    Returns
+    -------
+    W : (3, N, n_slices) float64
+        Volume of grain i in slice k through image shift -L2, 0, +L2 (index 0, 1, 2).
+    shifts : (3,) float64
+        The image shifts (-1, 0, 1) in units of L2.
+    """
+    edges = np.linspace(0.0, L2, n_slices + 1)
+    shifts = np.array([-1.0, 0.0, 1.0])
+    W = np.empty((3, len(x2), n_slices))
+    for k, sh in enumerate(shifts):
+        c = x2 + sh * L2
+        rel = edges[None, :] - c[:, None]
+        V = _cap(rel, radius[:, None])
+        W[k] = np.diff(V, axis=1)
+    return W, shifts
+
+
+def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarray,
+             masses: np.ndarray, box: np.ndarray, shear_rate: float,
+             n_slices: int = N_SLICES) -> dict[str, np.ndarray]:
+    """Velocity and solid-fraction profiles over slices along 2 (T2.3).
+
+    Parameters
+    ----------
+    positions, velocities : (N, 3); diameters, masses : (N,); box : (3,)
+
+    Returns
+    -------
+    dict with, each (n_slices,):
+        ``velocity_profile``: u = <v1>_mass / (gamma_dot L2) (NaN where empty or
+        gamma_dot = 0), ``solid_fraction_profile``: solid volume / slice volume,
+        ``s``: slice centres x2/L2.
+    """
+    L1, L2, L3 = (float(b) for b in box)
+    radius = 0.5 * np.asarray(diameters, float)
+    W, shifts = slice_weights(np.asarray(positions)[:, 1], radius, L2, n_slices)
+    vol = 4.0 / 3.0 * np.pi * radius**3
+    density = np.asarray(masses, float) / vol
+    v1 = np.asarray(velocities)[:, 0]
+    mass = np.zeros(n_slices)
+    momentum = np.zeros(n_slices)
+    solid = np.zeros(n_slices)
+    for k, sh in enumerate(shifts):
+        # The image displaced by sh*L2 moves sh*gamma_dot*L2 faster along 1 (Lees–Edwards).
+        mass += (density[:, None] * W[k]).sum(axis=0)
+        momentum += ((density * (v1 + sh * shear_rate * L2))[:, None] * W[k]).sum(axis=0)
+        solid += W[k].sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = momentum / mass / (shear_rate * L2) if shear_rate != 0 else np.full(n_slices, np.nan)
+    return {"velocity_profile": u,
+            "solid_fraction_profile": solid / (L1 * L3 * L2 / n_slices),
+            "s": slice_centres(n_slices)}
+
+
+def localization_index(u: np.ndarray, s: np.ndarray | None = None) -> float:
+    """Delta of T2.9 from a reduced velocity profile (module docstring).
+
+    Parameters
+    ----------
+    u : (n_slices,) or (n_samples, n_slices)
+        v1 / (gamma_dot L2) at equally spaced slice centres ``s`` (default (k + 1/2)/n).
+
+    Returns
+    -------
+    float or (n_samples,) array; NaN where the profile has NaNs.
+    """
+    u = np.asarray(u, float)
+    if s is None:
+        s = slice_centres(u.shape[-1])
+    f = u - s
+    f = f - f.mean(axis=-1, keepdims=True)
+    out = 12.0 * np.mean(f**2, axis=-1)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def band_thickness(delta: float | np.ndarray) -> float | np.ndarray:
+    """Equivalent band thickness H/L2 from Delta = (1 - H/L2)^2 (T2.10); clipped to [0, 1]."""
+    d = np.clip(np.asarray(delta, float), 0.0, 1.0)
+    h = 1.0 - np.sqrt(d)
+    return float(h) if np.ndim(h) == 0 else h
+
+
+class Localization:
+    """Profiles and Delta of one configuration (freud style).
+
+    Parameters
+    ----------
+    n_slices : int
+        Slices along 2 (default 100: thickness 0.01 L2, T2.3).
+
+    After :meth:`compute`: ``velocity_profile``, ``solid_fraction_profile``, ``s``
+    (each (n_slices,)), ``delta`` (float), ``band_thickness`` (H/L2).
+    """
+
+    def __init__(self, n_slices: int = N_SLICES):
+        self.n_slices = int(n_slices)
+        self._r = None
+
+    def compute(self, config) -> "Localization":
+        self._r = profiles(config.positions, config.velocities, config.diameters,
+                           config.masses, config.box, config.shear_rate, self.n_slices)
+        self._r["delta"] = localization_index(self._r["velocity_profile"], self._r["s"])
+        return self
+
+    @property
+    def velocity_profile(self) -> np.ndarray:
+        return self._r["velocity_profile"]
+
+    @property
+    def solid_fraction_profile(self) -> np.ndarray:
+        return self._r["solid_fraction_profile"]
+
+    @property
+    def s(self) -> np.ndarray:
+        return self._r["s"]
+
+    @property
+    def delta(self) -> float:
+        return self._r["delta"]
+
+    @property
+    def band_thickness(self) -> float:
+        return band_thickness(self._r["delta"])
