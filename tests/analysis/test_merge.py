@@ -11,7 +11,12 @@ import xarray as xr
 from wetshear.analysis.merge import (STABLE_VARIABLES, merge_campaign, open_dataset,
                                      write_dataset)
 
-from .conftest import make_campaign, write_run
+from .test_merge_helpers import DEM_AXES, make_campaign, write_run
+
+
+@pytest.fixture
+def dem_campaign(tmp_path):
+    return make_campaign(tmp_path, DEM_AXES)
 
 
 def _fill(campaign, skip=()):

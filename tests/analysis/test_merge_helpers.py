@@ -1,4 +1,4 @@
-"""Fixtures of the analysis tests: hand-written campaign run folders in exactly the format
+"""Helpers (no tests) of the merge/fits/plots tests: hand-written campaign run folders in exactly the format
 of docs/architecture.md (params.json, status.json, result.json), so merge/fits/plots are
 tested without any engine."""
 
@@ -7,8 +7,6 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-
-import pytest
 
 from wetshear.campaign.spec import Campaign, CheckpointRule, ExecutorSpec, RunSpec, SampleRule, StopRule
 
@@ -63,6 +61,4 @@ def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: s
     return d
 
 
-@pytest.fixture
-def dem_campaign(tmp_path):
-    return make_campaign(tmp_path, {"I": [0.3, 0.03, 0.1], "Pstar": [1.0, math.inf]})
+DEM_AXES = {"I": [0.3, 0.03, 0.1], "Pstar": [1.0, math.inf]}
