@@ -53,7 +53,7 @@ class InputError(WetshearError):
             text += f"; allowed: {self.allowed}"
         if self.hint:
             text += f"; {self.hint}"
-        return text if text.endswith(".") else text + "."
+        return text if text.endswith((".", "?", "!")) else text + "."
 
 
 class RunFailure(WetshearError):
