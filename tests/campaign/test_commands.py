@@ -27,7 +27,7 @@ def test_json_lists_every_run_with_id_and_params(write_campaign):
     records = json.loads(result.stdout)  # Infinity token reads back as inf
     campaign = load_campaign(path)
     assert [r["run_id"] for r in records] == [r.run_id for r in campaign.runs]
-    for rec, run in zip(records, campaign.runs):
+    for rec, run in zip(records, campaign.runs, strict=True):
         assert rec["params"] == run.params and rec["engine"] == "dem"
         assert rec["axes"] == run.axes and rec["seed"] == run.seed
         assert rec["init"] == run.init and rec["after"] == run.after

@@ -11,8 +11,14 @@ Public interface (used by ``wetshear.execution`` and ``wetshear.analysis``):
 from wetshear.campaign.expand import load_campaign
 from wetshear.campaign.identity import run_id
 from wetshear.campaign.select import select_runs
-from wetshear.campaign.spec import (Campaign, CheckpointRule, ExecutorSpec, RunSpec, SampleRule,
-                                    StopRule)
+from wetshear.campaign.spec import (
+                                    Campaign,
+                                    CheckpointRule,
+                                    ExecutorSpec,
+                                    RunSpec,
+                                    SampleRule,
+                                    StopRule,
+)
 
 __all__ = ["load_campaign", "run_id", "select_runs", "Campaign", "RunSpec", "StopRule",
            "SampleRule", "CheckpointRule", "ExecutorSpec"]

@@ -54,11 +54,23 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from wetshear.campaign.identity import canonical, canonical_float, canonical_json, run_id
-from wetshear.campaign.schema import (CampaignFile, did_you_mean, format_key,
-                                      input_error_from_validation, is_number, model_keys,
-                                      parse_campaign_file)
-from wetshear.campaign.spec import (Campaign, CheckpointRule, ExecutorSpec, RunSpec,
-                                    SampleRule, StopRule)
+from wetshear.campaign.schema import (
+    CampaignFile,
+    did_you_mean,
+    format_key,
+    input_error_from_validation,
+    is_number,
+    model_keys,
+    parse_campaign_file,
+)
+from wetshear.campaign.spec import (
+    Campaign,
+    CheckpointRule,
+    ExecutorSpec,
+    RunSpec,
+    SampleRule,
+    StopRule,
+)
 from wetshear.errors import InputError
 
 REL_TOL = 1e-9
@@ -147,7 +159,7 @@ def values_match(a: Any, b: Any) -> bool:
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(values_match(a[k], b[k]) for k in a)
     if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(values_match(u, v) for u, v in zip(a, b))
+        return len(a) == len(b) and all(values_match(u, v) for u, v in zip(a, b, strict=True))
     return a == b
 
 
@@ -170,7 +182,7 @@ def _parse_axis(name: Any, spec: Any, loc: tuple, *, file: str) -> Axis:
                              hint=did_you_mean(unknown, GENERATORS) if unknown else None)
         kind, args = next(iter(spec.items()))
         gloc = loc + (kind,)
-        shape = f"[start, stop, num] with finite numbers start, stop and an integer num >= 1"
+        shape = "[start, stop, num] with finite numbers start, stop and an integer num >= 1"
         if not isinstance(args, list) or len(args) != 3:
             raise InputError(f"{kind} needs three values", file=file, key=format_key(gloc),
                              value=args, allowed=shape)
@@ -408,7 +420,7 @@ def load_campaign(path: str | Path) -> Campaign:
     # grid points: product of grid axes and zip groups, then seeds
     factors: list[list[dict[str, tuple[Any, tuple]]]] = []
     for a in grid_axes:
-        factors.append([{a.name: (v, loc)} for v, loc in zip(a.values, a.locs)])
+        factors.append([{a.name: (v, loc)} for v, loc in zip(a.values, a.locs, strict=True)])
     for group in zip_groups:
         factors.append([{a.name: (a.values[i], a.locs[i]) for a in group}
                         for i in range(len(group[0].values))])
@@ -451,7 +463,7 @@ def load_campaign(path: str | Path) -> Campaign:
             out["seed"] = seed
         return out
 
-    ids = [run_id(cf.engine, params, p.seed, "random") for p, params in zip(points, resolved)]
+    ids = [run_id(cf.engine, params, p.seed, "random") for p, params in zip(points, resolved, strict=True)]
     first_of: dict[str, int] = {}
     for i, rid in enumerate(ids):
         if rid in first_of:
@@ -482,7 +494,7 @@ def load_campaign(path: str | Path) -> Campaign:
     runs = [RunSpec(run_id=rid, engine=cf.engine, params=params, seed=p.seed,
                     axes=axes_of(params, p.seed), init=init, stop=stop, sample=sample,
                     checkpoint=checkpoint, deterministic=cf.deterministic, after=after)
-            for p, params, rid, init, after in zip(points, resolved, ids, inits, afters)]
+            for p, params, rid, init, after in zip(points, resolved, ids, inits, afters, strict=True)]
 
     name = cf.name or path.stem
     output = Path(cf.output) if cf.output else Path("runs") / name
@@ -503,7 +515,7 @@ def _included_points(entry: dict, loc: tuple, grid_axes: list[Axis],
         if a.name in entry:
             factors.append([{a.name: (v, loc + (a.name,))} for v in _as_list(entry[a.name])])
         else:
-            factors.append([{a.name: (v, l)} for v, l in zip(a.values, a.locs)])
+            factors.append([{a.name: (v, l)} for v, l in zip(a.values, a.locs, strict=True)])
     for group in zip_groups:
         given = [a.name for a in group if a.name in entry]
         if not given:
@@ -560,7 +572,7 @@ def _link_chain(cf: CampaignFile, axes: dict[str, Axis], grid_axes: list[Axis],
     descending = cf.init.from_ == "larger"
     for members in groups.values():
         members.sort(key=lambda i: get_path(resolved[i], path), reverse=descending)
-        for prev, i in zip(members, members[1:]):
+        for prev, i in itertools.pairwise(members):
             # ids are recomputed in chain order: a run's id includes its predecessor's id
             inits[i] = {"chain": chain, "from_run": ids[prev]}
             afters[i] = ids[prev]

@@ -17,8 +17,15 @@ import typing
 from typing import Any, Iterable, Literal, Sequence
 
 import annotated_types
-from pydantic import (BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError,
-                      model_validator)
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictInt,
+    ValidationError,
+    model_validator,
+)
 
 from wetshear.errors import InputError
 
