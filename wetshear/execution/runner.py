@@ -1,0 +1,426 @@
+"""``execute_run``: advance one run, HOOMD-style, from wherever it stands to its stop rule.
+
+The loop alternates compiled chunks (``Simulation.advance_to(next_event_strain)``) with
+operations fired by triggers on a fixed strain grid:
+
+* scalar sample      at ``k * sample.every_strain``                (k = 0, 1, 2, ...)
+* microstructure     at ``k * sample.microstructure_every_strain`` (k = 0, 1, 2, ...)
+* checkpoint         at ``k * checkpoint.every_strain`` (k = 1, 2, ...), after
+                     ``checkpoint.every_seconds`` of wall time, at the end, and when asked
+                     to stop (SIGINT / SIGTERM / the parent's stop file)
+* stop               at ``stop.strain``, or at a strain-grid checkpoint once
+                     ``analysis.steady.relative_error_reached`` says the error bar of mu* is
+                     below ``stop.rel_error`` (after ``stop.min_strain``)
+
+The event strains are multiples of the intervals (integer trigger indices are kept in the
+checkpoint), and the engine contract makes the trajectory independent of where
+``advance_to`` stops, so a run that is checkpointed, killed, resumed (with another thread
+count, executor or machine) or extended to a larger ``stop.strain`` produces the same
+samples and final state, bit for bit, as one that ran straight through. Wall-time
+checkpoints only change *when* state is saved, never what is computed.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wetshear.campaign.spec import RunSpec
+from wetshear.errors import RunFailure
+from wetshear.execution.checkpoint import CorruptCheckpoint
+from wetshear.execution.lock import LockBusy, RunLock
+from wetshear.execution.store import RunStore
+
+PROGRESS_SECONDS = 1.0  # how often the worker refreshes progress.json
+
+_STOP = threading.Event()
+
+
+def request_stop(*_args) -> None:
+    """Ask every run of this process to checkpoint at the end of its current chunk and
+    return (used as the SIGINT/SIGTERM handler of worker processes)."""
+    _STOP.set()
+
+
+def install_signal_handlers() -> None:
+    """SIGINT and SIGTERM set the stop flag instead of killing the worker (main thread
+    only; Dask worker threads rely on the stop file)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, request_stop)
+        signal.signal(signal.SIGTERM, request_stop)
+
+
+class LockLost(Exception):
+    """Another process took the run's lock over while this one was advancing it."""
+
+
+def run_store(output: Path, run_id: str) -> RunStore:
+    return RunStore(Path(output) / "runs" / run_id)
+
+
+def params_record(run: RunSpec) -> dict[str, Any]:
+    from wetshear.provenance import provenance
+
+    return {"run_id": run.run_id, "engine": run.engine, "params": run.params, "seed": run.seed,
+            "axes": run.axes, "init": run.init, "after": run.after,
+            "deterministic": run.deterministic, "provenance": provenance()}
+
+
+def plan(output: Path, run: RunSpec) -> str:
+    """What ``execute_run`` would do with ``run`` now: ``start``, ``resume``, ``extend``,
+    ``retry`` (failed before) or ``done``."""
+    status = run_store(output, run.run_id).status()
+    state = status.get("state", "pending")
+    if state == "done":
+        return "extend" if _needs_extension(status, run) else "done"
+    if state == "failed":
+        return "retry"
+    return "resume" if (run_store(output, run.run_id).checkpoints.paths()) else "start"
+
+
+def _needs_extension(status: dict, run: RunSpec) -> bool:
+    if status.get("stopped_by") == "rel_error" and run.stop.rel_error is not None \
+            and status.get("rel_error") is not None and run.stop.rel_error >= status["rel_error"]:
+        return False
+    return float(status.get("strain", 0.0)) < run.stop.strain
+
+
+def _interval(value: float | None) -> float:
+    return math.inf if value is None or value <= 0 else float(value)
+
+
+def _next_index(k: int, interval: float, strain: float) -> int:
+    """The first trigger index after ``k`` whose grid strain lies beyond ``strain`` (one
+    long step may cross several grid points; they fire once)."""
+    k += 1
+    while k * interval <= strain:
+        k += 1
+    return k
+
+
+def _resume_index(book: dict, name: str, interval: float, strain: float, first: int) -> int:
+    if book.get("intervals", {}).get(name) == interval:
+        return int(book["next"][name])
+    # the interval was edited in the campaign: continue on the new grid
+    if not math.isfinite(interval):
+        return first
+    return _next_index(max(first - 1, int(strain // interval) - 1), interval, strain)
+
+
+def _columns(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    names = list(rows[0])
+    return {n: np.asarray([r[n] for r in rows]) for n in names}
+
+
+def _set_threads(threads: int) -> int:
+    import numba
+
+    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(threads)
+    return threads
+
+
+def execute_run(output: Path | str, run: RunSpec, threads: int = 1, *,
+                stop_file: Path | str | None = None) -> dict[str, Any]:
+    """Advance ``run`` (start, resume or extend) until its stop rule, or until asked to stop.
+
+    Parameters
+    ----------
+    output : path
+        The campaign output folder (the run lives in ``output/runs/<run_id>``).
+    run : RunSpec
+    threads : int
+        Numba threads for this run (clipped to ``NUMBA_NUM_THREADS``).
+    stop_file : path, optional
+        When this file exists, the run checkpoints after its current chunk and returns
+        (how a parent stops Dask workers and pool processes alike).
+
+    Returns
+    -------
+    dict
+        ``run_id``, ``outcome`` (``done`` | ``skipped`` (already done) | ``interrupted`` |
+        ``failed`` | ``busy`` (locked by another live process) | ``waiting`` (predecessor
+        not done) | ``lost`` (lock taken over)), ``strain``, ``reason``, ``warnings``.
+    """
+    output = Path(output)
+    store = run_store(output, run.run_id)
+    store.run_dir.mkdir(parents=True, exist_ok=True)
+    outcome: dict[str, Any] = {"run_id": run.run_id, "outcome": None, "strain": None,
+                               "reason": None, "warnings": []}
+    logger, handler = store.logger(f"{run.run_id}.{os.getpid()}.{threading.get_ident()}")
+    lock = RunLock(store.lock_path, logger=logger)
+    try:
+        try:
+            lock.acquire()
+        except LockBusy as busy:
+            outcome.update(outcome="busy", reason=str(busy))
+            return outcome
+        try:
+            _Session(output, run, store, lock, logger, threads, stop_file, outcome).run()
+        except LockLost as exc:
+            logger.error("stopping without writing: %s", exc)
+            outcome.update(outcome="lost", reason=str(exc))
+        except Exception as exc:
+            reason = f"{type(exc).__name__}: {exc}"
+            logger.error("run failed: %s\n%s", reason, traceback.format_exc())
+            status = store.status()
+            store.write_status("failed", strain=outcome["strain"] or status.get("strain", 0.0),
+                               target=run.stop.strain,
+                               wall_seconds=status.get("wall_seconds", 0.0), reason=reason)
+            outcome.update(outcome="failed", reason=reason)
+        finally:
+            lock.release()
+        return outcome
+    finally:
+        logger.removeHandler(handler)
+        handler.close()
+
+
+class _Session:
+    """One process advancing one run (the body of :func:`execute_run`)."""
+
+    def __init__(self, output, run, store, lock, logger, threads, stop_file, outcome):
+        self.output, self.run_spec, self.store, self.lock = output, run, store, lock
+        self.log, self.threads, self.outcome = logger, threads, outcome
+        self.stop_file = Path(stop_file) if stop_file else None
+        self.ts_rows: list[dict[str, Any]] = []
+        self.ms_rows: list[dict[str, Any]] = []
+
+    # -- setting up -----------------------------------------------------------------------
+    def _warn(self, message: str, *args) -> None:
+        text = message % args
+        self.log.warning(text)
+        self.outcome["warnings"].append(f"{self.run_spec.run_id}: {text}")
+
+    def _make_simulation(self):
+        from wetshear.engine import get_engine
+
+        entry = get_engine(self.run_spec.engine)
+        params = entry.load_params_model().model_validate(self.run_spec.params)
+        return entry.load_simulation()(params, threads=self.threads,
+                                       deterministic=self.run_spec.deterministic)
+
+    def _predecessor_state(self):
+        pred = run_store(self.output, self.run_spec.after)
+        status = pred.status()
+        if status.get("state") == "failed":
+            raise RunFailure(f"predecessor run {self.run_spec.after} failed")
+        if status.get("state") != "done":
+            return None
+        ckpt = pred.latest_checkpoint()
+        if ckpt is None:
+            raise RunFailure(f"predecessor run {self.run_spec.after} has no final checkpoint")
+        self.log.info("starting from the final state of %s (strain %.6g)", self.run_spec.after,
+                      ckpt.book["strain"])
+        return ckpt.state
+
+    def _stop_requested(self) -> bool:
+        return _STOP.is_set() or (self.stop_file is not None and self.stop_file.exists())
+
+    # -- the loop -------------------------------------------------------------------------
+    def run(self) -> None:
+        run, store, log = self.run_spec, self.store, self.log
+        status = store.status()
+        if status.get("state") == "done" and not _needs_extension(status, run):
+            self.outcome.update(outcome="skipped", strain=status.get("strain"))
+            return
+        ckpt = store.latest_checkpoint(
+            on_corrupt=lambda p, why: self._warn(
+                "checkpoint %s is corrupt (%s): kept as %s.corrupt, resuming from the previous one",
+                p.name, why, p.name),
+            quarantine=True)
+        start_state = None
+        if ckpt is None and run.after:
+            start_state = self._predecessor_state()
+            if start_state is None:
+                self.outcome.update(outcome="waiting", reason=f"waiting for {run.after}")
+                return
+
+        self.threads = _set_threads(self.threads)
+        if store.params() is None or ckpt is None:
+            store.write_params(params_record(run))
+        sim = self._make_simulation()
+        sample_dx = _interval(run.sample.every_strain)
+        ms_dx = _interval(run.sample.microstructure_every_strain)
+        ckpt_dx = _interval(run.checkpoint.every_strain)
+        every_seconds = _interval(run.checkpoint.every_seconds)
+        if ckpt is None:
+            sim.initialize(run.seed, start=start_state)
+            book = {"segments": {"timeseries": 0, "microstructure": 0}, "wall_seconds": 0.0,
+                    "stopped_by": None}
+            k_s, k_m, k_c = 0, 0, 1
+            log.info("initialized %s run (seed %d, %s), %d threads, host %s", run.engine,
+                     run.seed, run.init, self.threads, socket.gethostname())
+        else:
+            sim.load_state(ckpt.state)
+            book = ckpt.book
+            k_s = _resume_index(book, "sample", sample_dx, sim.strain, 0)
+            k_m = _resume_index(book, "microstructure", ms_dx, sim.strain, 0)
+            k_c = _resume_index(book, "checkpoint", ckpt_dx, sim.strain, 1)
+            what = "extending" if status.get("state") == "done" else "resuming"
+            log.info("%s from checkpoint %s at strain %.6g (step %d) to %.6g, %d threads, host %s",
+                     what, ckpt.path.name, sim.strain, sim.steps, run.stop.strain, self.threads,
+                     socket.gethostname())
+        self.sim, self.book = sim, book
+        self.segments = dict(book["segments"])
+        self.wall_before = float(book.get("wall_seconds", 0.0))
+        self.t_session = time.monotonic()
+        self.outcome["strain"] = sim.strain
+        stop_strain = float(run.stop.strain)
+        store.write_status("running", strain=sim.strain, target=stop_strain,
+                           wall_seconds=self.wall_before, reason=None)
+
+        last_ckpt = last_progress = time.monotonic()
+        stopped_by = None
+        while True:
+            s = sim.strain
+            if s >= stop_strain:
+                stopped_by = "strain"
+                break
+            sim.advance_to(min(k_s * sample_dx, k_m * ms_dx, k_c * ckpt_dx, stop_strain))
+            s = sim.strain
+            self.outcome["strain"] = s
+            if k_s * sample_dx <= s:
+                self._sample()
+                k_s = _next_index(k_s, sample_dx, s)
+            if k_m * ms_dx <= s:
+                self._sample_microstructure()
+                k_m = _next_index(k_m, ms_dx, s)
+            on_grid = k_c * ckpt_dx <= s
+            if on_grid:
+                k_c = _next_index(k_c, ckpt_dx, s)
+            indices = {"sample": k_s, "microstructure": k_m, "checkpoint": k_c}
+            intervals = {"sample": sample_dx, "microstructure": ms_dx, "checkpoint": ckpt_dx}
+            finished = s >= stop_strain
+            if on_grid and run.stop.rel_error is not None and self._error_small_enough():
+                stopped_by = "rel_error"
+                self._checkpoint(indices, intervals, stopped_by)
+                break
+            if finished:
+                stopped_by = "strain"
+                self._checkpoint(indices, intervals, stopped_by)
+                break
+            now = time.monotonic()
+            if on_grid or now - last_ckpt >= every_seconds or self._stop_requested():
+                self._checkpoint(indices, intervals, None)
+                last_ckpt = now
+                store.write_status("running", strain=s, target=stop_strain,
+                                   wall_seconds=self._wall(), reason=None)
+                if self._stop_requested():
+                    store.write_status("pending", strain=s, target=stop_strain,
+                                       wall_seconds=self._wall(), reason="interrupted")
+                    log.info("interrupted at strain %.6g (step %d): checkpointed", s, sim.steps)
+                    self.outcome.update(outcome="interrupted", reason="interrupted")
+                    self._progress(s, stop_strain)
+                    return
+            if now - last_progress >= PROGRESS_SECONDS:
+                self._progress(s, stop_strain)
+                last_progress = now
+        self._finish(stopped_by)
+
+    def _checkpointed_at(self, steps: int) -> bool:
+        return int(self.book.get("steps", -1)) == steps
+
+    # -- operations -----------------------------------------------------------------------
+    def _sample(self) -> None:
+        sim = self.sim
+        row = sim.sample()
+        bad = [k for k, v in row.items() if not np.all(np.isfinite(v))]
+        if bad:
+            raise RunFailure(f"non-finite {', '.join(bad)} at strain {sim.strain:.6g} "
+                             f"(step {sim.steps})")
+        self.ts_rows.append({"strain": sim.strain, "time": sim.time, "steps": sim.steps, **row})
+
+    def _sample_microstructure(self) -> None:
+        sim = self.sim
+        sample = sim.microstructure()
+        if sample:
+            self.ms_rows.append({"strain": sim.strain, "time": sim.time, **sample})
+
+    def _wall(self) -> float:
+        return self.wall_before + time.monotonic() - self.t_session
+
+    def _checkpoint(self, indices: dict, intervals: dict, stopped_by: str | None) -> None:
+        if not self.lock.still_held():
+            raise LockLost(f"lock {self.lock.path} is no longer ours")
+        # Segments first, then the checkpoint that covers them (see store.py).
+        for kind, rows in (("timeseries", self.ts_rows), ("microstructure", self.ms_rows)):
+            if rows:
+                self.store.write_segment(kind, self.segments[kind], _columns(rows))
+                self.segments[kind] += 1
+                rows.clear()
+        sim = self.sim
+        self.book = {"run_id": self.run_spec.run_id, "strain": sim.strain, "time": sim.time,
+                     "steps": sim.steps, "segments": dict(self.segments), "next": dict(indices),
+                     "intervals": dict(intervals), "wall_seconds": self._wall(),
+                     "stopped_by": stopped_by, "threads": self.threads,
+                     "host": socket.gethostname(), "saved": time.time()}
+        path = self.store.checkpoints.save(sim.state(), self.book)
+        self.lock.touch()
+        self.log.info("checkpoint %s at strain %.6g (step %d)", path.name, sim.strain, sim.steps)
+
+    def _error_small_enough(self) -> bool:
+        try:
+            from wetshear.analysis.steady import relative_error_reached
+        except ImportError:
+            if not getattr(self, "_told_no_analysis", False):
+                self._warn("stop.rel_error ignored: wetshear.analysis.steady is not available")
+                self._told_no_analysis = True
+            return False
+        ts = self.store.timeseries()
+        if self.ts_rows:
+            more = _columns(self.ts_rows)
+            ts = {k: np.concatenate([ts[k], more[k]]) for k in more} if ts else more
+        stop = self.run_spec.stop
+        return bool(relative_error_reached(ts, column="mu", target=stop.rel_error,
+                                           min_strain=stop.min_strain or 0.0))
+
+    def _progress(self, strain: float, target: float) -> None:
+        elapsed = time.monotonic() - self.t_session
+        self.store.write_progress(strain=strain, target=target, wall_seconds=self._wall(),
+                                  session_seconds=elapsed, pid=os.getpid(),
+                                  host=socket.gethostname())
+
+    def _finish(self, stopped_by: str) -> None:
+        run, sim, store = self.run_spec, self.sim, self.store
+        if not self._checkpointed_at(sim.steps):
+            self._checkpoint(self.book.get("next", {}), self.book.get("intervals", {}), stopped_by)
+        result = _result(store, run, sim.strain, self.log)
+        store.write_result(result)
+        store.write_status("done", strain=sim.strain, target=float(run.stop.strain),
+                           wall_seconds=self._wall(), reason=None, stopped_by=stopped_by,
+                           rel_error=run.stop.rel_error, steps=sim.steps)
+        self._progress(sim.strain, float(run.stop.strain))
+        self.log.info("done at strain %.6g (step %d, stopped by %s), wall %.1f s", sim.strain,
+                      sim.steps, stopped_by, self._wall())
+        self.outcome.update(outcome="done", strain=sim.strain)
+        sim.close()
+
+
+def _result(store: RunStore, run: RunSpec, strain: float, log: logging.Logger) -> dict:
+    """``result.json``: ``analysis.steady.summarize`` of the samples plus the run fields."""
+    from wetshear.provenance import provenance
+
+    try:
+        from wetshear.analysis.steady import summarize
+    except ImportError:
+        summary = {"values": {}, "note": "wetshear.analysis.steady not available"}
+    else:
+        try:
+            summary = summarize(store.timeseries(), store.microstructure())
+        except Exception as exc:  # a bug in the analysis must not lose a finished run
+            log.error("summarize failed: %s\n%s", exc, traceback.format_exc())
+            summary = {"values": {}, "analysis_error": f"{type(exc).__name__}: {exc}"}
+    return {**summary, "run_id": run.run_id, "engine": run.engine, "params": run.params,
+            "axes": run.axes, "seed": run.seed, "strain": strain, "state": "done",
+            "provenance": provenance()}

@@ -1,0 +1,189 @@
+"""The run folder: everything one run leaves on disk, and the stable readers of it.
+
+Layout of ``<output>/runs/<run_id>/``::
+
+    params.json          run id, engine, resolved params, seed, axes, init, after, provenance
+    status.json          state (pending | running | done | failed), strain, target, wall
+                         seconds, reason, stopped_by, host, pid, updated
+    progress.json        strain / target / rate of the active process (polled for progress bars)
+    log.txt              the run's log (python logging, appended by every session)
+    lock                 see :mod:`wetshear.execution.lock`
+    checkpoints/         <seq>.ckpt, newest + previous (see :mod:`wetshear.execution.checkpoint`)
+    timeseries/          <k>.npz: segment k of the scalar time series (one array per column)
+    microstructure/      <k>.npz: segment k of the microstructure samples
+    result.json          steady-state summary (``analysis.steady.summarize`` + run fields)
+
+Crash safety of the samples: the samples taken since the last checkpoint are kept in memory;
+at a checkpoint they are written as the next segment (atomically), and only then the
+checkpoint that records the number of segments is written. A crash at any instant therefore
+loses at most the samples since the last checkpoint, and the readers below never see a sample
+that the checkpoint they trust does not cover. A segment written after that checkpoint (by a
+session that crashed before its checkpoint) is ignored and later overwritten with identical
+data when the run resumes.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wetshear.execution.atomic import npz_bytes, npz_load, read_json, write_bytes, write_json
+from wetshear.execution.checkpoint import Checkpoint, CheckpointSet, CorruptCheckpoint
+
+log = logging.getLogger("wetshear.store")
+
+STATES = ("pending", "running", "done", "failed")
+
+
+class RunStore:
+    """Files of one run folder.
+
+    Parameters
+    ----------
+    run_dir : path
+        ``<output>/runs/<run_id>``; created on first write.
+    """
+
+    def __init__(self, run_dir: Path | str):
+        self.run_dir = Path(run_dir)
+        self.checkpoints = CheckpointSet(self.run_dir / "checkpoints")
+
+    # -- paths ----------------------------------------------------------------------------
+    @property
+    def params_path(self) -> Path:
+        return self.run_dir / "params.json"
+
+    @property
+    def status_path(self) -> Path:
+        return self.run_dir / "status.json"
+
+    @property
+    def progress_path(self) -> Path:
+        return self.run_dir / "progress.json"
+
+    @property
+    def result_path(self) -> Path:
+        return self.run_dir / "result.json"
+
+    @property
+    def log_path(self) -> Path:
+        return self.run_dir / "log.txt"
+
+    @property
+    def lock_path(self) -> Path:
+        return self.run_dir / "lock"
+
+    # -- small JSON files -----------------------------------------------------------------
+    def params(self) -> dict | None:
+        return read_json(self.params_path)
+
+    def write_params(self, record: dict) -> None:
+        write_json(self.params_path, record)
+
+    def status(self) -> dict:
+        """``status.json``; a run never started reads as ``{"state": "pending", "strain": 0}``."""
+        return read_json(self.status_path) or {"state": "pending", "strain": 0.0}
+
+    def write_status(self, state: str, **fields: Any) -> None:
+        if state not in STATES:
+            raise ValueError(f"unknown run state {state!r}")
+        record = {"state": state, **fields, "host": socket.gethostname(), "pid": os.getpid(),
+                  "updated": time.time()}
+        write_json(self.status_path, record)
+
+    def progress(self) -> dict | None:
+        try:
+            return read_json(self.progress_path)
+        except ValueError:
+            return None
+
+    def write_progress(self, **fields: Any) -> None:
+        write_json(self.progress_path, {**fields, "updated": time.time()})
+
+    def result(self) -> dict | None:
+        try:
+            return read_json(self.result_path)
+        except ValueError:
+            return None
+
+    def write_result(self, result: dict) -> None:
+        write_json(self.result_path, result)
+
+    # -- per-run log ----------------------------------------------------------------------
+    def logger(self, name: str) -> tuple[logging.Logger, logging.Handler]:
+        """A logger that appends to ``log.txt`` only (not to the terminal); close the handler
+        when done."""
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        logger = logging.getLogger(f"wetshear.run.{name}")
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
+        handler = logging.FileHandler(self.log_path, encoding="utf-8")
+        handler.setFormatter(logging.Formatter(
+            f"%(asctime)s %(levelname)s [{socket.gethostname()}:%(process)d] %(message)s"))
+        logger.addHandler(handler)
+        return logger, handler
+
+    # -- checkpoints ----------------------------------------------------------------------
+    def latest_checkpoint(self, on_corrupt=None, quarantine: bool = False) -> Checkpoint | None:
+        """The newest verified checkpoint (see :meth:`CheckpointSet.latest`)."""
+        return self.checkpoints.latest(on_corrupt=on_corrupt, quarantine=quarantine)
+
+    # -- samples --------------------------------------------------------------------------
+    def _segment_path(self, kind: str, index: int) -> Path:
+        return self.run_dir / kind / f"{index:08d}.npz"
+
+    def write_segment(self, kind: str, index: int, columns: dict[str, np.ndarray]) -> None:
+        """Write segment ``index`` of ``kind`` (``timeseries`` or ``microstructure``)."""
+        write_bytes(self._segment_path(kind, index), npz_bytes(columns))
+
+    def _covered_segments(self, kind: str) -> int:
+        def warn(path, reason):
+            log.warning("%s: ignoring corrupt checkpoint %s (%s)", self.run_dir, path.name, reason)
+
+        try:
+            ckpt = self.latest_checkpoint(on_corrupt=warn)
+        except CorruptCheckpoint as exc:
+            log.warning("%s: %s", self.run_dir, exc)
+            return 0
+        if ckpt is None:
+            return 0
+        return int(ckpt.book["segments"][kind])
+
+    def _read(self, kind: str) -> dict[str, np.ndarray]:
+        parts = [npz_load(self._segment_path(kind, i)) for i in range(self._covered_segments(kind))]
+        if not parts:
+            return {}
+        return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+
+    def timeseries(self) -> dict[str, np.ndarray]:
+        """The scalar time series covered by the newest valid checkpoint (all of it once the
+        run has finished).
+
+        Returns
+        -------
+        dict of str -> ndarray, shape (n_samples,), float64
+            ``strain`` (accumulated shear strain, 1), ``time`` (reduced time), ``steps``
+            (time steps since initialization) and every column of ``Simulation.sample()``
+            (``mu``, ``Phi``, ...). Samples are taken on the fixed strain grid
+            ``k * sample.every_strain`` (the first step at or after each grid point).
+            Empty dict when nothing has been checkpointed yet.
+        """
+        return self._read("timeseries")
+
+    def microstructure(self) -> dict[str, np.ndarray]:
+        """The microstructure samples covered by the newest valid checkpoint.
+
+        Returns
+        -------
+        dict of str -> ndarray, shape (n_samples, *shape_of_one_sample)
+            Every entry of ``Simulation.microstructure()`` stacked along a leading sample
+            axis, plus ``strain`` and ``time`` of shape (n_samples,). Samples lie on the grid
+            ``k * sample.microstructure_every_strain``. Empty dict when there are none.
+        """
+        return self._read("microstructure")
