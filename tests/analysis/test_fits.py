@@ -1,0 +1,207 @@
+"""The fits recover known parameters from synthetic data within their reported error bars:
+over many noise realizations the pulls (fit - true)/err have unit scatter and chi2_red ~ 1."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from wetshear.analysis.fits import (fit_campaign, fit_mu_pstar, fit_mu_rate, fit_phi_pstar,
+                                    fit_phi_rate, fit_quasistatic, fit_rate_laws,
+                                    fit_viscosity_divergence, format_table, write_fits,
+                                    yield_locus)
+
+I_GRID = np.logspace(-3, -0.25, 8)
+PSTAR = np.array([0.436, 1.0, 2.0, 5.0, 10.0, math.inf])
+N_REALIZATIONS = 200
+
+
+def _pull_statistics(fit, truth, make_data, n=N_REALIZATIONS):
+    rng = np.random.default_rng(12345)
+    pulls, chi2 = [], []
+    for _ in range(n):
+        r = fit(*make_data(rng))
+        assert r.ok, r.message
+        pulls.append((r.value - truth) / r.err)
+        chi2.append(r.chi2_red)
+    return np.array(pulls), np.array(chi2)
+
+
+def _assert_honest(pulls, chi2):
+    # unit scatter of the pulls: 200 samples give the std to ~5%; allow 20% (nonlinearity)
+    std = pulls.std(axis=0)
+    mean = pulls.mean(axis=0)
+    assert np.all((std > 0.8) & (std < 1.2)), std
+    assert np.all(np.abs(mean) < 0.3), mean
+    # the coverage of the 1-sigma interval is ~68%
+    cover = (np.abs(pulls) < 1).mean(axis=0)
+    assert np.all((cover > 0.58) & (cover < 0.78)), cover
+    assert 0.85 < np.nanmean(chi2) < 1.15
+
+
+def test_mu_of_I_parameters_recovered_within_error_bars():
+    truth = np.array([0.34, 0.9, 0.85])  # mu0, c, alpha
+    err = 0.004 * np.ones_like(I_GRID)
+
+    def data(rng):
+        return I_GRID, truth[0] + truth[1] * I_GRID ** truth[2] + rng.normal(0, err), err
+
+    _assert_honest(*_pull_statistics(fit_mu_rate, truth, data))
+
+
+def test_inverse_Phi_of_I_parameters_recovered_within_error_bars():
+    truth = np.array([0.60, 0.4, 0.9])  # Phi0, e, nu
+    Phi_err = 0.0008 * np.ones_like(I_GRID)
+
+    def data(rng):
+        Phi = 1.0 / (1.0 / truth[0] + truth[1] * I_GRID ** truth[2])
+        return I_GRID, Phi + rng.normal(0, Phi_err), Phi_err
+
+    _assert_honest(*_pull_statistics(fit_phi_rate, truth, data))
+
+
+def test_quasistatic_Pstar_laws_use_the_dry_point_as_asymptote():
+    truth_mu = np.array([0.34, 0.3, 0.8])  # mu_inf, B, beta
+    truth_phi = np.array([0.60, 0.05, 0.6])  # Phi_inf, C, lambda
+    err = 0.004 * np.ones_like(PSTAR)
+
+    def data_mu(rng):
+        return PSTAR, truth_mu[0] + truth_mu[1] * PSTAR ** -truth_mu[2] + rng.normal(0, err), err
+
+    def data_phi(rng):
+        return PSTAR, truth_phi[0] - truth_phi[1] * PSTAR ** -truth_phi[2] + rng.normal(0, err / 4), err / 4
+
+    _assert_honest(*_pull_statistics(fit_mu_pstar, truth_mu, data_mu))
+    _assert_honest(*_pull_statistics(fit_phi_pstar, truth_phi, data_phi))
+
+
+def test_viscosity_divergence_recovered_within_error_bars():
+    truth = np.array([1.2, 0.62, 2.0])  # A, Phi_star, alpha_eta
+    Phi = np.linspace(0.50, 0.59, 7)
+    eta = truth[0] * (1 - Phi / truth[1]) ** -truth[2]
+
+    def data(rng):
+        rel = 0.03
+        return Phi, np.zeros_like(Phi), eta * np.exp(rng.normal(0, rel, Phi.size)), rel * eta
+
+    _assert_honest(*_pull_statistics(fit_viscosity_divergence, truth, data, n=150))
+
+
+def test_too_few_points_give_nan_and_a_message_not_an_exception():
+    r = fit_mu_rate([0.1, 0.3], [0.4, 0.5], [0.01, 0.01])
+    assert not r.ok and "2 usable point" in r.message and np.isnan(r.value).all()
+    # points without an error bar cannot be weighted and are not used
+    r = fit_phi_rate([0.1, 0.2, 0.3], [0.6, 0.59, 0.58], [0.001, np.nan, 0.0])
+    assert r.n_points == 1 and not r.ok
+    # exactly determined: parameters and errors, but no chi2_red
+    r = fit_mu_rate([0.03, 0.1, 0.3], [0.36, 0.4, 0.5], [0.01, 0.01, 0.01])
+    assert r.n_points == 3 and math.isnan(r.chi2_red) and np.isfinite(r.value).all()
+
+
+def _synthetic_dataset(rng, truth, localized_point=None):
+    """A merged-like dataset over (I, Pstar, seed) from mu0(P*), Phi0(P*) laws."""
+    mu_inf, B, beta = 0.34, 0.3, 0.8
+    Phi_inf, C, lam = 0.60, 0.05, 0.6
+    I = I_GRID
+    mu0 = mu_inf + B * PSTAR ** -beta
+    Phi0 = Phi_inf - C * PSTAR ** -lam
+    c, alpha, e, nu = truth
+    mu = mu0[None, :] + c * I[:, None] ** alpha
+    Phi = 1 / (1 / Phi0[None, :] + e * I[:, None] ** nu)
+    mue, phie = 0.003, 0.0005
+    shape = mu.shape + (1,)
+    ds = xr.Dataset(
+        {"mu": (("I", "Pstar", "seed"), (mu + rng.normal(0, mue, mu.shape))[..., None]),
+         "mu_err": (("I", "Pstar", "seed"), np.full(shape, mue)),
+         "Phi": (("I", "Pstar", "seed"), (Phi + rng.normal(0, phie, mu.shape))[..., None]),
+         "Phi_err": (("I", "Pstar", "seed"), np.full(shape, phie)),
+         "localized": (("I", "Pstar", "seed"), np.zeros(shape))},
+        coords={"I": I, "Pstar": PSTAR, "seed": [1]})
+    if localized_point is not None:
+        ds["mu"].loc[localized_point] = 5.0  # nonsense value of a localized flow
+        ds["localized"].loc[localized_point] = 1.0
+    return ds, mu0, Phi0
+
+
+def test_rate_fits_per_Pstar_on_a_dataset_and_localized_runs_excluded():
+    rng = np.random.default_rng(7)
+    ds, mu0, Phi0 = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9),
+                                       localized_point={"I": I_GRID[3], "Pstar": 0.436, "seed": 1})
+    fits = fit_rate_laws(ds)
+    assert fits["value"].dims == ("Pstar", "param")
+    assert list(fits["param"].values) == ["mu0", "c", "alpha", "Phi0", "e", "nu"]
+    pull = (fits["value"].sel(param="mu0") - mu0) / fits["value_err"].sel(param="mu0")
+    assert np.all(np.abs(pull) < 4), pull.values
+    pull = (fits["value"].sel(param="Phi0") - Phi0) / fits["value_err"].sel(param="Phi0")
+    assert np.all(np.abs(pull) < 4), pull.values
+    assert fits["n_points"].sel(Pstar=0.436, param="mu0").item() == len(I_GRID) - 1
+    with_loc = fit_rate_laws(ds, include_localized=True)
+    assert with_loc["n_points"].sel(Pstar=0.436, param="mu0").item() == len(I_GRID)
+    assert with_loc["chi2_red"].sel(Pstar=0.436, param="mu0").item() > 100
+
+
+def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):
+    rng = np.random.default_rng(3)
+    ds, mu0, Phi0 = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
+    qs = fit_quasistatic(ds)
+    np.testing.assert_allclose(qs["I_used"].values, I_GRID[0])
+    mu_inf = qs["value"].sel(param="mu_inf").item()
+    # at I = 1e-3 mu* = mu0 + 0.9e-3^0.85 ~ mu0 + 0.0025
+    assert abs(mu_inf - (0.34 + 0.9 * I_GRID[0] ** 0.85)) < 4 * qs["value_err"].sel(param="mu_inf").item()
+    yl = yield_locus(qs, sigma=[1.0, 2.0, 4.0])
+    # the secant through sigma and 2 sigma: tau(sigma) = c + f sigma, tau(2 sigma) = c + 2 f sigma
+    tau = yl["tau"].values
+    c, f = yl["cohesion"].values, yl["friction_secant"].values
+    np.testing.assert_allclose(tau[:2], c[0] + f[0] * np.array([1.0, 2.0]), rtol=1e-12)
+    assert np.all(yl["cohesion_err"].values > 0)
+    # the full pipeline: groups, files, table
+    fits = fit_campaign(ds)
+    assert set(fits) == {"rate", "quasistatic", "yield_locus"}
+    nc, js = write_fits(fits, tmp_path, provenance={"wetshear_version": "test"})
+    root = xr.open_dataset(nc)
+    assert "value" in root and "param" in root.dims
+    root.close()
+    q = xr.open_dataset(nc, group="quasistatic")
+    assert "mu_inf" in q["param"].values
+    q.close()
+    import json
+
+    data = json.loads(js.read_text())
+    assert data["rate"]["fits"][0]["coords"]["Pstar"] == 0.436
+    assert any(row["coords"]["Pstar"] == "inf" for row in data["rate"]["fits"])
+    table = format_table(fits)
+    assert "mu0" in table and "±" in table and "Phi_inf" in table
+
+
+def test_fit_campaign_on_a_suspension_dataset_fits_Vi_laws_and_divergence():
+    rng = np.random.default_rng(5)
+    Vi = np.array([0.0005, 0.001, 0.005, 0.01, 0.05, 0.1])
+    mu = 0.1 + 1.5 * Vi ** 0.5
+    Phi = 1 / (1 / 0.64 + 0.5 * Vi ** 0.5)
+    mue, phie = 0.002, 0.0005
+    ds = xr.Dataset(
+        {"mu": (("Vi", "seed"), (mu + rng.normal(0, mue, Vi.size))[:, None]),
+         "mu_err": (("Vi", "seed"), np.full((Vi.size, 1), mue)),
+         "Phi": (("Vi", "seed"), (Phi + rng.normal(0, phie, Vi.size))[:, None]),
+         "Phi_err": (("Vi", "seed"), np.full((Vi.size, 1), phie))},
+        coords={"Vi": Vi, "seed": [1]})
+    ds["eta_r"] = ds["mu"] / ds["Vi"]
+    ds["eta_r_err"] = ds["mu_err"] / ds["Vi"]
+    fits = fit_campaign(ds)
+    assert set(fits) == {"rate", "divergence"}
+    assert list(fits["rate"]["law"].values[:1]) == ["mu_Vi"]
+    mu0 = fits["rate"]["value"].sel(param="mu0").item()
+    assert abs(mu0 - 0.1) < 4 * fits["rate"]["value_err"].sel(param="mu0").item()
+    assert fits["divergence"]["value"].sel(param="Phi_star").item() > Phi.max()
+
+
+@pytest.mark.parametrize("value,err,text", [(0.3412, 0.0034, "0.3412 ± 0.0034"),
+                                            (12.0, 1.5, "12.0 ± 1.5"),
+                                            (float("nan"), 1.0, "nan")])
+def test_value_plus_minus_error_formatting(value, err, text):
+    from wetshear.analysis.fits import pm
+
+    assert pm(value, err) == text
