@@ -66,6 +66,14 @@ MALFORMED = [
     ("misspelled_base_key", GOOD_HEAD + "base: {zetta: 0.5}\n", "base.zetta",
      "did you mean 'zeta'"),
     ("missing_engine", "stop: {strain: 2}\n", "engine", "missing"),
+    ("bad_name", "name: 'a b'\n" + GOOD_HEAD, "name", "letters, digits"),
+    ("seed_as_grid_axis", GOOD_HEAD + "grid: {seed: [1, 2]}\n", "grid.seed", "'seeds'"),
+    ("overlapping_axes", GOOD_HEAD + "grid: {capillary: [{law: soulie}], capillary.law: "
+     "[maugis]}\n", "grid.capillary.law", "overlaps"),
+    ("include_half_a_zip_group", GOOD_HEAD + "zip: {V: [1.0e-3, 1.0e-2], mu: [0.1, 0.2]}\n"
+     "include: [{V: 0.05}]\n", "include[0]", "every axis of a zip group"),
+    ("chain_and_packing", GOOD_HEAD + "grid: {I: [0.1, 0.01]}\n"
+     "init: {chain: I, packing: random}\n", "init", "not both"),
 ]
 
 NOT_A_CAMPAIGN = [

@@ -399,7 +399,11 @@ def load_campaign(path: str | Path) -> Campaign:
     except InputError as exc:
         raise InputError("unknown engine", file=file, key="engine", value=cf.engine,
                          allowed=exc.allowed, hint=did_you_mean(cf.engine, engines())) from None
-    model = entry.load_params_model()
+    try:
+        model = entry.load_params_model()
+    except ImportError as exc:  # an engine whose package is not installed or not written yet
+        raise InputError(f"the parameters of engine '{cf.engine}' cannot be loaded "
+                         f"({type(exc).__name__}: {exc})", file=file, key="engine") from None
 
     grid_axes, zip_groups = _axes_from(cf, model, file=file)
     axes = {a.name: a for a in grid_axes}

@@ -95,7 +95,9 @@ class CampaignFile(_Strict):
     ``include`` are kept as plain data here and checked during expansion."""
 
     name: str | None = Field(None, min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$",
-                             description="campaign name; default: the file name without .yaml")
+                             description="letters, digits, '.', '_' and '-', starting with a "
+                                         "letter or digit (default: the file name without "
+                                         ".yaml)")
     engine: str = Field(description="engine name")
     output: str | None = Field(None, min_length=1)
     base: dict[str, Any] = Field(default_factory=dict)
@@ -281,6 +283,9 @@ def input_error_from_validation(exc: ValidationError, data: Any, model: type[Bas
             allowed.append(e["ctx"]["expected"])
         elif e["type"] in _EXPECT:
             allowed.append(_EXPECT[e["type"]])
+    if first["type"] == "string_pattern_mismatch" and parent is not None \
+            and leaf in parent.model_fields:
+        allowed.append(parent.model_fields[leaf].description)
     bounds = describe_constraints(parent, leaf) if isinstance(leaf, str) else None
     if bounds:
         allowed.append(bounds)
@@ -293,6 +298,8 @@ def input_error_from_validation(exc: ValidationError, data: Any, model: type[Bas
         message = "invalid value"
     elif first["type"] == "literal_error":
         message = "not one of the allowed choices"
+    elif first["type"] == "string_pattern_mismatch":
+        message = "not a valid name"
     if isinstance(value, dict) and first["type"] not in _EXPECT:
         value = None  # a whole block: the message says what is wrong in it
     return InputError(message, file=file, key=key or None, value=value,
