@@ -287,8 +287,8 @@ def input_error_from_validation(exc: ValidationError, data: Any, model: type[Bas
             and leaf in parent.model_fields:
         allowed.append(parent.model_fields[leaf].description)
     bounds = describe_constraints(parent, leaf) if isinstance(leaf, str) else None
-    if bounds:
-        allowed.append(bounds)
+    kinds = " or ".join(dict.fromkeys(allowed))
+    allowed_text = (f"{kinds} with {bounds}" if kinds and bounds else kinds or bounds) or None
     message = first["msg"]
     if message.startswith("Value error, "):
         message = message[len("Value error, "):]
@@ -303,7 +303,7 @@ def input_error_from_validation(exc: ValidationError, data: Any, model: type[Bas
     if isinstance(value, dict) and first["type"] not in _EXPECT:
         value = None  # a whole block: the message says what is wrong in it
     return InputError(message, file=file, key=key or None, value=value,
-                      allowed=" or ".join(dict.fromkeys(allowed)) or None)
+                      allowed=allowed_text)
 
 
 def parse_campaign_file(data: Any, *, file: str) -> CampaignFile:
