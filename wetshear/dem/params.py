@@ -7,7 +7,7 @@ the resolved parameter set (and therefore the run id) is complete.
 from __future__ import annotations
 
 import math
-from typing import Literal, Union
+from typing import Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -48,6 +48,21 @@ class DEMParams(BaseModel):
     V: float = Field(1.0e-3, gt=0.0, description="meniscus volume / a^3")
     capillary: CapillaryModel = Field(default_factory=CapillaryModel)
 
+    # -- numerics (SPEC §1.4–1.5); documented defaults, all explicit ------------------------
+    integrator: Literal["gear3", "verlet"] = Field(
+        "gear3", description="Gear predictor-corrector of order 3 (default, Allen & Tildesley) or velocity Verlet")
+    control: Literal["pressure", "volume"] = Field(
+        "pressure", description="normal-stress control of L2 (sigma_22 = P) or fixed volume (L2 constant)")
+    dt: Optional[float] = Field(
+        None, gt=0.0, description="time step; null = dt_fraction x Hertz contact time at force scale max(P a^2, F0)")
+    dt_fraction: float = Field(
+        0.014, gt=0.0, le=0.2,
+        description="default time step as a fraction of the undamped Hertz binary contact time whose peak force is max(P a^2, F0) (0.014 gives dt = 5.1e-4 for kappa = 8400, dry)")
+    cell_mass: float = Field(
+        0.1, gt=0.0, description="generalized mass M of the L2 degree of freedom, as a fraction of the total grain mass N m")
+    skin: float = Field(0.2, gt=0.0, description="Verlet-list skin / a (the list reaches max(0, D0) + skin)")
+    max_overlap: float = Field(0.1, gt=0.0, description="overlap h/a above which the run fails (blow-up detection)")
+
     @field_validator("Pstar")
     @classmethod
     def _pstar(cls, v):
@@ -61,3 +76,35 @@ class DEMParams(BaseModel):
         if not math.isfinite(v):
             raise ValueError("must be a finite number")
         return v
+
+
+    # -- derived quantities (reduced units a = m = P = 1) ----------------------------------
+    @property
+    def Et(self) -> float:
+        """Et = E/(1 - nu^2) = kappa^(3/2) P (T1.36)."""
+        return self.kappa**1.5
+
+    @property
+    def shear_rate(self) -> float:
+        """gamma_dot = I sqrt(a P/m) = I (T1.37)."""
+        return self.I
+
+    @property
+    def F0(self) -> float:
+        """Maximum capillary force F0 = P a^2 / P* (T1.38); 0 when dry (P* = inf)."""
+        return 0.0 if math.isinf(self.Pstar) else 1.0 / self.Pstar
+
+    @property
+    def dry(self) -> bool:
+        """No capillary force (P* = inf or law ``none``)."""
+        return self.F0 == 0.0 or self.capillary.law == "none"
+
+    @property
+    def kappa0(self) -> float:
+        """kappa0 = kappa P*^(2/3) (T1.39), inf when dry."""
+        return math.inf if math.isinf(self.Pstar) else self.kappa * self.Pstar ** (2.0 / 3.0)
+
+    @property
+    def I_a(self) -> float:
+        """I_a = gamma_dot sqrt(m a / F0) (T1.40), 0 when dry."""
+        return 0.0 if self.F0 == 0.0 else self.I / math.sqrt(self.F0)

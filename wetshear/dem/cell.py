@@ -1,0 +1,99 @@
+"""The Lees–Edwards periodic cell (SPEC §1.4, T1.41–1.44, T3.3) — the ONLY module that
+knows about image shifts.
+
+Geometry. Grain positions are stored in unit-cube coordinates ``s`` (in [0, 1)^3 after
+wrapping), real positions are ``r = L . s`` with ``L = diag(L1, L2, L3)``. Periodic in all
+three directions; the images above (below) along 2 are displaced by ``+Delta`` (``-Delta``)
+along 1 and move with velocity ``+gamma_dot L2`` (``-gamma_dot L2``) along 1, where
+``dDelta/dt = gamma_dot L2``. The mean (streaming) flow is ``gamma_dot x2 e1`` with
+``x2 = L2 s2`` in [0, L2): zero at the bottom of the cell.
+
+Velocities are stored as ``ds/dt`` *including* the streaming part, so that the real
+velocity is ``v = L . ds/dt + dL/dt . s`` (SPEC §1.4). Everything else in the engine
+(forces, neighbour lists, stress) calls the three functions below, never re-derives an
+image shift:
+
+* :func:`nearest_image` — branch vector and relative velocity of the nearest image of j
+  seen from i;
+* :func:`wrap` — put a grain back into the unit cube, shifting its 1-coordinate by
+  ``-/+Delta`` and its 1-velocity by ``-/+gamma_dot L2`` when it crosses a 2-boundary;
+* :func:`affine_velocity` — the streaming velocity at height x2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+
+@nb.njit(cache=True, inline="always")
+def nearest_image(sxi, syi, szi, sxj, syj, szj, L1, L2, L3, delta):
+    """Nearest Lees–Edwards image of grain j seen from grain i.
+
+    Parameters
+    ----------
+    sxi..szj : float
+        Unit-cube coordinates of i and j (need not be wrapped exactly).
+    L1, L2, L3 : float
+        Cell edges (length units, a = 1).
+    delta : float
+        Image shift Delta of the upper image along 1 (length units, any value; only
+        Delta mod L1 matters).
+
+    Returns
+    -------
+    (dx, dy, dz, ny) : (float, float, float, float)
+        Branch vector r_ij = r_j(image) - r_i in length units, and the number ``ny`` of
+        cells the image of j is displaced upwards along 2 (-1, 0 or +1 for a wrapped
+        cell). The image's 1-velocity differs from j's by ``ny * gamma_dot * L2``
+        (use :func:`image_velocity_x`).
+    """
+    dsy = syj - syi
+    ny = -math.floor(dsy + 0.5)
+    dsy += ny
+    dsx = sxj - sxi + ny * (delta / L1)
+    dsx -= math.floor(dsx + 0.5)
+    dsz = szj - szi
+    dsz -= math.floor(dsz + 0.5)
+    return dsx * L1, dsy * L2, dsz * L3, ny
+
+
+@nb.njit(cache=True, inline="always")
+def image_velocity_x(ny, gamma_dot, L2):
+    """Extra 1-velocity of an image displaced by ``ny`` cells along 2 (length/time)."""
+    return ny * gamma_dot * L2
+
+
+@nb.njit(cache=True, inline="always")
+def affine_velocity(x2, gamma_dot):
+    """Streaming velocity gamma_dot x2 along 1 at height x2 (length/time)."""
+    return gamma_dot * x2
+
+
+@nb.njit(cache=True, inline="always")
+def wrap(s, sdot, i, L1, L2, delta, gamma_dot):
+    """Wrap grain ``i`` into the unit cube in place (SPEC §1.4).
+
+    ``s`` (N, 3) unit-cube positions and ``sdot`` (N, 3) their time derivatives (streaming
+    part included). Crossing the upper 2-boundary moves the grain to the lower image:
+    its 1-coordinate shifts by -Delta and its 1-velocity by -gamma_dot L2 (and the reverse
+    through the lower boundary). Higher Gear derivatives are left unchanged (the streaming
+    velocity of an image is constant up to gamma_dot dL2/dt, neglected).
+    """
+    y = s[i, 1]
+    if y >= 1.0 or y < 0.0:
+        n = math.floor(y)
+        s[i, 1] = y - n
+        s[i, 0] -= n * (delta / L1)
+        sdot[i, 0] -= n * (gamma_dot * L2 / L1)
+    x = s[i, 0]
+    if x >= 1.0 or x < 0.0:
+        s[i, 0] = x - math.floor(x)
+    z = s[i, 2]
+    if z >= 1.0 or z < 0.0:
+        s[i, 2] = z - math.floor(z)
+    # floor(x) for x = -1e-17 gives x - floor(x) = 1.0 exactly in floating point
+    for k in range(3):
+        if s[i, k] >= 1.0:
+            s[i, k] = 0.0

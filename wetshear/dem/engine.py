@@ -1,0 +1,443 @@
+"""``DEMSimulation``: the ``dem`` engine behind the protocol of :mod:`wetshear.engine`.
+
+Sheared wet frictional spheres (SPEC §1.1–1.7) in reduced units a = m = P = 1
+(Et = kappa^(3/2), gamma_dot = I, F0 = 1/P*). The Python layer only prepares constants,
+owns the state arrays and calls the compiled step loop :func:`wetshear.dem.kernel.run_steps`,
+which advances many steps per call and returns for neighbour-list rebuilds.
+
+Documented choices
+------------------
+* Monodisperse grains (a = 1, m = 1, I_rot = m a^2/10); a_eff = a, m* = m/2.
+* Default time step ``dt = dt_fraction * t_c`` with t_c the undamped Hertz binary contact
+  time at peak force max(P a^2, F0) (:func:`contact.hertz_contact_time`); dt_fraction = 0.014
+  gives dt = 5.1e-4 for kappa = 8400 when dry (t_c = 0.0366).
+* Cell mass for the L2 control: ``cell_mass`` x N m (default 0.1 N m); for N = 4000,
+  Phi = 0.58 the L2 oscillation period is ~0.3 time units, much longer than a contact and
+  much shorter than 1/gamma_dot at I <= 0.5.
+* Coulomb cone on N_e (SPEC §1.2; LAMMPS differs, see ``contact.py``).
+* Stress ``sigma_12`` reported as the symmetric part (sigma_12 + sigma_21)/2 of
+  sum F_a r_b / Omega; with our conventions it is negative in forward shear, ``mu`` uses
+  its absolute value.
+* Chaining (``initialize(seed, start=state)``): positions, velocities (peculiar part kept,
+  streaming part re-scaled to the new gamma_dot), springs and bridges are kept; strain,
+  time and steps restart at 0 and the ages of existing contacts/bridges restart at 0.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba
+import numpy as np
+
+from wetshear.dem import kernel as K
+from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
+from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
+from wetshear.dem.neighbours import build_pairs, grain_pair_csr, transfer_history
+from wetshear.dem.params import DEMParams
+from wetshear.engine import Simulation, State
+from wetshear.errors import RunFailure
+
+STATE_VERSION = 1
+MASS = 1.0
+DIAMETER = 1.0
+INERTIA = MASS * DIAMETER**2 / 10.0
+
+_GRAIN_KEYS = ("s", "s_dot", "s_ddot", "s_dddot", "omega", "omega_dot", "omega_ddot", "nl_disp")
+_PAIR_KEYS = ("pair_i", "pair_j", "tangential_spring", "bridge_alive", "contact_birth",
+              "bridge_birth", "overlap_prev")
+
+
+def default_time_step(params: DEMParams) -> float:
+    """dt_fraction x Hertz contact time at force scale max(P a^2, F0) (SPEC §1.5)."""
+    if params.dt is not None:
+        return float(params.dt)
+    return params.dt_fraction * hertz_contact_time(max(1.0, params.F0), params.Et)
+
+
+def placeholder_packing(N: int, seed: int, phi: float = 0.45) -> tuple[np.ndarray, np.ndarray]:
+    """Simple-cubic lattice with small random displacements (test placeholder).
+
+    TODO(lead): replaced by :func:`wetshear.dem.packing.random_packing` once it lands; used
+    only when that import fails. Returns positions (N, 3) in [0, L)^3 and box (3,)."""
+    rng = np.random.default_rng(seed)
+    n = int(math.ceil(N ** (1.0 / 3.0) - 1e-9))
+    L = (N * math.pi / 6.0 / phi) ** (1.0 / 3.0)
+    spacing = L / n
+    grid = np.stack(np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 3)
+    sites = grid[rng.permutation(len(grid))[:N]]
+    jitter = 0.5 * max(0.0, spacing - DIAMETER) * (rng.random((N, 3)) - 0.5)
+    pos = ((sites + 0.5) * spacing + jitter) % L
+    return pos.astype(np.float64), np.full(3, L)
+
+
+def _packing(N: int, seed: int):
+    try:
+        from wetshear.dem.packing import random_packing
+    except Exception:  # packing module not available yet
+        return placeholder_packing(N, seed)
+    return random_packing(N, seed)
+
+
+class DEMSimulation(Simulation):
+    """Pressure- (or volume-) controlled simple shear of N spheres in a Lees–Edwards cell.
+
+    Parameters
+    ----------
+    params : DEMParams
+    threads : int
+        Numba threads (clamped to the number available).
+    deterministic : bool
+        Reductions are always fixed-order (thread-count independent); the flag is kept for
+        the protocol.
+    """
+
+    name = "dem"
+
+    def __init__(self, params: DEMParams | dict, *, threads: int = 1, deterministic: bool = True):
+        if not isinstance(params, DEMParams):
+            params = DEMParams.model_validate(params)
+        super().__init__(params, threads=threads, deterministic=deterministic)
+        p = self.params
+        self.dt = default_time_step(p)
+        self.shear_rate = p.shear_rate
+        law = "none" if p.dry else p.capillary.law
+        self.law = law
+        self.D0 = 0.0 if law == "none" else rupture_distance(p.capillary.rupture, p.V, p.capillary.theta)
+        self.reach = self.D0
+        self.r_list = DIAMETER + self.reach + p.skin
+        c1, c2, c3 = law_constants(law, p.V, p.capillary.theta, DIAMETER)
+        consts = np.zeros(K.N_CONSTS)
+        consts[K.C_A] = DIAMETER
+        consts[K.C_SQRT_AEFF] = math.sqrt(DIAMETER)
+        consts[K.C_ET] = p.Et
+        mstar = MASS / 2.0
+        consts[K.C_DAMP] = p.zeta * math.sqrt(2.0 * mstar * p.Et)
+        consts[K.C_KT_RATIO] = tangential_stiffness_ratio(p.nu)
+        consts[K.C_MU] = p.mu
+        consts[K.C_F0] = p.F0
+        consts[K.C_D0] = self.D0
+        consts[K.C_CAP1], consts[K.C_CAP2], consts[K.C_CAP3] = c1, c2, c3
+        consts[K.C_DT] = self.dt
+        consts[K.C_GAMMA_DOT] = self.shear_rate
+        consts[K.C_MASS] = MASS
+        consts[K.C_INERTIA] = INERTIA
+        consts[K.C_P] = 1.0
+        consts[K.C_CELL_MASS] = p.cell_mass * p.N * MASS
+        consts[K.C_SKIN] = p.skin
+        consts[K.C_RLIST] = self.r_list
+        consts[K.C_OVERLAP_BOUND] = p.max_overlap
+        consts[K.C_REACH] = self.reach
+        self.consts = consts
+        flags = np.zeros(K.N_FLAGS, np.int64)
+        flags[K.F_LAW] = LAWS[law]
+        flags[K.F_RULE] = RULES["hysteresis" if p.capillary.hysteresis else "no_hysteresis"]
+        flags[K.F_INTEGRATOR] = 0 if p.integrator == "gear3" else 1
+        flags[K.F_CONTROL] = 0 if p.control == "pressure" else 1
+        self.flags = flags
+        self._a: dict[str, np.ndarray] = {}
+        self._steps = 0
+        self.rebuilds = 0
+
+    # -- creation -------------------------------------------------------------------------
+    def initialize(self, seed: int, start: State | None = None) -> None:
+        if start is not None:
+            self._chain_from(start)
+            return
+        positions, box = _packing(self.params.N, seed)
+        self.set_configuration(positions, box)
+
+    def set_configuration(self, positions: np.ndarray, box: np.ndarray,
+                          velocities: np.ndarray | None = None,
+                          angular_velocities: np.ndarray | None = None) -> None:
+        """Start from given grains: positions (N, 3) in [0, L)^3 (length units), box (3,).
+
+        ``velocities`` (N, 3) are total velocities (streaming part included, zero at
+        x2 = 0); default: the affine profile gamma_dot x2 e1. ``angular_velocities`` (N, 3)
+        default to the mean-flow spin -gamma_dot/2 e3. Strain, time, steps, Delta = 0."""
+        positions = np.asarray(positions, np.float64)
+        box = np.asarray(box, np.float64).reshape(3)
+        N = positions.shape[0]
+        if N != self.params.N:
+            raise ValueError(f"got {N} positions for N = {self.params.N}")
+        gd = self.shear_rate
+        s = (positions / box) % 1.0
+        s[s >= 1.0] = 0.0
+        sd = np.zeros((N, 3))
+        if velocities is None:
+            sd[:, 0] = gd * box[1] * s[:, 1] / box[0]
+        else:
+            sd[:] = np.asarray(velocities, np.float64) / box
+        w = np.zeros((N, 3))
+        if angular_velocities is None:
+            w[:, 2] = -0.5 * gd
+        else:
+            w[:] = angular_velocities
+        a = self._a = {}
+        a["s"] = s
+        a["s_dot"] = sd
+        a["s_ddot"] = np.zeros((N, 3))
+        a["s_dddot"] = np.zeros((N, 3))
+        a["omega"] = w
+        a["omega_dot"] = np.zeros((N, 3))
+        a["omega_ddot"] = np.zeros((N, 3))
+        a["nl_disp"] = np.zeros((N, 3))
+        cell = np.zeros(K.N_CELL)
+        cell[K.K_L1], cell[K.K_L2], cell[K.K_L3] = box
+        a["cell"] = cell
+        a["nl_ref"] = np.zeros(2)
+        for key, shape, dtype in (("pair_i", (0,), np.int64), ("pair_j", (0,), np.int64),
+                                  ("tangential_spring", (0, 3), np.float64),
+                                  ("bridge_alive", (0,), np.bool_),
+                                  ("contact_birth", (0,), np.float64),
+                                  ("bridge_birth", (0,), np.float64),
+                                  ("overlap_prev", (0,), np.float64)):
+            a[key] = np.zeros(shape, dtype)
+        self._steps = 0
+        self._rebuild()
+
+    def _chain_from(self, start: State) -> None:
+        self.load_state(start, _check_params=False)
+        a = self._a
+        old_gd = float(start["shear_rate"])
+        L1, L2 = a["cell"][K.K_L1], a["cell"][K.K_L2]
+        a["s_dot"][:, 0] += (self.shear_rate - old_gd) * L2 * a["s"][:, 1] / L1
+        for key in ("contact_birth", "bridge_birth"):
+            a[key][a[key] >= 0.0] = 0.0
+        self._steps = 0
+        self._rebuild()
+
+    # -- neighbour list -------------------------------------------------------------------
+    def _rebuild(self) -> None:
+        a = self._a
+        cell = a["cell"]
+        pi, pj = build_pairs(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3], cell[K.K_DELTA],
+                             self.r_list)
+        (a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
+         a["overlap_prev"]) = transfer_history(
+            a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
+            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["overlap_prev"])
+        a["pair_i"], a["pair_j"] = pi, pj
+        a["nl_disp"][:] = 0.0
+        a["nl_ref"][K.R_STEP] = self._steps
+        a["nl_ref"][K.R_L2] = cell[K.K_L2]
+        self._csr()
+        self.rebuilds += 1
+
+    def _csr(self) -> None:
+        self._offsets, self._entries = grain_pair_csr(self._a["pair_i"], self._a["pair_j"],
+                                                      self.params.N)
+
+    # -- state ----------------------------------------------------------------------------
+    def state(self) -> State:
+        out = {k: v.copy() for k, v in self._a.items()}
+        out["steps"] = np.array(self._steps, np.int64)
+        out["dt"] = np.array(self.dt)
+        out["shear_rate"] = np.array(self.shear_rate)
+        out["state_version"] = np.array(STATE_VERSION)
+        return out
+
+    def load_state(self, state: State, _check_params: bool = True) -> None:
+        if int(state["state_version"]) != STATE_VERSION:
+            raise RunFailure(f"dem state version {int(state['state_version'])} is not {STATE_VERSION}")
+        if state["s"].shape[0] != self.params.N:
+            raise RunFailure(f"state has {state['s'].shape[0]} grains, parameters say N = {self.params.N}")
+        if _check_params and float(state["dt"]) != self.dt:
+            raise RunFailure("state was produced with another time step")
+        a = {}
+        for k in _GRAIN_KEYS + _PAIR_KEYS + ("cell", "nl_ref"):
+            a[k] = np.array(state[k], copy=True)
+        a["bridge_alive"] = a["bridge_alive"].astype(np.bool_)
+        a["pair_i"] = a["pair_i"].astype(np.int64)
+        a["pair_j"] = a["pair_j"].astype(np.int64)
+        self._a = a
+        self._steps = int(state["steps"])
+        self._csr()
+
+    # -- progress -------------------------------------------------------------------------
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+    @property
+    def time(self) -> float:
+        return self._steps * self.dt
+
+    @property
+    def strain(self) -> float:
+        return self._steps * self.dt * self.shear_rate
+
+    def steps_for_strain(self, strain: float) -> int:
+        """Smallest step count n with n dt gamma_dot >= strain."""
+        per = self.dt * self.shear_rate
+        n = max(0, int(math.ceil(strain / per)))
+        while n * per < strain:
+            n += 1
+        while n > 0 and (n - 1) * per >= strain:
+            n -= 1
+        return n
+
+    def advance_to(self, strain: float) -> None:
+        self.advance_steps(self.steps_for_strain(strain) - self._steps)
+
+    def advance_steps(self, nsteps: int) -> None:
+        """Take ``nsteps`` whole time steps (raises RunFailure on blow-up)."""
+        numba.set_num_threads(max(1, min(self.threads, numba.config.NUMBA_NUM_THREADS)))
+        target = self._steps + int(nsteps)
+        a = self._a
+        while self._steps < target:
+            taken, status, hmax = K.run_steps(
+                target - self._steps, self._steps, a["s"], a["s_dot"], a["s_ddot"], a["s_dddot"],
+                a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
+                a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
+                a["contact_birth"], a["bridge_birth"], a["overlap_prev"], self._offsets,
+                self._entries, self.consts, self.flags)
+            self._steps += int(taken)
+            if status == K.STATUS_FAILED:
+                raise RunFailure(
+                    f"dem run failed at step {self._steps} (strain {self.strain:.4g}): "
+                    f"NaN or overlap {hmax:.3g} a beyond the bound {self.params.max_overlap} a")
+            if status == K.STATUS_REBUILD:
+                self._rebuild()
+
+    # -- measurements ---------------------------------------------------------------------
+    def _cellview(self):
+        c = self._a["cell"]
+        return c[K.K_L1], c[K.K_L2], c[K.K_L3], c[K.K_L2D], c[K.K_DELTA]
+
+    def _snapshot(self, pi, pj, spring, bridge):
+        a = self._a
+        L1, L2, L3, L2d, delta = self._cellview()
+        return K.pair_snapshot(a["s"], a["s_dot"], a["omega"], pi, pj, spring, bridge,
+                               self.consts, self.flags, L1, L2, L3, L2d, delta)
+
+    def velocities(self) -> np.ndarray:
+        """(N, 3) total grain velocities v = L ds/dt + dL/dt s (length/time)."""
+        L1, L2, L3, L2d, _ = self._cellview()
+        a = self._a
+        v = a["s_dot"] * np.array([L1, L2, L3])
+        v[:, 1] += L2d * a["s"][:, 1]
+        return v
+
+    def positions(self) -> np.ndarray:
+        """(N, 3) positions in [0, L1) x [0, L2) x [0, L3)."""
+        L1, L2, L3, _, _ = self._cellview()
+        return self._a["s"] * np.array([L1, L2, L3])
+
+    def stress(self) -> dict[str, np.ndarray]:
+        """Stress tensor and its parts (SPEC §1.7, T1.15, 2.14–2.15), each (3, 3).
+
+        ``total = kinetic + contact + distant = kinetic + capillary + normal_elastic +
+        normal_viscous + tangential``; soil-mechanics signs (compression positive),
+        ``sigma_ab = (1/Omega)[sum m dv_a dv_b + sum F_a r_b]`` (not symmetrized)."""
+        a = self._a
+        L1, L2, L3, _, _ = self._cellview()
+        volume = L1 * L2 * L3
+        v = self.velocities()
+        v[:, 0] -= self.shear_rate * L2 * a["s"][:, 1]
+        kin = MASS * v.T @ v / volume
+        branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(
+            a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"])
+        r = np.linalg.norm(branch, axis=1)
+        n = branch / r[:, None]
+
+        def tensor(force, mask=None):
+            if mask is not None:
+                force = force[mask]
+                rb = branch[mask]
+            else:
+                rb = branch
+            return force.T @ rb / volume
+
+        normal = (Ne + Nv + Fcap)[:, None] * n
+        total_pair = normal + T
+        distant = bridge & ~contact
+        parts = {
+            "kinetic": kin,
+            "contact": tensor(total_pair, contact),
+            "distant": tensor(total_pair, distant),
+            "capillary": tensor(Fcap[:, None] * n),
+            "normal_elastic": tensor(Ne[:, None] * n),
+            "normal_viscous": tensor(Nv[:, None] * n),
+            "tangential": tensor(T),
+        }
+        parts["total"] = kin + parts["contact"] + parts["distant"]
+        parts["_counts"] = np.array([contact.sum(), distant.sum()])
+        return parts
+
+    def sample(self) -> dict[str, float]:
+        st = self.stress()
+        tot = st["total"]
+        L1, L2, L3, _, delta = self._cellview()
+
+        def s12(m):
+            return 0.5 * (m[0, 1] + m[1, 0])
+
+        sig12 = s12(tot)
+        sig22 = tot[1, 1]
+        N = self.params.N
+        nc, nd = st["_counts"]
+        out = {
+            "mu": abs(sig12) / sig22 if sig22 != 0 else math.nan,
+            "Phi": N * math.pi * DIAMETER**3 / 6.0 / (L1 * L2 * L3),
+            "L2": L2,
+            "sigma22_over_P": sig22 / 1.0,
+            "sigma_11": tot[0, 0], "sigma_22": sig22, "sigma_33": tot[2, 2],
+            "sigma_12": sig12, "sigma_13": 0.5 * (tot[0, 2] + tot[2, 0]),
+            "sigma_23": 0.5 * (tot[1, 2] + tot[2, 1]),
+            "N1": tot[0, 0] - tot[1, 1], "N2": tot[1, 1] - tot[2, 2],
+            "pressure": np.trace(tot) / 3.0,
+            "z_c": 2.0 * nc / N, "z_d": 2.0 * nd / N,
+            "Delta": delta % L1,
+        }
+        short = {"kinetic": "kin", "contact": "c", "distant": "d", "capillary": "cap",
+                 "normal_elastic": "Ne", "normal_viscous": "Nv", "tangential": "T"}
+        for name, tag in short.items():
+            m = st[name]
+            out[f"sigma12_{tag}"] = s12(m)
+            out[f"sigma22_{tag}"] = m[1, 1]
+            out[f"pressure_{tag}"] = np.trace(m) / 3.0
+        for name, tag in (("distant", "d"), ("capillary", "cap"), ("tangential", "T"), ("contact", "c")):
+            out[f"sigma12_{name}_share"] = out[f"sigma12_{tag}"] / sig12 if sig12 != 0 else math.nan
+        return {k: float(v) for k, v in out.items()}
+
+    def configuration(self):
+        """Snapshot (:class:`wetshear.measure.configuration.Configuration`) with every pair
+        of gap below max(D0, 0.1 a) + 0.02 a (a fresh list, history copied from the engine's)."""
+        from wetshear.measure.configuration import Configuration, PairData
+
+        a = self._a
+        L1, L2, L3, _, delta = self._cellview()
+        cut = DIAMETER + max(self.D0, 0.1) + 0.02
+        pi, pj = build_pairs(a["s"], L1, L2, L3, delta, cut)
+        spring, bridge, cbirth, bbirth, _ = transfer_history(
+            a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
+            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["overlap_prev"])
+        branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge)
+        n = branch / np.linalg.norm(branch, axis=1)[:, None]
+        force = (Ne + Nv + Fcap)[:, None] * n + T
+        t = self.time
+        cage = np.where(contact, np.where(cbirth >= 0.0, t - cbirth, 0.0), np.nan)
+        bage = np.where(bridge, np.where(bbirth >= 0.0, t - bbirth, 0.0), np.nan)
+        pairs = PairData(i=pi, j=pj, branch=branch, gap=gap, force=force,
+                         force_normal_elastic=Ne, force_normal_viscous=Nv, force_capillary=Fcap,
+                         force_tangential=T, contact=contact, bridge=bridge,
+                         contact_age=cage, bridge_age=bage)
+        N = self.params.N
+        p = self.params
+        return Configuration(
+            positions=self.positions(), velocities=self.velocities(),
+            diameters=np.full(N, DIAMETER), masses=np.full(N, MASS),
+            box=np.array([L1, L2, L3]), shear_rate=self.shear_rate, image_shift=float(delta % L1),
+            strain=self.strain, time=t, pairs=pairs,
+            parameters={"F0": p.F0, "D0": self.D0, "Pstar": p.Pstar, "P": 1.0, "V": p.V,
+                        "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt})
+
+    def microstructure(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def info(self) -> dict[str, Any]:
+        """Numerical set-up (dt, D0, list reach, rebuild count) for logs."""
+        return {"dt": self.dt, "D0": self.D0, "r_list": self.r_list, "law": self.law,
+                "rebuilds": self.rebuilds, "pairs": int(self._a["pair_i"].shape[0])}

@@ -1,0 +1,443 @@
+"""The compiled step loop of the ``dem`` engine: predictor, pair forces, deterministic
+gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
+
+:func:`run_steps` advances many steps in one call and returns when the requested number is
+done, when the neighbour list must be rebuilt, or on failure (no Python per step).
+
+Deterministic reductions (always on): pair forces go into per-pair arrays, then every
+grain sums its pairs in the fixed order of a CSR list (:func:`neighbours.grain_pair_csr`);
+scalar reductions (virial, kinetic sum, max overlap, max displacement) use a fixed number of
+blocks independent of the thread count, summed serially. Results are bitwise identical on
+1, 2 or N threads.
+
+Integrators share one predictor–corrector form with unscaled derivatives
+(x, v, a = x'', b = x'''):
+predict by Taylor expansion, evaluate forces with the predicted velocities, then with
+da = a_new - a_pred: ``x += c_x da dt^2``, ``v += c_v da dt``, ``a = a_new``,
+``b += c_b da / dt``.
+* Gear order 3 (Allen & Tildesley coefficients 1/6, 5/6, 1, 1/3 of the scaled form):
+  c_x = 1/12, c_v = 5/12, c_b = 1;
+* velocity Verlet: c_x = 0, c_v = 1/2, c_b = 0 (b stays 0; the predicted velocity
+  v + a dt is the one used by velocity-dependent forces).
+Rotations use the same scheme on (omega, omega', omega'') (no orientation is needed for
+spheres), L2 on (L2, L2', L2'', L2''').
+
+Constant and flag vectors (``consts``, ``flags``) are read into local scalars once before the
+loops: reading them from arrays inside the pair loop was measured twice as slow.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from wetshear.dem.capillary import bridge_update, capillary_force
+from wetshear.dem.cell import nearest_image, wrap
+from wetshear.dem.contact import (coulomb_projection, elata_berryman_factor, hertz_normal,
+                                  mindlin_increment, objective_rotation, zeta_damping)
+
+# fastmath without nnan/ninf: the failure test relies on NaN comparisons.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+# indices into the constant vector
+(C_A, C_SQRT_AEFF, C_ET, C_DAMP, C_KT_RATIO, C_MU, C_F0, C_D0, C_CAP1, C_CAP2, C_CAP3, C_DT,
+ C_GAMMA_DOT, C_MASS, C_INERTIA, C_P, C_CELL_MASS, C_SKIN, C_RLIST, C_OVERLAP_BOUND, C_REACH) = range(21)
+N_CONSTS = 21
+# indices into the flag vector
+F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL = range(4)
+N_FLAGS = 4
+# indices into the cell vector
+(K_L1, K_L2, K_L3, K_L2D, K_L2DD, K_L2DDD, K_DELTA) = range(7)
+N_CELL = 7
+# indices into the list reference vector
+(R_STEP, R_L2) = range(2)
+
+NBLOCKS = 64  # fixed reduction blocks (thread-count independent)
+
+STATUS_DONE, STATUS_REBUILD, STATUS_FAILED = 0, 1, 2
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2, L2d, L3, kin22):
+    """Taylor predictor for all grains; kinetic sum of m v_y^2 per block (mass factored out)."""
+    N = s.shape[0]
+    h2 = 0.5 * dt * dt
+    h3 = dt * dt * dt / 6.0
+    hh = 0.5 * dt
+    for b in nb.prange(NBLOCKS):
+        lo = b * N // NBLOCKS
+        hi = (b + 1) * N // NBLOCKS
+        acc = 0.0
+        for i in range(lo, hi):
+            for k in range(3):
+                s_old[i, k] = s[i, k]
+                s[i, k] += dt * sd[i, k] + h2 * sdd[i, k] + h3 * sddd[i, k]
+                sd[i, k] += dt * sdd[i, k] + hh * dt * sddd[i, k]
+                sdd[i, k] += dt * sddd[i, k]
+                w[i, k] += dt * wd[i, k] + h2 * wdd[i, k]
+                wd[i, k] += dt * wdd[i, k]
+            vy = L2 * sd[i, 1] + L2d * s[i, 1]
+            acc += vy * vy
+        kin22[b] = acc
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw,
+                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh):
+    """Pair forces at the predicted state; updates the per-pair history in place.
+
+    pf (M, 3): force exerted by i on j; pw (M, 3): n x T (torques are -R n x T on both).
+    vir22 (NBLOCKS,) partial sums of F_2 r_2; maxh (NBLOCKS,) largest overlap per block.
+    """
+    # hoist every constant into a local scalar (see module docstring)
+    a = consts[C_A]
+    R = 0.5 * a
+    sqrt_aeff = consts[C_SQRT_AEFF]
+    aeff = sqrt_aeff * sqrt_aeff
+    Et = consts[C_ET]
+    damp = consts[C_DAMP]
+    kt_ratio = consts[C_KT_RATIO]
+    mu = consts[C_MU]
+    F0 = consts[C_F0]
+    D0 = consts[C_D0]
+    c1 = consts[C_CAP1]
+    c2 = consts[C_CAP2]
+    c3 = consts[C_CAP3]
+    dt = consts[C_DT]
+    gd = consts[C_GAMMA_DOT]
+    reach = consts[C_REACH]
+    law = flags[F_LAW]
+    rule = flags[F_RULE]
+    wet = law != 0
+    rint = a + reach
+    rint2 = rint * rint
+    ximg = gd * L2
+    M = pi.shape[0]
+    for b in nb.prange(NBLOCKS):
+        lo = b * M // NBLOCKS
+        hi = (b + 1) * M // NBLOCKS
+        acc = 0.0
+        hmax = 0.0
+        for p in range(lo, hi):
+            i = pi[p]
+            j = pj[p]
+            dx, dy, dz, nimg = nearest_image(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1], s[j, 2],
+                                             L1, L2, L3, delta)
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 > rint2:
+                # out of range: no contact, no bridge, history reset (SPEC §1.2–1.3)
+                spring[p, 0] = 0.0
+                spring[p, 1] = 0.0
+                spring[p, 2] = 0.0
+                bridge[p] = False
+                cbirth[p] = -1.0
+                bbirth[p] = -1.0
+                hprev[p] = 0.0
+                pf[p, 0] = 0.0
+                pf[p, 1] = 0.0
+                pf[p, 2] = 0.0
+                pw[p, 0] = 0.0
+                pw[p, 1] = 0.0
+                pw[p, 2] = 0.0
+                continue
+            r = math.sqrt(r2)
+            inv = 1.0 / r
+            nx = dx * inv
+            ny = dy * inv
+            nz = dz * inv
+            g = r - a
+            h = -g
+            # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
+            vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * ximg
+            vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d * (dy / L2)
+            vz = L3 * (sd[j, 2] - sd[i, 2])
+            # contact-point velocity: subtract (R_i w_i + R_j w_j) x n
+            ox = R * (w[i, 0] + w[j, 0])
+            oy = R * (w[i, 1] + w[j, 1])
+            oz = R * (w[i, 2] + w[j, 2])
+            vx -= oy * nz - oz * ny
+            vy -= oz * nx - ox * nz
+            vz -= ox * ny - oy * nx
+            vn = vx * nx + vy * ny + vz * nz
+            # capillary bridge (state update then force)
+            fcap = 0.0
+            if wet:
+                alive_old = bridge[p]
+                alive = bridge_update(rule, alive_old, g, D0)
+                if alive and not alive_old:
+                    bbirth[p] = t_now
+                elif not alive:
+                    bbirth[p] = -1.0
+                bridge[p] = alive
+                if alive:
+                    fcap = capillary_force(law, g, F0, c1, c2, c3)
+            fn = fcap
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+            if h > 0.0:
+                if h > hmax:
+                    hmax = h
+                Ne, KN = hertz_normal(h, sqrt_aeff, Et)
+                Nv = zeta_damping(h, -vn, damp, aeff)
+                fn += Ne + Nv
+                if cbirth[p] < 0.0:
+                    cbirth[p] = t_now
+                # objectivity: rotate with the normal, spin with the mean spin about it
+                spin = 0.5 * dt * (ox * nx + oy * ny + oz * nz) / R
+                tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
+                                                nx, ny, nz, spin)
+                f = elata_berryman_factor(h, hprev[p])
+                tx *= f
+                ty *= f
+                tz *= f
+                tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN,
+                                               vx - vn * nx, vy - vn * ny, vz - vn * nz, dt)
+                tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
+                hprev[p] = h
+            else:
+                cbirth[p] = -1.0
+                hprev[p] = 0.0
+            spring[p, 0] = tx
+            spring[p, 1] = ty
+            spring[p, 2] = tz
+            fx = fn * nx + tx
+            fy = fn * ny + ty
+            fz = fn * nz + tz
+            pf[p, 0] = fx
+            pf[p, 1] = fy
+            pf[p, 2] = fz
+            pw[p, 0] = ny * tz - nz * ty
+            pw[p, 1] = nz * tx - nx * tz
+            pw[p, 2] = nx * ty - ny * tx
+            acc += fy * dy
+        vir22[b] = acc
+        maxh[b] = hmax
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, entries,
+                    inv_mL1, inv_mL2, inv_mL3, R_over_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
+                    maxd2):
+    """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping."""
+    N = s.shape[0]
+    inv_dt = 1.0 / dt
+    dt2 = dt * dt
+    for b in nb.prange(NBLOCKS):
+        lo = b * N // NBLOCKS
+        hi = (b + 1) * N // NBLOCKS
+        dmax = 0.0
+        for i in range(lo, hi):
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+            for e in range(offsets[i], offsets[i + 1]):
+                q = entries[e]
+                if q >= 0:
+                    fx += pf[q, 0]
+                    fy += pf[q, 1]
+                    fz += pf[q, 2]
+                else:
+                    q = -q - 1
+                    fx -= pf[q, 0]
+                    fy -= pf[q, 1]
+                    fz -= pf[q, 2]
+                tx += pw[q, 0]
+                ty += pw[q, 1]
+                tz += pw[q, 2]
+            # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -R sum n x T
+            da0 = fx * inv_mL1 - sdd[i, 0]
+            da1 = fy * inv_mL2 - sdd[i, 1]
+            da2 = fz * inv_mL3 - sdd[i, 2]
+            dw0 = -R_over_I * tx - wd[i, 0]
+            dw1 = -R_over_I * ty - wd[i, 1]
+            dw2 = -R_over_I * tz - wd[i, 2]
+            s[i, 0] += cx * dt2 * da0
+            s[i, 1] += cx * dt2 * da1
+            s[i, 2] += cx * dt2 * da2
+            sd[i, 0] += cv * dt * da0
+            sd[i, 1] += cv * dt * da1
+            sd[i, 2] += cv * dt * da2
+            sdd[i, 0] += da0
+            sdd[i, 1] += da1
+            sdd[i, 2] += da2
+            sddd[i, 0] += cb * inv_dt * da0
+            sddd[i, 1] += cb * inv_dt * da1
+            sddd[i, 2] += cb * inv_dt * da2
+            w[i, 0] += cv * dt * dw0
+            w[i, 1] += cv * dt * dw1
+            w[i, 2] += cv * dt * dw2
+            wd[i, 0] += dw0
+            wd[i, 1] += dw1
+            wd[i, 2] += dw2
+            wdd[i, 0] += cb * inv_dt * dw0
+            wdd[i, 1] += cb * inv_dt * dw1
+            wdd[i, 2] += cb * inv_dt * dw2
+            # non-affine displacement over the step (streaming advance removed)
+            ymid = 0.5 * (s[i, 1] + s_old[i, 1]) * L2
+            d0 = disp[i, 0] + L1 * (s[i, 0] - s_old[i, 0]) - gd * ymid * dt
+            d1 = disp[i, 1] + L2 * (s[i, 1] - s_old[i, 1])
+            d2 = disp[i, 2] + L3 * (s[i, 2] - s_old[i, 2])
+            disp[i, 0] = d0
+            disp[i, 1] = d1
+            disp[i, 2] = d2
+            dd = d0 * d0 + d1 * d1 + d2 * d2
+            if dd > dmax:
+                dmax = dd
+            wrap(s, sd, i, L1, L2, delta, gd)
+        maxd2[b] = dmax
+
+
+@nb.njit(cache=True)
+def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
+              pi, pj, spring, bridge, cbirth, bbirth, hprev, offsets, entries, consts, flags):
+    """Advance up to ``nsteps`` steps from step index ``step0``.
+
+    Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
+    be rebuilt before the next step, 2 = failure (NaN, or overlap above the bound).
+    """
+    N = s.shape[0]
+    M = pi.shape[0]
+    dt = consts[C_DT]
+    gd = consts[C_GAMMA_DOT]
+    mass = consts[C_MASS]
+    inertia = consts[C_INERTIA]
+    P = consts[C_P]
+    cell_mass = consts[C_CELL_MASS]
+    skin = consts[C_SKIN]
+    r_list = consts[C_RLIST]
+    bound = consts[C_OVERLAP_BOUND]
+    R = 0.5 * consts[C_A]
+    gear = flags[F_INTEGRATOR] == 0
+    pressure_control = flags[F_CONTROL] == 0
+    if gear:
+        cx, cv, cb = 1.0 / 12.0, 5.0 / 12.0, 1.0
+    else:
+        cx, cv, cb = 0.0, 0.5, 0.0
+    s_old = np.empty_like(s)
+    pf = np.empty((M, 3))
+    pw = np.empty((M, 3))
+    kin22 = np.zeros(NBLOCKS)
+    vir22 = np.zeros(NBLOCKS)
+    maxh = np.zeros(NBLOCKS)
+    maxd2 = np.zeros(NBLOCKS)
+    L1 = cellv[K_L1]
+    L3 = cellv[K_L3]
+    hmax = 0.0
+    for k in range(nsteps):
+        t_now = (step0 + k + 1) * dt
+        # --- predictor (grains, cell, image shift)
+        L2 = cellv[K_L2]
+        L2d = cellv[K_L2D]
+        L2dd = cellv[K_L2DD]
+        L2ddd = cellv[K_L2DDD]
+        delta = cellv[K_DELTA] + gd * L2 * dt  # dDelta/dt = gamma_dot L2 (T3.3)
+        if pressure_control:
+            L2p = L2 + dt * L2d + 0.5 * dt * dt * L2dd + dt * dt * dt / 6.0 * L2ddd
+            L2dp = L2d + dt * L2dd + 0.5 * dt * dt * L2ddd
+            L2ddp = L2dd + dt * L2ddd
+        else:
+            L2p = L2
+            L2dp = 0.0
+            L2ddp = 0.0
+        _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2p, L2dp, L3, kin22)
+        # --- forces
+        _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw,
+                     consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
+        # --- corrector
+        _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, entries,
+                        1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3), R / inertia,
+                        cx, cv, cb, dt, L1, L2p, L3, delta, gd, maxd2)
+        hmax = 0.0
+        kin = 0.0
+        vir = 0.0
+        dmax2 = 0.0
+        for b in range(NBLOCKS):
+            kin += kin22[b]
+            vir += vir22[b]
+            if maxh[b] > hmax:
+                hmax = maxh[b]
+            if maxd2[b] > dmax2:
+                dmax2 = maxd2[b]
+        if pressure_control:
+            volume = L1 * L2p * L3
+            sigma22 = (mass * kin + vir) / volume
+            # M d2L2/dt2 = (Omega/L2)(sigma_22 - P) (SPEC §1.4)
+            da = L1 * L3 * (sigma22 - P) / cell_mass - L2ddp
+            cellv[K_L2] = L2p + cx * dt * dt * da
+            cellv[K_L2D] = L2dp + cv * dt * da
+            cellv[K_L2DD] = L2ddp + da
+            cellv[K_L2DDD] = L2ddd + cb / dt * da
+        cellv[K_DELTA] = delta
+        if not (hmax <= bound) or not (abs(cellv[K_L2]) < 1e300) or not (dmax2 < 1e300):
+            return k + 1, STATUS_FAILED, hmax
+        # --- neighbour-list criterion on non-affine motion (see neighbours.py)
+        dgamma = abs((step0 + k + 1 - nlref[R_STEP]) * dt * gd)
+        dl2 = abs(cellv[K_L2] / nlref[R_L2] - 1.0)
+        if 2.0 * math.sqrt(dmax2) + (dgamma + dl2) * r_list >= skin:
+            return k + 1, STATUS_REBUILD, hmax
+    return nsteps, STATUS_DONE, hmax
+
+
+@nb.njit(cache=True)
+def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L2d, delta):
+    """Per-pair quantities at the current state, history untouched (for stress and
+    configuration snapshots).
+
+    Returns branch (M,3), gap (M,), Ne (M,), Nv (M,), Fcap (M,), T (M,3), contact (M,),
+    bridge (M,) with the conventions of :class:`wetshear.measure.configuration.PairData`.
+    """
+    a = consts[C_A]
+    R = 0.5 * a
+    sqrt_aeff = consts[C_SQRT_AEFF]
+    aeff = sqrt_aeff * sqrt_aeff
+    Et = consts[C_ET]
+    damp = consts[C_DAMP]
+    F0 = consts[C_F0]
+    c1 = consts[C_CAP1]
+    c2 = consts[C_CAP2]
+    c3 = consts[C_CAP3]
+    gd = consts[C_GAMMA_DOT]
+    law = flags[F_LAW]
+    M = pi.shape[0]
+    branch = np.empty((M, 3))
+    gap = np.empty(M)
+    Ne = np.zeros(M)
+    Nv = np.zeros(M)
+    Fcap = np.zeros(M)
+    T = np.zeros((M, 3))
+    contact = np.zeros(M, np.bool_)
+    for p in range(M):
+        i = pi[p]
+        j = pj[p]
+        dx, dy, dz, nimg = nearest_image(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1], s[j, 2],
+                                         L1, L2, L3, delta)
+        branch[p, 0] = dx
+        branch[p, 1] = dy
+        branch[p, 2] = dz
+        r = math.sqrt(dx * dx + dy * dy + dz * dz)
+        g = r - a
+        gap[p] = g
+        nx = dx / r
+        ny = dy / r
+        nz = dz / r
+        if law != 0 and bridge[p]:
+            Fcap[p] = capillary_force(law, g, F0, c1, c2, c3)
+        if g < 0.0:
+            h = -g
+            contact[p] = True
+            vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * gd * L2
+            vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d * (dy / L2)
+            vz = L3 * (sd[j, 2] - sd[i, 2])
+            vn = vx * nx + vy * ny + vz * nz  # rotations do not change the normal rate
+            Ne[p], _ = hertz_normal(h, sqrt_aeff, Et)
+            Nv[p] = zeta_damping(h, -vn, damp, aeff)
+            T[p, 0] = spring[p, 0]
+            T[p, 1] = spring[p, 1]
+            T[p, 2] = spring[p, 2]
+    return branch, gap, Ne, Nv, Fcap, T, contact, bridge.copy()
