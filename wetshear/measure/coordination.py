@@ -1,0 +1,143 @@
+"""Coordination numbers, rattlers, the z(h) curve and the saturation (SPEC §1.8, T2.2).
+
+Definitions (N grains; a "bond" is a pair carrying a force: a contact or a bridge)
+* ``z_c = 2 N_contacts / N``, contacts = pairs with gap < 0 (``PairData.contact``);
+* ``z_d = 2 N_distant / N``, distant bridges = bridges that are not contacts;
+* ``z_plus`` / ``z_minus``: bonds whose net normal force ``F_ij . n_ij`` is repulsive
+  (> 0) / attractive (< 0), per grain (every distant bridge is attractive);
+* ``rattlers``: fraction of grains that have no contact at all (no force-carrying
+  contact: with cohesion a grain held by distant bridges alone is still a rattler of the
+  contact network);
+* ``z(h)``: mean number of neighbours whose surface gap is below h, computed from the
+  positions (not from the engine's pair list, whose reach is limited), so
+  ``z(0) = z_c``; ``z_d / (z(D0) - z_c)`` is the fraction of the non-contacting
+  neighbours within D0 that are bridged;
+* ``S_w = 3 z Phi V / (pi (1 - Phi) a^3)`` (T2.2) with z = z_c + z_d, a the mean diameter
+  and V the meniscus volume ``parameters["V"]`` (NaN when not given).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+#: gaps h/a of the z(h) curve: 0 ... 0.3 a (beyond D0 = V^(1/3) for V <= 1e-2 a^3).
+Z_OF_H_GRID = np.linspace(0.0, 0.3, 121)
+
+
+def bond_normal_force(pairs) -> np.ndarray:
+    """(M,) net normal force F_ij . n_ij (> 0 repulsive)."""
+    if len(pairs.i) == 0:
+        return np.zeros(0)
+    return np.einsum("ka,ka->k", pairs.force, pairs.normal)
+
+
+def coordination(config) -> dict[str, float]:
+    """z_c, z_d, z, z_plus, z_minus, rattlers of one configuration (module docstring)."""
+    p = config.pairs
+    N = len(config.diameters)
+    contact = np.asarray(p.contact, bool)
+    distant = np.asarray(p.bridge, bool) & ~contact
+    bond = contact | distant
+    fn = bond_normal_force(p)
+    has_contact = np.zeros(N, bool)
+    has_contact[np.asarray(p.i)[contact]] = True
+    has_contact[np.asarray(p.j)[contact]] = True
+    z_c = 2.0 * contact.sum() / N
+    z_d = 2.0 * distant.sum() / N
+    return {"z_c": z_c, "z_d": z_d, "z": z_c + z_d,
+            "z_plus": 2.0 * np.sum(bond & (fn > 0)) / N,
+            "z_minus": 2.0 * np.sum(bond & (fn < 0)) / N,
+            "rattlers": float(np.mean(~has_contact))}
+
+
+def neighbour_gaps(config, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All pairs (i < j) whose surface gap is below ``reach``, with Lees–Edwards images.
+
+    Returns
+    -------
+    i, j : (K,) int64; gap : (K,) float64 (length units).
+    """
+    x = np.asarray(config.positions, float)
+    d = np.asarray(config.diameters, float)
+    L1, L2, L3 = (float(b) for b in config.box)
+    N = len(x)
+    shift = float(config.image_shift)
+    # Images along 2 are displaced by +-Delta along 1 (Lees–Edwards); directions 1 and 3
+    # are plainly periodic. Direction 2 is made non-periodic by a box 10 L2 high.
+    imgs = []
+    for k in (-1, 0, 1):
+        y = x.copy()
+        y[:, 0] = np.mod(y[:, 0] + k * shift, L1)
+        y[:, 1] += (k + 1) * L2
+        imgs.append(y)
+    allx = np.concatenate(imgs)
+    box = np.array([L1, 10.0 * L2, L3])
+    allx[:, 0] = np.mod(allx[:, 0], L1)
+    allx[:, 2] = np.mod(allx[:, 2], L3)
+    orig = imgs[1].copy()
+    orig[:, 2] = np.mod(orig[:, 2], L3)
+    t_all = cKDTree(allx, boxsize=box)
+    t_orig = cKDTree(orig, boxsize=box)
+    rmax = float(d.max()) + reach
+    sdm = t_orig.sparse_distance_matrix(t_all, rmax, output_type="ndarray")
+    i = sdm["i"].astype(np.int64)
+    j = (sdm["j"] % N).astype(np.int64)
+    keep = i < j  # each unordered pair once (and no self images)
+    i, j, r = i[keep], j[keep], sdm["v"][keep]
+    gap = r - 0.5 * (d[i] + d[j])
+    sel = gap < reach
+    return i[sel], j[sel], gap[sel]
+
+
+def z_of_h(config, grid: np.ndarray = Z_OF_H_GRID) -> np.ndarray:
+    """Cumulative coordination z(h): neighbours per grain with gap g < h a (with a the
+    mean diameter) for each h of ``grid`` (gaps in units of a); (len(grid),) float64."""
+    a = float(np.mean(config.diameters))
+    _, _, gap = neighbour_gaps(config, float(grid[-1]) * a + 1e-12)
+    g = np.sort(gap / a)
+    return 2.0 * np.searchsorted(g, grid, side="left") / len(config.diameters)
+
+
+def saturation(z: float, Phi: float, V: float | None, a: float = 1.0) -> float:
+    """S_w = 3 z Phi V / (pi (1 - Phi) a^3) (T2.2); NaN if V is None."""
+    if V is None:
+        return float("nan")
+    return float(3.0 * z * Phi * V / (np.pi * (1.0 - Phi) * a**3))
+
+
+class Coordination:
+    """Coordination of one configuration (freud style): parameters at construction,
+    :meth:`compute` returns self; results ``z_c``, ``z_d``, ``z``, ``z_plus``,
+    ``z_minus``, ``rattlers``, ``z_of_h`` ((len(grid),)), ``bridged_fraction``
+    (z_d/(z(D0) - z_c)), ``S_w``.
+
+    Parameters
+    ----------
+    grid : (K,) gaps h/a of the z(h) curve.
+    """
+
+    def __init__(self, grid: np.ndarray = Z_OF_H_GRID):
+        self.grid = np.asarray(grid, float)
+        self._r: dict | None = None
+
+    def compute(self, config) -> "Coordination":
+        r = coordination(config)
+        r["z_of_h"] = z_of_h(config, self.grid)
+        a = float(np.mean(config.diameters))
+        D0 = config.parameters.get("D0")
+        r["bridged_fraction"] = float("nan")
+        if D0 is not None and float(D0) > 0:
+            zD0 = z_of_h(config, np.array([float(D0) / a]))[0]
+            denom = zD0 - r["z_c"]
+            r["bridged_fraction"] = r["z_d"] / denom if denom > 0 else float("nan")
+        V = config.parameters.get("V")
+        r["S_w"] = saturation(r["z"], config.solid_fraction, None if V is None else float(V), a)
+        self._r = r
+        return self
+
+    def __getattr__(self, name):
+        r = self.__dict__.get("_r")
+        if r is not None and name in r:
+            return r[name]
+        raise AttributeError(name)

@@ -1,0 +1,121 @@
+"""Stress tensor and its decompositions (SPEC §1.7: T1.15, 2.14, 2.15).
+
+``sigma = (1/Omega) [ sum_i m_i dv_i ⊗ dv_i + sum_pairs F_ij ⊗ r_ij ]`` with
+``dv_i = v_i - gamma_dot x2_i e1`` (velocity relative to the mean shear flow), ``F_ij``
+the force exerted by i on j and ``r_ij`` the branch vector from i to j (nearest image).
+Soil-mechanics signs: compression (repulsion, F_ij along +r_ij) is positive.
+
+Two decompositions, each exact:
+* by pair kind: ``total = kinetic + contact + distant`` (contact: pairs with gap < 0;
+  distant: the other pairs, i.e. distant capillary bridges);
+* by force kind: ``total = kinetic + capillary + normal_elastic + normal_viscous +
+  tangential`` (+ ``other`` = whatever of ``PairData.force`` the four parts do not
+  explain, e.g. rolling resistance; zero for the standard DEM model).
+
+All tensors are (3, 3) float64 in stress units (reduced units: P).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PARTS = ("kinetic", "contact", "distant", "capillary", "normal_elastic", "normal_viscous",
+         "tangential", "other")
+
+
+def pair_stress(force: np.ndarray, branch: np.ndarray, volume: float) -> np.ndarray:
+    """(1/Omega) sum_k F_k ⊗ r_k.
+
+    Parameters
+    ----------
+    force, branch : (M, 3) — force exerted by i on j, branch vector i -> j
+    volume : cell volume Omega
+
+    Returns
+    -------
+    (3, 3) float64, ``[a, b] = sum F_a r_b / Omega``.
+    """
+    force = np.asarray(force, float).reshape(-1, 3)
+    branch = np.asarray(branch, float).reshape(-1, 3)
+    return force.T @ branch / volume
+
+
+def kinetic_stress(velocities: np.ndarray, positions: np.ndarray, masses: np.ndarray,
+                   shear_rate: float, volume: float) -> np.ndarray:
+    """(1/Omega) sum_i m_i dv_i ⊗ dv_i with dv_i = v_i - gamma_dot x2_i e1; (3, 3)."""
+    dv = np.array(velocities, float)
+    dv[:, 0] -= shear_rate * np.asarray(positions)[:, 1]
+    return (np.asarray(masses)[:, None] * dv).T @ dv / volume
+
+
+class Stress:
+    """Stress tensor and its parts for one configuration (freud style).
+
+    After :meth:`compute`: ``total`` and each of :data:`PARTS` as (3, 3) arrays (stress
+    units), ``N1 = s11 - s22``, ``N2 = s22 - s33`` (T2.16), ``pressure = tr/3``,
+    ``mu = |s12|/s22`` and :meth:`shares` (fraction of sigma_12 carried by each part).
+    """
+
+    def __init__(self):
+        self._parts: dict[str, np.ndarray] | None = None
+
+    def compute(self, config) -> "Stress":
+        p = config.pairs
+        V = config.volume
+        n = p.normal if len(p.i) else np.zeros((0, 3))
+        parts = {"kinetic": kinetic_stress(config.velocities, config.positions,
+                                           config.masses, config.shear_rate, V)}
+        contact = np.asarray(p.contact, bool)
+        parts["contact"] = pair_stress(p.force[contact], p.branch[contact], V)
+        parts["distant"] = pair_stress(p.force[~contact], p.branch[~contact], V)
+        f_cap = np.asarray(p.force_capillary, float)[:, None] * n
+        f_ne = np.asarray(p.force_normal_elastic, float)[:, None] * n
+        f_nv = np.asarray(p.force_normal_viscous, float)[:, None] * n
+        f_t = np.asarray(p.force_tangential, float).reshape(-1, 3)
+        parts["capillary"] = pair_stress(f_cap, p.branch, V)
+        parts["normal_elastic"] = pair_stress(f_ne, p.branch, V)
+        parts["normal_viscous"] = pair_stress(f_nv, p.branch, V)
+        parts["tangential"] = pair_stress(f_t, p.branch, V)
+        parts["other"] = pair_stress(p.force - f_cap - f_ne - f_nv - f_t, p.branch, V)
+        self._parts = parts
+        return self
+
+    def __getattr__(self, name):
+        if name in PARTS and self.__dict__.get("_parts") is not None:
+            return self._parts[name]
+        raise AttributeError(name)
+
+    @property
+    def total(self) -> np.ndarray:
+        return self._parts["kinetic"] + self._parts["contact"] + self._parts["distant"]
+
+    @property
+    def N1(self) -> float:
+        s = self.total
+        return float(s[0, 0] - s[1, 1])
+
+    @property
+    def N2(self) -> float:
+        s = self.total
+        return float(s[1, 1] - s[2, 2])
+
+    @property
+    def pressure(self) -> float:
+        return float(np.trace(self.total) / 3.0)
+
+    @property
+    def mu(self) -> float:
+        s = self.total
+        return float(abs(s[0, 1]) / s[1, 1]) if s[1, 1] != 0 else float("nan")
+
+    def shares(self) -> dict[str, float]:
+        """``sigma12_<part>_share`` = sigma_12^part / sigma_12 (symmetrized 12 component)."""
+        s12 = 0.5 * (self.total[0, 1] + self.total[1, 0])
+        out = {}
+        for k in PARTS:
+            if k == "other":
+                continue
+            part = self._parts[k]
+            v = 0.5 * (part[0, 1] + part[1, 0])
+            out[f"sigma12_{k}_share"] = float(v / s12) if s12 != 0 else float("nan")
+        return out
