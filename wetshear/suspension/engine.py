@@ -1,0 +1,372 @@
+"""The ``suspension`` engine (SPEC §2): Stokes-flow suspension with pair lubrication.
+
+Each step (SPEC §2.4, trapezoidal rule with an Euler predictor):
+
+1. build Xi(t) and b(t) (pair list with skin, :mod:`resistance`), solve for u = (Vt, epsdot);
+2. choose dt so that the largest relative change of xi_N or of a pair normal is x_obj;
+   move to the predicted state (positions, L2, shift) with explicit Euler;
+3. rebuild Xi, b there, solve again, and move from t with the mean of both velocities.
+
+Pressure control: the epsdot row of Xi enforces sigma_22 = P at every instant;
+L2 evolves as dL2/dt = -epsdot L2 and the Lees–Edwards shift as dDelta/dt = gamma_dot L2.
+Rate control (fixed volume): no epsdot unknown.
+
+Signs: soil mechanics (compression positive) for every stored stress, so sigma_12 < 0 for
+gamma_dot > 0; ``eta_r = -sigma_12 / (eta0 gamma_dot)`` (the usual, positive, relative
+viscosity) and ``mu = |sigma_12| / sigma_22``.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from wetshear.engine import Simulation, State
+from wetshear.errors import InputError, RunFailure
+from wetshear.measure.configuration import Configuration, PairData
+from wetshear.suspension import resistance as rs
+from wetshear.suspension.cell import affine_velocity, find_pairs, wrap_positions
+from wetshear.suspension.packing import random_configuration, species_diameters
+from wetshear.suspension.params import SuspensionParams
+from wetshear.suspension.solver import PreconditionedSolver, resolve_backend
+
+P_REF = 1.0  # reduced pressure unit (SPEC §2.5)
+MAX_OVERLAP = 0.05  # overlap / pair mean diameter beyond which a run fails (pass-through risk)
+
+
+def make_state(positions: np.ndarray, diameters: np.ndarray, box, shift: float = 0.0) -> State:
+    """A start state from a hand-made configuration (for ``initialize(seed, start=...)``).
+
+    positions (N, 3), diameters (N,), box (3,) = (L1, L2, L3), shift = Lees–Edwards Delta."""
+    return {"positions": np.array(positions, dtype=float),
+            "diameters": np.array(diameters, dtype=float),
+            "box": np.array(box, dtype=float), "shift": np.array(float(shift))}
+
+
+class SuspensionSimulation(Simulation):
+    """One suspension run (see the module docstring)."""
+
+    name = "suspension"
+
+    def __init__(self, params: SuspensionParams, *, threads: int = 1, deterministic: bool = True):
+        super().__init__(params, threads=threads, deterministic=deterministic)
+        p = params
+        self.pressure = p.control == "pressure"
+        self.gamma_dot = float(p.Vi)
+        self.kn = float(p.kappa) * P_REF  # K_N = kappa a P with a = 1
+        self.gauge = not p.stokes_drag
+        self.reach = float(p.g_max + p.solver.skin)
+        self.external_force: np.ndarray | None = None  # (N, 3) test/extension hook
+        self.timers = {"build": 0.0, "factorize": 0.0, "solve": 0.0, "other": 0.0}
+        self._solver = PreconditionedSolver(resolve_backend(p.solver.backend), p.solver.rtol,
+                                            p.solver.refactor_iterations, p.solver.max_iterations)
+        self._cache = None
+        self.last_dt = 0.0
+
+    # -- creation -------------------------------------------------------------------------
+    def initialize(self, seed: int, start: State | None = None) -> None:
+        p = self.params
+        if start is None:
+            d = species_diameters(p.N, p.polydispersity.size_ratio,
+                                  p.polydispersity.large_volume_fraction)
+            pos, box = random_configuration(p.N, p.Phi, d, seed, p.aspect, p.min_gap)
+            shift = 0.0
+        else:
+            pos = np.array(start["positions"], dtype=float)
+            d = np.array(start["diameters"], dtype=float)
+            box = np.array(start["box"], dtype=float)
+            shift = float(np.asarray(start.get("shift", 0.0)))
+            if pos.shape[0] != p.N:
+                raise InputError("the chained start state has another number of grains",
+                                 key="N", value=pos.shape[0], allowed=str(p.N))
+        self._pos = np.ascontiguousarray(pos)
+        self._diam = d
+        self._box = np.array(box, dtype=float)
+        self._shift = shift % self._box[0]
+        self._strain = 0.0
+        self._time = 0.0
+        self._steps = 0
+        self._drag = 3.0 * np.pi * d if p.stokes_drag else np.zeros(p.N)
+        wrap_positions(self._pos, *self._box, self._shift)
+        self._u = np.zeros(self.ndof)
+        self._rebuild_list()
+
+    @property
+    def ndof(self) -> int:
+        return 3 * self.params.N + (1 if self.pressure else 0)
+
+    def _rebuild_list(self) -> None:
+        self._pi, self._pj = find_pairs(self._pos, self._diam, self._box, self._shift, self.reach)
+        (self._indptr, self._indices, self._diag_ptr, self._pair_ptr,
+         self._eps_ptr) = rs.build_pattern(self.params.N, self._pi, self._pj, self.pressure)
+        self._solver.set_pattern(self._indptr, self._indices)
+        self._list_disp = np.zeros((self.params.N, 3))
+        self._list_strain = 0.0
+
+    def _list_valid(self) -> bool:
+        # pairs outside the list were beyond (1 + g_max + skin) d; they stay beyond the cutoff
+        # while twice the largest non-affine displacement plus the affine strain times the
+        # list radius is below skin * d_min.
+        d_min = float(self._diam.min())
+        r_list = float(self._diam.max()) * (1.0 + self.reach)
+        worst = 2.0 * float(np.sqrt(np.max(np.sum(self._list_disp**2, axis=1))))
+        return worst + self._list_strain * r_list < self.params.solver.skin * d_min
+
+    # -- state ----------------------------------------------------------------------------
+    def state(self) -> State:
+        s = self._solver
+        fd = s.factor_data if s.factor_data is not None else np.zeros(0)
+        return {
+            "positions": self._pos.copy(), "diameters": self._diam.copy(),
+            "box": self._box.copy(), "shift": np.array(self._shift),
+            "strain": np.array(self._strain), "time": np.array(self._time),
+            "steps": np.array(self._steps, dtype=np.int64),
+            "pairs_i": self._pi.copy(), "pairs_j": self._pj.copy(),
+            "list_displacement": self._list_disp.copy(), "list_strain": np.array(self._list_strain),
+            "solution": self._u.copy(), "factor_matrix": fd.copy(),
+            "needs_refactor": np.array(bool(s.needs_refactor)),
+        }
+
+    def load_state(self, state: State) -> None:
+        p = self.params
+        self._pos = np.array(state["positions"], dtype=float)
+        self._diam = np.array(state["diameters"], dtype=float)
+        self._box = np.array(state["box"], dtype=float)
+        self._shift = float(state["shift"])
+        self._strain = float(state["strain"])
+        self._time = float(state["time"])
+        self._steps = int(state["steps"])
+        self._drag = 3.0 * np.pi * self._diam if p.stokes_drag else np.zeros(p.N)
+        self._pi = np.array(state["pairs_i"], dtype=np.int64)
+        self._pj = np.array(state["pairs_j"], dtype=np.int64)
+        (self._indptr, self._indices, self._diag_ptr, self._pair_ptr,
+         self._eps_ptr) = rs.build_pattern(p.N, self._pi, self._pj, self.pressure)
+        self._solver.set_pattern(self._indptr, self._indices)
+        self._list_disp = np.array(state["list_displacement"], dtype=float)
+        self._list_strain = float(state["list_strain"])
+        self._u = np.array(state["solution"], dtype=float)
+        fd = np.asarray(state["factor_matrix"], dtype=float)
+        self._solver.restore(fd if fd.size else None, bool(state["needs_refactor"]))
+        self._cache = None
+
+    # -- progress -------------------------------------------------------------------------
+    @property
+    def strain(self) -> float:
+        return self._strain
+
+    @property
+    def time(self) -> float:
+        return self._time
+
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+    def advance_to(self, strain: float) -> None:
+        if self.gamma_dot <= 0.0:
+            raise RunFailure("advance_to needs a positive shear rate")
+        while self._strain < strain:
+            self.step()
+
+    def advance_steps(self, n: int) -> None:
+        """Take ``n`` whole steps (also at zero shear rate, e.g. the squeeze tests)."""
+        for _ in range(int(n)):
+            self.step()
+
+    # -- the physics ----------------------------------------------------------------------
+    def _system(self, pos, box, shift):
+        """Geometry, pair resistances, and the assembled system at one configuration."""
+        p = self.params
+        t0 = _time.perf_counter()
+        r, gap = rs.pair_geometry(pos, self._diam, box[0], box[1], box[2], shift, self._pi, self._pj)
+        R, nrm, xin = rs.pair_resistance(r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max,
+                                         p.tangential_lubrication)
+        f_ext = self.external_force if self.external_force is not None else np.zeros((p.N, 3))
+        P_omega = P_REF * float(np.prod(box))
+        data, b, fc = rs.assemble(self._indices.shape[0], p.N, self.pressure, self._pi, self._pj,
+                                  r, gap, R, nrm, self._diag_ptr, self._pair_ptr, self._eps_ptr,
+                                  self._drag, self.kn, self.gamma_dot, P_omega, self.gauge, f_ext)
+        self.timers["build"] += _time.perf_counter() - t0
+        return {"r": r, "gap": gap, "R": R, "nrm": nrm, "xi": xin, "data": data, "b": b, "fc": fc}
+
+    def _solve(self, sysm, x0, update=True):
+        s = self._solver
+        f0, s0 = s.timers["factorize"], s.timers["solve"]
+        u = s.solve(sysm["data"], sysm["b"], x0, update=update)
+        self.timers["factorize"] += s.timers["factorize"] - f0
+        self.timers["solve"] += s.timers["solve"] - s0
+        if not np.all(np.isfinite(u)):
+            raise RunFailure("the velocity solve returned NaN or inf")
+        return u
+
+    def _split(self, u):
+        N = self.params.N
+        vt = u[:3 * N].reshape(N, 3)
+        eps = float(u[3 * N]) if self.pressure else 0.0
+        return vt, eps
+
+    def _choose_dt(self, sysm, vt, eps):
+        p = self.params
+        rx, rn = rs.pair_rates(self._pi, self._pj, sysm["r"], sysm["gap"], self._diam, sysm["nrm"],
+                               vt, self.gamma_dot, eps, p.g_min, p.g_max)
+        rate = max(rx, rn, self.gamma_dot)  # the strain cap: at most x_obj of strain per step
+        if rate <= 0.0:
+            raise RunFailure("nothing moves: no time scale for the adaptive step")
+        dt = p.x_obj / rate
+        contact = sysm["gap"] < 0.0
+        if np.any(contact):
+            # explicit-predictor stability of the stiff contact modes: dt K_N / xi_N <= c
+            dt = min(dt, p.solver.contact_stability * float(np.min(sysm["xi"][contact])) / self.kn)
+        return dt
+
+    def step(self) -> None:
+        """One trapezoidal step (SPEC §2.4)."""
+        gd = self.gamma_dot
+        pos0, box0, sh0 = self._pos, self._box, self._shift
+        s1 = self._system(pos0, box0, sh0)
+        u1 = self._solve(s1, self._u)
+        vt1, e1 = self._split(u1)
+        t0 = _time.perf_counter()
+        dt = self._choose_dt(s1, vt1, e1)
+        v1 = vt1 + affine_velocity(pos0[:, 1], gd, e1)
+        pos_p = pos0 + dt * v1
+        box_p = box0.copy()
+        box_p[1] = box0[1] * (1.0 - e1 * dt)
+        sh_p = sh0 + gd * box0[1] * dt
+        self.timers["other"] += _time.perf_counter() - t0
+        s2 = self._system(pos_p, box_p, sh_p)
+        u2 = self._solve(s2, u1)
+        vt2, e2 = self._split(u2)
+        t0 = _time.perf_counter()
+        v2 = vt2 + affine_velocity(pos_p[:, 1], gd, e2)
+        pos = pos0 + 0.5 * dt * (v1 + v2)
+        box = box0.copy()
+        box[1] = box0[1] - 0.5 * dt * (e1 * box0[1] + e2 * box_p[1])
+        shift = (sh0 + 0.5 * dt * gd * (box0[1] + box_p[1])) % box[0]
+        wrap_positions(pos, box[0], box[1], box[2], shift)
+        self._check_moves(s1, pos, box, shift)
+        self._pos, self._box, self._shift = pos, box, shift
+        self._u = u2
+        self._time += dt
+        self._strain += gd * dt
+        self._steps += 1
+        self.last_dt = dt
+        self._cache = None
+        self._list_disp += 0.5 * dt * (vt1 + vt2)
+        self._list_strain += dt * (gd + 0.5 * abs(e1 + e2))
+        self.timers["other"] += _time.perf_counter() - t0
+        if not self._list_valid():
+            self._rebuild_list()
+
+    def _check_moves(self, s_old, pos, box, shift):
+        """No pass-through: normals of lubricated pairs never flip; overlaps stay small."""
+        p = self.params
+        r, gap = rs.pair_geometry(pos, self._diam, box[0], box[1], box[2], shift, self._pi, self._pj)
+        dmean = 0.5 * (self._diam[self._pi] + self._diam[self._pj])
+        if gap.size:
+            worst = float(np.max(-gap / dmean))
+            if worst > MAX_OVERLAP:
+                raise RunFailure(f"overlap of {worst:.3g} pair diameters at strain {self._strain:.4g} "
+                                 "(grains passing through each other)")
+            near = s_old["gap"] <= p.g_max * dmean
+            cosang = np.sum(r[near] * s_old["r"][near], axis=1)
+            if np.any(cosang <= 0.0):
+                raise RunFailure(f"a lubricated pair passed through itself at strain {self._strain:.4g}")
+        if not np.all(np.isfinite(pos)):
+            raise RunFailure("positions became NaN or inf")
+        if box[1] <= 0.0 or not np.isfinite(box[1]):
+            raise RunFailure("the cell height L2 collapsed")
+
+    # -- measurements ---------------------------------------------------------------------
+    def _measure(self):
+        """Solve at the current instant (without touching the solver schedule) and cache."""
+        if self._cache is not None and self._cache[0] == self._steps:
+            return self._cache[1]
+        sysm = self._system(self._pos, self._box, self._shift)
+        u = self._solve(sysm, self._u, update=False)
+        vt, eps = self._split(u)
+        fh, fcn = rs.pair_forces(self._pi, self._pj, sysm["r"], sysm["R"], sysm["nrm"], sysm["fc"],
+                                 vt, self.gamma_dot, eps)
+        m = {"sys": sysm, "vt": vt, "eps": eps, "fh": fh, "fc": fcn}
+        self._cache = (self._steps, m)
+        return m
+
+    def stress(self) -> dict[str, np.ndarray]:
+        """Stress tensors (3, 3), compression positive: total, hydrodynamic, contact."""
+        m = self._measure()
+        vol = float(np.prod(self._box))
+        r = m["sys"]["r"]
+        sh = np.einsum("pa,pb->ab", m["fh"], r) / vol
+        sc = np.einsum("pa,pb->ab", m["fc"], r) / vol
+        return {"total": sh + sc, "hydro": sh, "contact": sc}
+
+    def sample(self) -> dict[str, float]:
+        p = self.params
+        m = self._measure()
+        st = self.stress()
+        s, sc = st["total"], st["contact"]
+        sysm = m["sys"]
+        vol = float(np.prod(self._box))
+        dmean = 0.5 * (self._diam[self._pi] + self._diam[self._pj])
+        gap = sysm["gap"]
+        near = gap <= p.g_max * dmean
+        cont = gap < 0.0
+        nrm = sysm["nrm"]
+        vt, eps = m["vt"], m["eps"]
+        drag_diss = float(np.sum(self._drag[:, None] * vt**2))
+        dv = (vt[self._pi] - vt[self._pj])
+        dv[:, 0] -= self.gamma_dot * sysm["r"][:, 1]
+        dv[:, 1] += eps * sysm["r"][:, 1]
+        pair_diss = float(np.einsum("pa,pab,pb->", dv, sysm["R"], dv))
+        total_diss = drag_diss + pair_diss
+        N = p.N
+        out = {
+            "mu": abs(s[0, 1]) / s[1, 1] if s[1, 1] != 0 else float("nan"),
+            "Phi": float(np.pi * np.sum(self._diam**3) / 6.0 / vol),
+            "sigma22_over_P": s[1, 1] / P_REF,
+            "eta_r": -s[0, 1] / self.gamma_dot if self.gamma_dot > 0 else float("nan"),
+            "sigma11": s[0, 0], "sigma22": s[1, 1], "sigma33": s[2, 2], "sigma12": s[0, 1],
+            "N1": s[0, 0] - s[1, 1], "N2": s[1, 1] - s[2, 2],
+            "sigma12_contact_share": sc[0, 1] / s[0, 1] if s[0, 1] != 0 else float("nan"),
+            "drag_dissipation_share": drag_diss / total_diss if total_diss > 0 else 0.0,
+            "z_c": 2.0 * float(np.count_nonzero(cont)) / N,
+            "z": 2.0 * float(np.count_nonzero(near)) / N,
+            "epsdot": eps,
+            "max_overlap": float(max(0.0, np.max(-gap / dmean))) if gap.size else 0.0,
+            "L2": float(self._box[1]),
+        }
+        for tag, sel in (("", near), ("_c", cont)):
+            nn = nrm[sel]
+            k = max(nn.shape[0], 1)
+            for name, (a, b) in (("F11", (0, 0)), ("F22", (1, 1)), ("F33", (2, 2)), ("F12", (0, 1))):
+                out[name + tag] = float(np.sum(nn[:, a] * nn[:, b]) / k)
+        return {k: float(v) for k, v in out.items()}
+
+    def microstructure(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def configuration(self) -> Configuration:
+        p = self.params
+        m = self._measure()
+        sysm = m["sys"]
+        dmean = 0.5 * (self._diam[self._pi] + self._diam[self._pj])
+        keep = sysm["gap"] <= p.g_max * dmean
+        fh, fc = m["fh"][keep], m["fc"][keep]
+        nrm = sysm["nrm"][keep]
+        fhn = np.sum(fh * nrm, axis=1)
+        ftan = fh - fhn[:, None] * nrm
+        gap = sysm["gap"][keep]
+        M = int(np.count_nonzero(keep))
+        pairs = PairData(i=self._pi[keep].copy(), j=self._pj[keep].copy(), branch=sysm["r"][keep].copy(),
+                         gap=gap.copy(), force=fh + fc, force_normal_elastic=sysm["fc"][keep].copy(),
+                         force_normal_viscous=fhn, force_capillary=np.zeros(M),
+                         force_tangential=ftan, contact=gap < 0.0, bridge=np.zeros(M, bool),
+                         contact_age=np.full(M, np.nan), bridge_age=np.full(M, np.nan))
+        vel = m["vt"] + affine_velocity(self._pos[:, 1], self.gamma_dot, m["eps"])
+        return Configuration(positions=self._pos.copy(), velocities=vel, diameters=self._diam.copy(),
+                             masses=np.pi * self._diam**3 / 6.0, box=self._box.copy(),
+                             shear_rate=self.gamma_dot, image_shift=float(self._shift),
+                             strain=self._strain, time=self._time, pairs=pairs,
+                             parameters={"P": P_REF, "Vi": p.Vi, "eta0": 1.0, "kappa": p.kappa,
+                                         "control": p.control})

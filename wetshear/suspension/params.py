@@ -1,0 +1,89 @@
+"""Parameters of the ``suspension`` engine (SPEC §2.5), validated with pydantic.
+
+Reduced units eta0 = 1, a = 1 (diameter of the small / only grain species), P = 1.
+Pressure control: ``gamma_dot = Vi`` (T1.66) and L2 adjusts so that sigma_22 = P.
+Rate control (fixed volume at ``Phi``, the mode of LF-DEM): the imposed shear rate is also
+``gamma_dot = Vi`` in units where the stress unit is P (so ``kappa`` keeps its meaning as
+K_N / (a P)); there is no epsdot unknown. Every default is an explicit field.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+
+class Polydispersity(BaseModel):
+    """Bidisperse size distribution (``size_ratio = 1``: monodisperse, diameter a = 1).
+
+    The LF-DEM comparison uses ``size_ratio = 1.4`` with equal volume fractions."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    size_ratio: float = Field(1.0, ge=1.0, le=4.0, description="large / small diameter")
+    large_volume_fraction: float = Field(
+        0.5, ge=0.0, le=1.0, description="share of the solid volume in the large species")
+
+
+class SolverOptions(BaseModel):
+    """Linear-solver and neighbour-list settings (SPEC §2.4)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    backend: Literal["auto", "cholmod", "splu", "direct"] = Field(
+        "auto", description="auto = cholmod when scikit-sparse is installed, else splu")
+    rtol: float = Field(1e-9, gt=0.0, lt=1e-2, description="CG relative residual tolerance")
+    refactor_iterations: int = Field(
+        20, ge=1, description="refactorize once a preconditioned CG solve needs more iterations")
+    max_iterations: int = Field(200, ge=5, description="CG iterations before a forced refactor")
+    skin: float = Field(0.1, gt=0.0, le=1.0,
+                        description="pair-list skin beyond g_max (units of the pair mean diameter)")
+    contact_stability: float = Field(
+        0.5, gt=0.0, le=2.0,
+        description="dt <= contact_stability * xi_N(g)/K_N for contacts (explicit-predictor stability)")
+
+
+class SuspensionParams(BaseModel):
+    """Physical and numerical parameters of one suspension run (SPEC §2)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    N: int = Field(1372, ge=2, description="number of grains")
+    Vi: float = Field(0.01, gt=0.0, description="viscous number eta0 gamma_dot / P (T1.66) = gamma_dot")
+    control: Literal["pressure", "rate"] = Field(
+        "pressure", description="pressure: L2 free, sigma_22 = P; rate: fixed volume at Phi")
+    Phi: float = Field(0.58, gt=0.0, lt=0.7,
+                       description="solid fraction of the initial packing (and of the fixed volume under rate control)")
+    kappa: float = Field(1.0e5, gt=0.0, description="stiffness number K_N / (a P)")
+    g_min: float = Field(1.0e-4, gt=0.0, description="lubrication regularisation gap / a")
+    g_max: float = Field(0.1, gt=0.0, description="lubrication cutoff gap / a")
+    tangential_lubrication: bool = Field(False, description="add the tangential log term xi_T")
+    stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3)")
+    x_obj: float = Field(0.01, gt=0.0, le=0.2, description="adaptive-dt target (SPEC §2.4)")
+    min_gap: float = Field(0.01, ge=0.0, le=0.2, description="smallest gap of the initial packing / a")
+    aspect: tuple[float, float, float] = Field(
+        (1.0, 1.0, 1.0), description="initial cell edge ratios L1 : L2 : L3")
+    polydispersity: Polydispersity = Field(default_factory=Polydispersity)
+    solver: SolverOptions = Field(default_factory=SolverOptions)
+
+    @field_validator("Vi", "kappa", "g_min", "g_max", "Phi")
+    @classmethod
+    def _finite(cls, v):
+        if not math.isfinite(v):
+            raise ValueError("must be a finite number")
+        return v
+
+    @field_validator("aspect")
+    @classmethod
+    def _aspect(cls, v):
+        if any(not (x > 0 and math.isfinite(x)) for x in v):
+            raise ValueError("cell aspect ratios must be finite and > 0")
+        return v
+
+    @model_validator(mode="after")
+    def _gaps(self):
+        if not self.g_min < self.g_max:
+            raise ValueError("g_min must be smaller than g_max")
+        return self

@@ -1,0 +1,295 @@
+"""Pair lubrication, contacts and the sparse resistance matrix (SPEC §2.1, §2.3).
+
+Unknowns u = (Vt_1 .. Vt_N, epsdot) (3N + 1 under pressure control, 3N at fixed volume),
+grain-major: dof 3i + k is component k of Vt_i, dof 3N is epsdot.
+
+The matrix comes from the dissipation function
+``W = 1/2 sum_pairs dV^T R dV + 1/2 sum_i c_i |Vt_i|^2`` with
+``dV = V_i - V_j = Vt_i - Vt_j - gamma_dot y e1 + epsdot y e2`` (y = r_ij^(2), nearest image),
+``R = xi_N n n + xi_T (I - n n)`` and the one-body Stokes drag ``c_i = 3 pi eta0 d_i``.
+Minimising ``W - (P Omega epsdot - sum_pairs f_c n.dV) - sum_i F_ext,i . Vt_i`` gives
+``Xi u = b`` with Xi = d^2W/du^2, symmetric by construction:
+
+* Xi blocks: (i,i) += R, (j,j) += R, (j,i) = -R, (eps,i) += y R e2, (eps,j) -= y R e2,
+  (eps,eps) += y^2 R_22, (i,i) += c_i I;
+* b: i: gamma_dot y R e1 - f_c n + F_ext,i; j: -gamma_dot y R e1 + f_c n + F_ext,j;
+  eps: gamma_dot y^2 R_21 - f_c y n_2 + P Omega.
+
+The epsdot row is the cell balance sigma_22 = P (T3.4). Without drag the gauge Vt_1 = 0
+(grain 0 here) pins the free rigid translation: its rows/columns become the identity, which
+is exactly the removal of those 3 unknowns. With drag all 3N are unknowns (the drag fixes
+the translation and every force balance then holds exactly).
+
+Only the lower triangle is stored (CSC, row indices sorted). The sparsity pattern comes
+from the pair list (pairs within cutoff + skin); pairs beyond the cutoff are explicit
+zeros, so the pattern and its symbolic factorization survive until the list is rebuilt.
+
+Pair laws for grains of diameters d_i, d_j (mean d = (d_i+d_j)/2; gaps scaled with d, so
+monodisperse grains reproduce SPEC §2.1 with a = d):
+``xi_N = 6 pi eta0 a_red^2 / g`` with ``a_red = d_i d_j / (2 (d_i + d_j))`` (Jeffrey–Onishi
+leading squeeze term; = 3 pi eta0 a^2 / (8 g) for equal spheres), the tangent line at
+``g_min d`` below it, 0 beyond ``g_max d``; contacts ``f_c = K_N (-g)`` for g < 0;
+optional tangential ``xi_T = (pi eta0 d / 8) ln(d / (2 max(g, g_min d)))`` (the SPEC's
+prefactor with a^3 -> d, i.e. a force resistance in the same reduced units).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from wetshear.suspension.cell import nearest_image
+
+
+@njit(cache=True, inline="always")
+def xi_normal(g, dmean, a_red2, g_min, g_max):
+    """Regularised squeeze resistance xi_N(g) of one pair (SPEC §2.1), eta0 = 1."""
+    gmin = g_min * dmean
+    if g > g_max * dmean:
+        return 0.0
+    pref = 6.0 * np.pi * a_red2
+    if g > gmin:
+        return pref / g
+    return pref * (2.0 / gmin - g / (gmin * gmin))
+
+
+@njit(cache=True, inline="always")
+def xi_tangential(g, dmean, g_min, g_max):
+    if g > g_max * dmean:
+        return 0.0
+    ge = max(g, g_min * dmean)
+    return (np.pi * dmean / 8.0) * np.log(dmean / (2.0 * ge))
+
+
+@njit(cache=True)
+def pair_geometry(pos, diam, L1, L2, L3, shift, pi, pj):
+    """Branch vectors r_ij = r_j - r_i (M, 3) and gaps (M,) of the listed pairs."""
+    m = pi.shape[0]
+    r = np.empty((m, 3))
+    gap = np.empty(m)
+    for p in range(m):
+        i = pi[p]
+        j = pj[p]
+        dx, dy, dz = nearest_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1],
+                                   pos[j, 2] - pos[i, 2], L1, L2, L3, shift)
+        r[p, 0] = dx
+        r[p, 1] = dy
+        r[p, 2] = dz
+        gap[p] = np.sqrt(dx * dx + dy * dy + dz * dz) - 0.5 * (diam[i] + diam[j])
+    return r, gap
+
+
+@njit(cache=True)
+def pair_resistance(r, gap, diam, pi, pj, g_min, g_max, tangential):
+    """Per-pair resistance tensors R (M, 3, 3), normals n (M, 3), xi_N (M,)."""
+    m = pi.shape[0]
+    R = np.zeros((m, 3, 3))
+    nrm = np.empty((m, 3))
+    xin = np.empty(m)
+    for p in range(m):
+        di = diam[pi[p]]
+        dj = diam[pj[p]]
+        dmean = 0.5 * (di + dj)
+        a_red = di * dj / (2.0 * (di + dj))
+        dist = gap[p] + dmean
+        for k in range(3):
+            nrm[p, k] = r[p, k] / dist
+        xn = xi_normal(gap[p], dmean, a_red * a_red, g_min, g_max)
+        xt = xi_tangential(gap[p], dmean, g_min, g_max) if tangential else 0.0
+        xin[p] = xn
+        for a in range(3):
+            for b in range(3):
+                R[p, a, b] = (xn - xt) * nrm[p, a] * nrm[p, b]
+            R[p, a, a] += xt
+    return R, nrm, xin
+
+
+@njit(cache=True)
+def build_pattern(n_grains, pi, pj, pressure):
+    """CSC pattern of the lower triangle for a pair list sorted by (i, j), i < j.
+
+    Returns indptr (ndof+1,), indices (nnz,), diag_ptr (N, 3), pair_ptr (M, 3), eps_ptr (3N,)
+    where diag_ptr[i, k] is the data index of (3i+k, 3i+k) (rows 3i+k..3i+2 follow),
+    pair_ptr[p, k] that of (3j, 3i+k) (rows 3j..3j+2 follow), eps_ptr[c] that of (3N, c)."""
+    m = pi.shape[0]
+    pe = 1 if pressure else 0
+    ndof = 3 * n_grains + pe
+    up = np.zeros(n_grains, np.int64)
+    for p in range(m):
+        up[pi[p]] += 1
+    first = np.zeros(n_grains + 1, np.int64)
+    for i in range(n_grains):
+        first[i + 1] = first[i] + up[i]
+    indptr = np.zeros(ndof + 1, np.int64)
+    for i in range(n_grains):
+        for k in range(3):
+            c = 3 * i + k
+            indptr[c + 1] = indptr[c] + (3 - k) + 3 * up[i] + pe
+    if pressure:
+        indptr[ndof] = indptr[ndof - 1] + 1
+    nnz = indptr[ndof]
+    indices = np.empty(nnz, np.int64)
+    diag_ptr = np.empty((n_grains, 3), np.int64)
+    pair_ptr = np.empty((m, 3), np.int64)
+    eps_ptr = np.full(3 * n_grains, -1, np.int64)
+    for i in range(n_grains):
+        for k in range(3):
+            c = 3 * i + k
+            q = indptr[c]
+            diag_ptr[i, k] = q
+            for l in range(k, 3):
+                indices[q] = 3 * i + l
+                q += 1
+            for p in range(first[i], first[i + 1]):
+                j = pj[p]
+                pair_ptr[p, k] = q
+                for l in range(3):
+                    indices[q] = 3 * j + l
+                    q += 1
+            if pressure:
+                eps_ptr[c] = q
+                indices[q] = 3 * n_grains
+                q += 1
+    if pressure:
+        indices[nnz - 1] = 3 * n_grains
+    return indptr, indices, diag_ptr, pair_ptr, eps_ptr
+
+
+@njit(cache=True)
+def assemble(nnz, n_grains, pressure, pi, pj, r, gap, R, nrm, diag_ptr, pair_ptr, eps_ptr,
+             drag, kn, gamma_dot, P_omega, gauge, f_ext):
+    """Lower-triangle data (nnz,) of Xi and the right-hand side b (ndof,); contact forces (M,).
+
+    drag : (N,) one-body drag coefficients (zeros when off); gauge : pin grain 0 (Vt = 0);
+    f_ext : (N, 3) external forces on the grains; P_omega = P * Omega."""
+    m = pi.shape[0]
+    ndof = 3 * n_grains + (1 if pressure else 0)
+    data = np.zeros(nnz)
+    b = np.zeros(ndof)
+    fc = np.zeros(m)
+    eps_diag = 0.0
+    e = 3 * n_grains
+    for p in range(m):
+        i = pi[p]
+        j = pj[p]
+        y = r[p, 1]
+        f = kn * (-gap[p]) if gap[p] < 0.0 else 0.0
+        fc[p] = f
+        use_i = not (gauge and i == 0)
+        use_j = not (gauge and j == 0)
+        for k in range(3):
+            # diagonal blocks (lower part)
+            if use_i:
+                q = diag_ptr[i, k]
+                for l in range(k, 3):
+                    data[q] += R[p, l, k]
+                    q += 1
+            if use_j:
+                q = diag_ptr[j, k]
+                for l in range(k, 3):
+                    data[q] += R[p, l, k]
+                    q += 1
+            if use_i and use_j:
+                q = pair_ptr[p, k]
+                for l in range(3):
+                    data[q + l] -= R[p, l, k]
+            if pressure:
+                if use_i:
+                    data[eps_ptr[3 * i + k]] += y * R[p, 1, k]
+                if use_j:
+                    data[eps_ptr[3 * j + k]] -= y * R[p, 1, k]
+            shear_k = gamma_dot * y * R[p, k, 0]
+            if use_i:
+                b[3 * i + k] += shear_k - f * nrm[p, k]
+            if use_j:
+                b[3 * j + k] += -shear_k + f * nrm[p, k]
+        if pressure:
+            eps_diag += y * y * R[p, 1, 1]
+            b[e] += gamma_dot * y * y * R[p, 1, 0] - f * y * nrm[p, 1]
+    for i in range(n_grains):
+        for k in range(3):
+            q = diag_ptr[i, k]
+            if gauge and i == 0:
+                data[q] = 1.0
+            else:
+                data[q] += drag[i]
+                b[3 * i + k] += f_ext[i, k]
+    if pressure:
+        data[nnz - 1] = eps_diag
+        b[e] += P_omega
+    return data, b, fc
+
+
+@njit(cache=True)
+def sym_matvec(indptr, indices, data, x, out):
+    """out = A x for symmetric A stored as its lower triangle (CSC)."""
+    n = indptr.shape[0] - 1
+    for c in range(n):
+        out[c] = 0.0
+    for c in range(n):
+        xc = x[c]
+        acc = 0.0
+        for q in range(indptr[c], indptr[c + 1]):
+            rr = indices[q]
+            v = data[q]
+            out[rr] += v * xc
+            if rr != c:
+                acc += v * x[rr]
+        out[c] += acc
+
+
+@njit(cache=True)
+def pair_forces(pi, pj, r, R, nrm, fc, vt, gamma_dot, epsdot):
+    """Force on j by i (M, 3): hydrodynamic R dV and contact f_c n; and the split."""
+    m = pi.shape[0]
+    fh = np.empty((m, 3))
+    fcont = np.empty((m, 3))
+    for p in range(m):
+        i = pi[p]
+        j = pj[p]
+        y = r[p, 1]
+        dv0 = vt[i, 0] - vt[j, 0] - gamma_dot * y
+        dv1 = vt[i, 1] - vt[j, 1] + epsdot * y
+        dv2 = vt[i, 2] - vt[j, 2]
+        for a in range(3):
+            fh[p, a] = R[p, a, 0] * dv0 + R[p, a, 1] * dv1 + R[p, a, 2] * dv2
+            fcont[p, a] = fc[p] * nrm[p, a]
+    return fh, fcont
+
+
+@njit(cache=True)
+def pair_rates(pi, pj, r, gap, diam, nrm, vt, gamma_dot, epsdot, g_min, g_max):
+    """Largest relative rates of xi_N and of n among pairs within the cutoff (SPEC §2.4).
+
+    Returns (max |d xi_N/dt| / xi_N, max |dn/dt|), both in 1/time."""
+    m = pi.shape[0]
+    rx = 0.0
+    rn = 0.0
+    for p in range(m):
+        i = pi[p]
+        j = pj[p]
+        dmean = 0.5 * (diam[i] + diam[j])
+        g = gap[p]
+        if g > g_max * dmean:
+            continue
+        y = r[p, 1]
+        # relative velocity of j with respect to i
+        w0 = vt[j, 0] - vt[i, 0] + gamma_dot * y
+        w1 = vt[j, 1] - vt[i, 1] - epsdot * y
+        w2 = vt[j, 2] - vt[i, 2]
+        gdot = w0 * nrm[p, 0] + w1 * nrm[p, 1] + w2 * nrm[p, 2]
+        gmin = g_min * dmean
+        if g > gmin:
+            rate = abs(gdot) / g
+        else:
+            rate = abs(gdot) / (2.0 * gmin - g)
+        if rate > rx:
+            rx = rate
+        t0 = w0 - gdot * nrm[p, 0]
+        t1 = w1 - gdot * nrm[p, 1]
+        t2 = w2 - gdot * nrm[p, 2]
+        dist = g + dmean
+        rate_n = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2) / dist
+        if rate_n > rn:
+            rn = rate_n
+    return rx, rn
