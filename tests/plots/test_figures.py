@@ -1,0 +1,84 @@
+"""The standard figures are drawn from a merged dataset (PNG and PDF) and skip cleanly when
+the variables they need are absent."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from wetshear.analysis.fits import fit_campaign
+from wetshear.analysis.merge import merge_campaign
+from wetshear.plots.figures import FIGURES, FigureContext, make_figures
+
+from ..analysis.test_merge_helpers import make_campaign, write_run
+
+
+def _wet_campaign(tmp_path, with_micro=True):
+    c = make_campaign(tmp_path, {"I": [0.01, 0.03, 0.1, 0.3], "Pstar": [1.0, 5.0, math.inf]})
+    rng = np.random.default_rng(1)
+    for run in c.runs:
+        I, P = run.axes["I"], run.axes["Pstar"]
+        s = 0.0 if math.isinf(P) else 1.0 / P
+        mu = 0.34 + 0.3 * s + 0.9 * I**0.85 + rng.normal(0, 0.003)
+        Phi = 1.0 / (1 / (0.6 - 0.05 * s) + 0.4 * I**0.9) + rng.normal(0, 0.0005)
+        values = {"mu": (mu, 0.003), "Phi": (Phi, 0.0005), "z_c": (4 + s, 0.05), "z_d": (2 * s, 0.05),
+                  "N1": (-0.05, 0.01), "N2": (0.03, 0.01), "F12_c": (-0.05, 0.002),
+                  "sigma12_capillary_share": (0.2 * s, 0.01), "sigma12_distant_share": (0.1 * s, 0.01),
+                  "sigma12_tangential_share": (0.3, 0.01)}
+        micro = {}
+        if with_micro:
+            s2 = np.linspace(0.005, 0.995, 100)
+            micro = {"velocity_profile": {"mean": (s2 - 0.5).tolist(), "coords": {"s": s2.tolist()}},
+                     "force_pdf_c_mean": {"mean": np.exp(-np.linspace(0, 5, 20)).tolist(),
+                                          "coords": {"f": np.linspace(0, 5, 20).tolist()}},
+                     "gap_pdf": {"mean": np.linspace(1, 2, 10).tolist(), "coords": {"g": np.linspace(0, .3, 10).tolist()}},
+                     "contact_age_pdf": {"mean": np.exp(-np.linspace(0, 10, 11)).tolist(),
+                                         "coords": {"age": np.linspace(0, 10, 11).tolist()}},
+                     "mass_averaged_size": {"mean": [40.0, 20, 8, 3, 1.5],
+                                            "coords": {"tau_cl": [0.25, 0.5, 1, 2, 5]}},
+                     "fabric_c": {"mean": (np.eye(3) / 3).tolist(), "coords": {"alpha": [1, 2, 3], "beta": [1, 2, 3]}}}
+        write_run(c, run, values, microstructure=micro)
+    return c
+
+
+def test_every_dem_figure_is_written_as_png_and_pdf(tmp_path):
+    c = _wet_campaign(tmp_path)
+    ds = merge_campaign(c)
+    fits = fit_campaign(ds)
+    out = tmp_path / "figures"
+    written = make_figures(ds, fits, out, runs_dir=c.output / "runs")
+    names = {p.stem for p in written}
+    for expected in ("mu_I", "Phi_I", "quasistatic_Pstar", "yield_locus", "coordination",
+                     "stress_shares", "normal_stress_differences", "anisotropy", "profiles",
+                     "force_pdfs", "gap_pdfs", "age_pdfs", "clusters"):
+        assert expected in names, expected
+        assert (out / f"{expected}.png").stat().st_size > 1000
+        assert (out / f"{expected}.pdf").stat().st_size > 1000
+
+
+def test_figures_skip_cleanly_without_their_variables(tmp_path, caplog):
+    c = make_campaign(tmp_path, {"I": [0.1, 0.3]})
+    for run in c.runs:
+        write_run(c, run, {"mu": (0.4, 0.01)})
+    ds = merge_campaign(c)
+    caplog.set_level(logging.INFO, logger="wetshear.plots")
+    ctx = FigureContext(ds, {}, tmp_path / "figs")
+    for f in FIGURES:
+        f(ctx)  # must not raise
+    assert "skipped" in caplog.text
+    assert "viscosity" in caplog.text
+
+
+def test_suspension_figures(tmp_path):
+    c = make_campaign(tmp_path, {"Vi": [0.0005, 0.001, 0.005, 0.01, 0.05, 0.1]}, engine="suspension")
+    for run in c.runs:
+        Vi = run.axes["Vi"]
+        write_run(c, run, {"mu": (0.1 + 1.5 * Vi**0.5, 0.002),
+                           "Phi": (1 / (1 / 0.64 + 0.5 * Vi**0.5), 0.0005),
+                           "sigma12_contact_share": (0.5, 0.02), "z_c": (3.0, 0.1)})
+    ds = merge_campaign(c)
+    written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
+    names = {p.stem for p in written}
+    assert {"mu_Vi", "Phi_Vi", "viscosity_Phi", "suspension_structure"} <= names

@@ -1,0 +1,584 @@
+"""The standard figures of a campaign (SPEC §1.8, §1.10, §2.6), drawn from the merged
+dataset (PRODUCT.md names), its fits (:func:`wetshear.analysis.fits.fit_campaign`) and, for
+time series, the run folders.
+
+Every figure function has the signature ``f(ctx) -> list[Path]`` and returns ``[]`` after a
+log message when the variables it needs are absent (or all NaN), so one missing measurement
+never stops the others. :func:`make_figures` calls them all.
+
+Conventions: rate axes (I, Vi) and P* are logarithmic; the dry runs (P* = inf) are drawn at
+the right end of a P* axis, at 3x the largest finite P*, with the tick labelled "dry";
+error bars are the blocking errors (``<name>_err``); several seeds are averaged (mean, error
+sqrt(sum err^2)/n); fitted laws are drawn as lines in the colour of their data.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import xarray as xr
+
+from wetshear.plots.style import colors, label, new_figure, save
+
+log = logging.getLogger("wetshear.plots")
+
+
+@dataclass
+class FigureContext:
+    """What the figure functions draw from.
+
+    Attributes
+    ----------
+    ds : merged dataset (:func:`wetshear.analysis.merge.merge_campaign`).
+    fits : fit groups (``rate``, ``quasistatic``, ``yield_locus``, ``divergence``), may be {}.
+    outdir : folder the figures are written into.
+    runs_dir : ``<output>/runs`` (for time series), or None.
+    isotropic : optional dataset of the isotropic-viscosity campaign (``eta_r`` over ``Phi``).
+    max_runs : at most this many runs in the per-run figures (profiles, pdfs).
+    """
+
+    ds: xr.Dataset
+    fits: dict[str, xr.Dataset] = field(default_factory=dict)
+    outdir: Path = Path("figures")
+    runs_dir: Path | None = None
+    isotropic: xr.Dataset | None = None
+    max_runs: int = 6
+
+
+# -- helpers --------------------------------------------------------------------------------
+def has(ds: xr.Dataset | None, *names: str) -> bool:
+    """All ``names`` are in ``ds`` with at least one finite value."""
+    if ds is None:
+        return False
+    for n in names:
+        if n not in ds:
+            return False
+        v = ds[n].values
+        if v.dtype.kind not in "fiu" or not np.isfinite(v.astype(float)).any():
+            return False
+    return True
+
+
+def _skip(name: str, why: str) -> list[Path]:
+    log.info("figure %s skipped: %s", name, why)
+    return []
+
+
+def seed_mean(da: xr.DataArray, err: xr.DataArray | None):
+    """Average over ``seed`` (NaN-aware); error sqrt(sum err^2)/n."""
+    if "seed" not in da.dims:
+        return da, err
+    n = np.isfinite(da).sum("seed")
+    mean = da.mean("seed", skipna=True)
+    if err is not None:
+        err = np.sqrt((err.where(np.isfinite(da)) ** 2).sum("seed", skipna=True)) / n.where(n > 0)
+    return mean, err
+
+
+def fmt_value(dim: str, v) -> str:
+    if isinstance(v, (float, np.floating)) and math.isinf(v):
+        return "dry" if dim == "Pstar" else "inf"
+    if isinstance(v, (float, np.floating)):
+        return f"{v:.3g}"
+    return str(v)
+
+
+SYMBOLS = {"Pstar": "$P^*$", "I": "$I$", "Vi": r"$\mathcal{V}$", "V": "$V$"}
+
+
+def series_label(sel: dict) -> str:
+    parts = []
+    for d, v in sel.items():
+        text = fmt_value(d, v)
+        parts.append(text if text == "dry" else f"{SYMBOLS.get(d, d)}={text}")
+    return ", ".join(parts)
+
+
+def series(ds: xr.Dataset, name: str, x: str):
+    """Yield (selection, x values, y, yerr) of variable ``name`` against axis ``x`` for every
+    combination of the other axes (seeds averaged); series with no finite point are left out."""
+    da, err = seed_mean(ds[name], ds[f"{name}_err"] if f"{name}_err" in ds else None)
+    others = [d for d in da.dims if d != x]
+    for combo in itertools.product(*[da[d].values for d in others]):
+        sel = dict(zip(others, combo))
+        y = da.sel(sel).values.astype(float)
+        if not np.isfinite(y).any():
+            continue
+        e = err.sel(sel).values.astype(float) if err is not None else np.full_like(y, np.nan)
+        yield sel, da[x].values, y, e
+
+
+def pstar_positions(p: np.ndarray) -> tuple[np.ndarray, float | None]:
+    """x positions of P* values on a log axis: inf at 3x the largest finite value."""
+    p = np.asarray(p, float)
+    finite = p[np.isfinite(p)]
+    dry_x = 3.0 * finite.max() if finite.size else 100.0
+    return np.where(np.isinf(p), dry_x, p), (dry_x if np.isinf(p).any() else None)
+
+
+def mark_dry(ax, dry_x: float | None, xmin: float | None = None) -> None:
+    """Label the dry position "dry" on a log P* axis and keep the axis on the data."""
+    if dry_x is None:
+        return
+    lo = xmin if xmin is not None else ax.get_xlim()[0]
+    ax.set_xlim(lo / 1.5, dry_x * 1.5)
+    ticks = [t for t in 10.0 ** np.arange(-3, 4) if lo / 1.5 <= t < dry_x / 2]
+    ax.set_xticks(ticks + [dry_x], [f"{t:g}" for t in ticks] + ["dry"])
+    ax.minorticks_off()
+
+
+def errorbar(ax, x, y, e, color, lbl, marker="o"):
+    ok = np.isfinite(y)
+    ax.errorbar(np.asarray(x)[ok], y[ok], yerr=np.where(np.isfinite(e), e, 0)[ok], fmt=marker,
+                color=color, ms=3.5, lw=0.8, label=lbl, mfc="white" if marker != "o" else color)
+
+
+def _fit_params(fits: xr.Dataset | None, sel: dict, params: list[str]):
+    """Fitted values of ``params`` at the group point ``sel`` (None when absent or NaN)."""
+    if fits is None or "value" not in fits:
+        return None
+    try:
+        sub = fits["value"].sel({k: v for k, v in sel.items() if k in fits["value"].dims})
+        vals = [float(sub.sel(param=p)) for p in params]
+    except (KeyError, ValueError):
+        return None
+    return vals if all(np.isfinite(vals)) else None
+
+
+def rate_axis(ds: xr.Dataset) -> str | None:
+    for x in ("I", "Vi"):
+        if x in ds.dims:
+            return x
+    return None
+
+
+# -- figures: rheology ----------------------------------------------------------------------
+def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] | None,
+                 model: Callable | None, fname: str, ylog: bool = False) -> list[Path]:
+    ds = ctx.ds
+    x = rate_axis(ds)
+    if x is None or not has(ds, var):
+        return _skip(fname, f"needs {var} over I or Vi")
+    fig, axs = new_figure()
+    ax = axs[0, 0]
+    groups = list(series(ds, var, x))
+    fit = ctx.fits.get("rate")
+    for (sel, xv, y, e), c in zip(groups, colors(len(groups))):
+        errorbar(ax, xv, y, e, c, series_label(sel))
+        p = _fit_params(fit, sel, fit_params) if fit_params else None
+        if p is not None and model is not None:
+            xs = np.geomspace(np.nanmin(xv[np.isfinite(y)]), np.nanmax(xv[np.isfinite(y)]), 100)
+            ax.plot(xs, model(xs, *p), "-", color=c, lw=0.8)
+    ax.set_xscale("log")
+    if ylog:
+        ax.set_yscale("log")
+    ax.set_xlabel(label(x))
+    ax.set_ylabel(label(var, ds[var].attrs.get("units")))
+    if len(groups) > 1:
+        ax.legend(loc="best")
+    return save(fig, ctx.outdir, fname)
+
+
+def fig_mu_rate(ctx):
+    """mu*(I) per P* (or mu*(Vi)) with the fitted mu0 + c I^alpha (T2.12)."""
+    x = rate_axis(ctx.ds) or "I"
+    return _rate_figure(ctx, "mu", "mu", ["mu0", "c", "alpha"], lambda s, a, b, p: a + b * s**p, f"mu_{x}")
+
+
+def fig_phi_rate(ctx):
+    """Phi(I) per P* (or Phi(Vi)) with the fitted 1/Phi = 1/Phi0 + e I^nu (T2.12)."""
+    x = rate_axis(ctx.ds) or "I"
+    return _rate_figure(ctx, "Phi", "Phi", ["Phi0", "e", "nu"],
+                        lambda s, P0, e, n: 1.0 / (1.0 / P0 + e * s**n), f"Phi_{x}")
+
+
+def fig_quasistatic(ctx):
+    """mu*(P*) and Phi(P*) at the smallest I, with mu_inf + B P*^-beta, Phi_inf - C P*^-lambda."""
+    ds, qs = ctx.ds, ctx.fits.get("quasistatic")
+    if "Pstar" not in ds.dims or "I" not in ds.dims or not has(ds, "mu", "Phi"):
+        return _skip("quasistatic", "needs mu, Phi over I and Pstar")
+    if qs is None or "I_used" not in qs:
+        return _skip("quasistatic", "no quasi-static fit")
+    fig, axs = new_figure(ncols=2)
+    I_used = qs["I_used"]
+    gdims = [d for d in I_used.dims if d != "Pstar"]
+    for gi, combo in enumerate(itertools.product(*[I_used[d].values for d in gdims])):
+        sel = dict(zip(gdims, combo))
+        used = I_used.sel(sel).values
+        for ax, var, params, model in (
+                (axs[0, 0], "mu", ["mu_inf", "B", "beta"], lambda P, a, b, p: a + b * P**-p),
+                (axs[0, 1], "Phi", ["Phi_inf", "C", "lambda"], lambda P, a, b, p: a - b * P**-p)):
+            da, err = seed_mean(ds[var], ds[f"{var}_err"])
+            ps = ds["Pstar"].values
+            y = np.array([da.sel(sel | {"Pstar": p, "I": i}).item() if np.isfinite(i) else np.nan
+                          for p, i in zip(ps, used)])
+            e = np.array([err.sel(sel | {"Pstar": p, "I": i}).item() if np.isfinite(i) else np.nan
+                          for p, i in zip(ps, used)])
+            xpos, dry_x = pstar_positions(ps)
+            c = colors(1)[0] if not gdims else colors(max(1, len(list(itertools.product(
+                *[I_used[d].values for d in gdims])))))[gi]
+            errorbar(ax, xpos, y, e, c, series_label(sel) or None)
+            p = _fit_params(qs, sel, params)
+            finite = ps[np.isfinite(ps)]
+            if p is not None and finite.size:
+                xs = np.geomspace(finite.min(), (dry_x / 1.5) if dry_x else finite.max(), 100)
+                ax.plot(xs, model(xs, *p), "-", color=c, lw=0.8)
+                if dry_x is not None:
+                    ax.plot([dry_x], [p[0]], "_", color=c, ms=10)
+            ax.set_xscale("log")
+            mark_dry(ax, dry_x, finite.min() if finite.size else None)
+            ax.set_xlabel(label("Pstar"))
+            ax.set_ylabel(label(var))
+    imin = np.nanmin(I_used.values) if np.isfinite(I_used.values).any() else np.nan
+    axs[0, 0].set_title(f"smallest I ({imin:.3g})", fontsize=7)
+    return save(fig, ctx.outdir, "quasistatic_Pstar")
+
+
+def fig_yield_locus(ctx):
+    """Yield locus tau(sigma) = mu_inf sigma + B sigma^(1-beta) (T2.29) and the apparent
+    cohesion of the secant (sigma, 2 sigma); the data points tau = mu* P* at sigma = P*."""
+    yl = ctx.fits.get("yield_locus")
+    if yl is None or not has(yl, "tau"):
+        return _skip("yield_locus", "no quasi-static fit")
+    fig, axs = new_figure(ncols=2)
+    s = yl["sigma"].values
+    tau = yl["tau"].values.reshape(-1, s.size)
+    terr = yl["tau_err"].values.reshape(-1, s.size)
+    coh = yl["cohesion"].values.reshape(-1, s.size)
+    cerr = yl["cohesion_err"].values.reshape(-1, s.size)
+    ax, ax2 = axs[0]
+    for k, c in zip(range(tau.shape[0]), colors(tau.shape[0])):
+        ax.plot(s, tau[k], "-", color=c, label="fit (T2.29)")
+        ax.fill_between(s, tau[k] - terr[k], tau[k] + terr[k], color=c, alpha=0.25, lw=0)
+        ax2.plot(s, coh[k], "-", color=c)
+        ax2.fill_between(s, coh[k] - cerr[k], coh[k] + cerr[k], color=c, alpha=0.25, lw=0)
+    qs = ctx.fits.get("quasistatic")
+    ds = ctx.ds
+    if qs is not None and "I_used" in qs and has(ds, "mu"):
+        mu, mue = seed_mean(ds["mu"], ds["mu_err"])
+        used = np.ravel(qs["I_used"].values)[: ds.sizes["Pstar"]]
+        pts = [(p, mu.sel(Pstar=p, I=i).values.ravel()[0], mue.sel(Pstar=p, I=i).values.ravel()[0])
+               for p, i in zip(ds["Pstar"].values, used) if np.isfinite(p) and np.isfinite(i)]
+        if pts:
+            p, m, e = (np.array(v) for v in zip(*pts))
+            ax.errorbar(p, m * p, yerr=e * p, fmt="o", color="k", ms=3, label=r"$\mu^* P^*$ (data)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(label("sigma"))
+    ax.set_ylabel(label("tau"))
+    ax.legend()
+    ax2.set_xscale("log")
+    ax2.set_xlabel(label("sigma"))
+    ax2.set_ylabel(r"apparent cohesion $c$ [$F_0/a^2$]")
+    return save(fig, ctx.outdir, "yield_locus")
+
+
+def _vs_rate_and_pstar(ctx, names: list[str], fname: str, ylabel: str | None = None) -> list[Path]:
+    """Variables ``names`` versus the rate axis (per other axis) and, when there is a P* axis,
+    versus P* at the smallest I: one row per variable."""
+    ds = ctx.ds
+    names = [n for n in names if has(ds, n)]
+    x = rate_axis(ds)
+    if not names or x is None:
+        return _skip(fname, "variables absent")
+    with_p = "Pstar" in ds.dims and ds.sizes["Pstar"] > 1 and x == "I"
+    fig, axs = new_figure(ncols=2 if with_p else 1, nrows=len(names))
+    for row, var in enumerate(names):
+        ax = axs[row, 0]
+        groups = list(series(ds, var, x))
+        for (sel, xv, y, e), c in zip(groups, colors(len(groups))):
+            errorbar(ax, xv, y, e, c, series_label(sel))
+        ax.set_xscale("log")
+        ax.set_xlabel(label(x))
+        ax.set_ylabel(ylabel or label(var, ds[var].attrs.get("units")))
+        if row == 0 and len(groups) > 1:
+            ax.legend(loc="best")
+        if with_p:
+            ax = axs[row, 1]
+            da, err = seed_mean(ds[var], ds[f"{var}_err"] if f"{var}_err" in ds else None)
+            ps = ds["Pstar"].values
+            y, e = [], []
+            for p in ps:
+                col = da.sel(Pstar=p)
+                col = col.isel({d: 0 for d in col.dims if d != "I"})
+                ok = np.flatnonzero(np.isfinite(col.values))
+                y.append(col.values[ok[0]] if ok.size else np.nan)
+                ecol = err.sel(Pstar=p).isel({d: 0 for d in col.dims if d != "I"}) if err is not None else None
+                e.append(ecol.values[ok[0]] if ok.size and ecol is not None else np.nan)
+            xpos, dry_x = pstar_positions(ps)
+            errorbar(ax, xpos, np.array(y), np.array(e), colors(1)[0], "smallest I")
+            ax.set_xscale("log")
+            finite = ps[np.isfinite(ps)]
+            mark_dry(ax, dry_x, finite.min() if finite.size else None)
+            ax.set_xlabel(label("Pstar"))
+            ax.set_ylabel(ylabel or label(var, ds[var].attrs.get("units")))
+    return save(fig, ctx.outdir, fname)
+
+
+def fig_coordination(ctx):
+    """z_c, z_d (and z, z+, z-) versus I per P* and versus P* at the smallest I."""
+    return _vs_rate_and_pstar(ctx, ["z_c", "z_d", "z", "z_plus", "z_minus"], "coordination")
+
+
+def fig_stress_shares(ctx):
+    """Shares of sigma_12: distant, capillary, tangential, contact (T2.14, 2.15)."""
+    return _vs_rate_and_pstar(ctx, ["sigma12_distant_share", "sigma12_capillary_share",
+                                    "sigma12_tangential_share", "sigma12_contact_share"], "stress_shares")
+
+
+def fig_normal_stress_differences(ctx):
+    """N1, N2 versus I (T2.16)."""
+    return _vs_rate_and_pstar(ctx, ["N1", "N2"], "normal_stress_differences")
+
+
+def _tensor_component(ds: xr.Dataset, name: str, i: int = 0, j: int = 1) -> xr.DataArray | None:
+    """Component (i, j) of a (…, 3, 3) microstructure tensor variable."""
+    if name not in ds or ds[name].ndim < 2 or ds[name].shape[-2:] != (3, 3):
+        return None
+    d1, d2 = ds[name].dims[-2:]
+    return ds[name].isel({d1: i, d2: j}, drop=True)
+
+
+def fig_anisotropy(ctx):
+    """Fabric F_12 and force (and branch-length) anisotropy 12-components for contacts and
+    distant bridges, versus I and P* (SPEC §1.8, Appendix A)."""
+    ds = ctx.ds.copy()
+    names = []
+    for n in ("F12_c", "F12_d"):
+        if has(ds, n):
+            names.append(n)
+    for tensor, new in (("fabric_c", "F12_c"), ("fabric_d", "F12_d"), ("force_c", "calF12_c"),
+                        ("force_d", "calF12_d"), ("length_c", "calL12_c"), ("length_d", "calL12_d")):
+        comp = _tensor_component(ds, tensor)
+        if comp is not None and new not in names:
+            ds[new] = comp
+            err = _tensor_component(ds, f"{tensor}_err")
+            if err is not None:
+                ds[f"{new}_err"] = err
+            names.append(new)
+    for n in ds.data_vars:  # scalar anisotropy columns (any naming with "aniso" and 12)
+        if re.search(r"aniso.*12|12.*aniso", str(n)) and not str(n).endswith(("_err", "_plateau")):
+            names.append(str(n))
+    return _vs_rate_and_pstar(FigureContext(ds, ctx.fits, ctx.outdir), names, "anisotropy")
+
+
+# -- figures: per-run profiles and distributions ------------------------------------------------
+def chosen_runs(ds: xr.Dataset, max_runs: int = 6) -> list[dict]:
+    """Runs to show in per-run figures: for each value of the non-rate axes (first seed), the
+    run at the smallest rate with a result; at most ``max_runs``."""
+    x = rate_axis(ds)
+    if "mu" not in ds:
+        return []
+    mu = ds["mu"]
+    if "seed" in mu.dims:
+        mu = mu.isel(seed=0)
+    others = [d for d in mu.dims if d != x]
+    out = []
+    for combo in itertools.product(*[mu[d].values for d in others]):
+        sel = dict(zip(others, combo))
+        col = mu.sel(sel) if sel else mu
+        ok = np.flatnonzero(np.isfinite(col.values)) if x else []
+        if x and len(ok):
+            sel = sel | {x: col[x].values[ok[0]]}
+            if "seed" in ds.dims:
+                sel["seed"] = ds["seed"].values[0]
+            out.append(sel)
+    if len(out) > max_runs:
+        out = [out[k] for k in np.linspace(0, len(out) - 1, max_runs).round().astype(int)]
+    return out
+
+
+def _curve_coordinate(ds: xr.Dataset, name: str, sel: dict) -> tuple[np.ndarray, str]:
+    """x values of a 1-D microstructure curve: the shared coordinate of its extra dimension
+    or its per-run coordinate variable (``<dim>_values``), else the index."""
+    dim = ds[name].dims[-1]
+    if f"{dim}_values" in ds:
+        return ds[f"{dim}_values"].sel(sel).values, dim.removeprefix(f"{name}_")
+    if dim in ds.coords:
+        return ds[dim].values, dim
+    return np.arange(ds.sizes[dim]), dim
+
+
+def _curves_figure(ctx: FigureContext, names: list[str], fname: str, *, xlabel: str | None = None,
+                   ylog: bool = False, xlog: bool = False, ylabel: str | None = None) -> list[Path]:
+    ds = ctx.ds
+    campaign_dims = set(ds["mu"].dims) if "mu" in ds else set()
+    names = [n for n in names if n in ds and len(set(ds[n].dims) - campaign_dims) == 1 and has(ds, n)]
+    if not names:
+        return _skip(fname, "no such profile/distribution in the dataset")
+    runs = chosen_runs(ds, ctx.max_runs)
+    if not runs:
+        return _skip(fname, "no finished run")
+    fig, axs = new_figure(ncols=min(len(names), 3), nrows=math.ceil(len(names) / 3))
+    for k, name in enumerate(names):
+        ax = axs[k // 3, k % 3]
+        for sel, c in zip(runs, colors(len(runs))):
+            y = ds[name].sel(sel).values
+            if not np.isfinite(y).any():
+                continue
+            x, xname = _curve_coordinate(ds, name, sel)
+            if x.shape != y.shape:
+                x = np.arange(y.size)
+            ax.plot(x, y, "-", color=c, label=series_label(sel))
+        if ylog:
+            ax.set_yscale("log")
+        if xlog:
+            ax.set_xscale("log")
+        ax.set_xlabel(xlabel or label(xname))
+        ax.set_ylabel(ylabel or label(name, ds[name].attrs.get("units")))
+        ax.set_title(name.replace("_", " "), fontsize=7)
+        if k == 0:
+            ax.legend(loc="best")
+    for k in range(len(names), axs.size):
+        axs[k // 3, k % 3].set_visible(False)
+    return save(fig, ctx.outdir, fname)
+
+
+def _matching(ds: xr.Dataset, pattern: str) -> list[str]:
+    return [str(n) for n in ds.data_vars if re.search(pattern, str(n))
+            and not str(n).endswith(("_err", "_plateau", "_values"))]
+
+
+def fig_velocity_profiles(ctx):
+    """Velocity and solid-fraction profiles over x2/L2 for chosen runs (T2.3)."""
+    return _curves_figure(ctx, _matching(ctx.ds, r"(velocity|solid_fraction)_profile"), "profiles",
+                          xlabel=r"$x_2/L_2$")
+
+
+def fig_force_pdfs(ctx):
+    """Normal-force pdfs for contacts and distant bridges (normalized by <F^N> and F0)."""
+    return _curves_figure(ctx, _matching(ctx.ds, r"^force_pdf"), "force_pdfs", ylog=True)
+
+
+def fig_gap_pdfs(ctx):
+    """Gap and deflection pdfs P(h/a)."""
+    return _curves_figure(ctx, _matching(ctx.ds, r"^(gap|deflection)_pdf"), "gap_pdfs", ylog=True)
+
+
+def fig_age_pdfs(ctx):
+    """Contact and bridge age distributions in strain units (exponential tails)."""
+    return _curves_figure(ctx, _matching(ctx.ds, r"age.*(pdf|hist)|(pdf|hist).*age"), "age_pdfs",
+                          ylog=True, xlabel=r"age $\tau\dot\gamma$")
+
+
+def fig_clusters(ctx):
+    """Mass-averaged cluster size <S>_m versus minimum bond age tau_cl (T2.28)."""
+    return _curves_figure(ctx, _matching(ctx.ds, r"mass_averaged_size|S_m"), "clusters",
+                          xlabel=r"$\tau_{cl}\dot\gamma$", ylabel=r"$\langle S\rangle_m$", ylog=True)
+
+
+def fig_z_of_h(ctx):
+    """Cumulative coordination z(h) versus gap (SPEC §1.8)."""
+    return _curves_figure(ctx, _matching(ctx.ds, r"^z_of_h"), "z_of_h", xlabel=r"gap $h/a$")
+
+
+def fig_delta_gamma(ctx):
+    """Delta(gamma) (T2.9) time series of chosen runs, read from their run folders."""
+    ds = ctx.ds
+    if ctx.runs_dir is None or "run_id" not in ds:
+        return _skip("Delta_gamma", "no run folders")
+    try:
+        from wetshear.execution.store import RunStore
+    except ImportError:
+        return _skip("Delta_gamma", "run store unavailable")
+    runs = chosen_runs(ds, ctx.max_runs)
+    curves = []
+    for sel in runs:
+        rid = str(ds["run_id"].sel(sel).item())
+        if not rid:
+            continue
+        try:
+            ts = RunStore(Path(ctx.runs_dir) / rid).timeseries()
+        except Exception as exc:  # a run being written, a corrupt segment: just skip it
+            log.info("Delta_gamma: run %s unreadable (%s)", rid, exc)
+            continue
+        col = next((c for c in ("Delta_loc", "Delta") if c in ts), None)
+        if col is None or "strain" not in ts:
+            continue
+        curves.append((sel, ts["strain"], ts[col]))
+    if not curves:
+        return _skip("Delta_gamma", "no Delta time series in the chosen runs")
+    fig, axs = new_figure()
+    ax = axs[0, 0]
+    for (sel, g, d), c in zip(curves, colors(len(curves))):
+        ax.plot(g, d, "-", color=c, lw=0.7, label=series_label(sel))
+    ax.axhline(0.05, color="grey", ls=":", lw=0.8)
+    ax.set_xlabel(label("strain"))
+    ax.set_ylabel(label("Delta_loc"))
+    ax.legend(loc="best")
+    return save(fig, ctx.outdir, "Delta_gamma")
+
+
+# -- figures: suspensions ---------------------------------------------------------------------
+def fig_viscosity(ctx):
+    """eta/eta0 versus Phi with the divergence fit A (1 - Phi/Phi*)^-alpha (T1.56) and the
+    isotropic-suspension viscosity curve eta_i(Phi) when available."""
+    ds = ctx.ds
+    if not has(ds, "eta_r", "Phi") or "Vi" not in ds.dims:
+        return _skip("viscosity", "needs eta_r and Phi over Vi")
+    fig, axs = new_figure()
+    ax = axs[0, 0]
+    eta, eerr = seed_mean(ds["eta_r"], ds.get("eta_r_err"))
+    phi, perr = seed_mean(ds["Phi"], ds.get("Phi_err"))
+    y, x = eta.values.ravel(), phi.values.ravel()
+    ye = eerr.values.ravel() if eerr is not None else np.zeros_like(y)
+    xe = perr.values.ravel() if perr is not None else np.zeros_like(x)
+    ok = np.isfinite(x) & np.isfinite(y)
+    ax.errorbar(x[ok], y[ok], yerr=np.nan_to_num(ye[ok]), xerr=np.nan_to_num(xe[ok]), fmt="o",
+                color=colors(1)[0], ms=3.5, label="sheared, pressure imposed")
+    p = _fit_params(ctx.fits.get("divergence"), {}, ["A", "Phi_star", "alpha_eta"])
+    if p is not None and ok.any():
+        xs = np.linspace(x[ok].min() - 0.02, min(p[1] - 1e-3, x[ok].max() + 0.01), 100)
+        ax.plot(xs, p[0] * (1 - xs / p[1]) ** -p[2], "-", color=colors(1)[0],
+                label=rf"$A(1-\Phi/\Phi^*)^{{-\alpha}}$, $\Phi^*$={p[1]:.3f}")
+    iso = ctx.isotropic
+    if iso is not None and has(iso, "eta_r"):
+        ie, iee = seed_mean(iso["eta_r"], iso.get("eta_r_err"))
+        xdim = "Phi" if "Phi" in ie.dims else ie.dims[0]
+        ax.errorbar(ie[xdim].values, ie.values.ravel(), yerr=None if iee is None else np.nan_to_num(iee.values.ravel()),
+                    fmt="s-", color="tab:red", ms=3, mfc="white", label=r"isotropic $\eta_i(\Phi)$")
+    ax.set_yscale("log")
+    ax.set_xlabel(label("Phi"))
+    ax.set_ylabel(label("eta_r"))
+    ax.legend(loc="best")
+    return save(fig, ctx.outdir, "viscosity_Phi")
+
+
+def fig_suspension_structure(ctx):
+    """Contact share of sigma_12, N1, N2, coordination (z_c, z) and fabric versus Vi."""
+    if "Vi" not in ctx.ds.dims:
+        return _skip("suspension_structure", "no Vi axis")
+    return _vs_rate_and_pstar(ctx, ["sigma12_contact_share", "N1", "N2", "z_c", "z", "F12_c"],
+                              "suspension_structure")
+
+
+FIGURES: list[Callable[[FigureContext], list[Path]]] = [
+    fig_mu_rate, fig_phi_rate, fig_quasistatic, fig_yield_locus, fig_coordination,
+    fig_stress_shares, fig_normal_stress_differences, fig_anisotropy, fig_delta_gamma,
+    fig_velocity_profiles, fig_force_pdfs, fig_gap_pdfs, fig_age_pdfs, fig_clusters, fig_z_of_h,
+    fig_viscosity, fig_suspension_structure,
+]
+
+
+def make_figures(ds: xr.Dataset, fits: dict[str, xr.Dataset] | None, outdir: Path, *,
+                 runs_dir: Path | None = None, isotropic: xr.Dataset | None = None) -> list[Path]:
+    """Draw every standard figure the data allow into ``outdir`` (PNG and PDF); returns the
+    files written. A figure that fails is logged and skipped (never fatal for the others)."""
+    ctx = FigureContext(ds, fits or {}, Path(outdir), runs_dir, isotropic)
+    written: list[Path] = []
+    for f in FIGURES:
+        try:
+            written += f(ctx)
+        except Exception as exc:  # one broken figure must not lose the others
+            log.warning("figure %s failed: %s: %s", f.__name__, type(exc).__name__, exc)
+            import matplotlib.pyplot as plt
+
+            plt.close("all")
+    return written

@@ -1,0 +1,88 @@
+"""Figure style and output: matplotlib (Agg), publication sizes, PNG + PDF, axis labels with
+units. Importing this module selects the non-interactive Agg backend."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+log = logging.getLogger("wetshear.plots")
+
+RC = {
+    "figure.figsize": (3.4, 2.6),  # one journal column
+    "figure.dpi": 150,
+    "savefig.dpi": 300,
+    "font.size": 8,
+    "axes.labelsize": 9,
+    "legend.fontsize": 6.5,
+    "legend.frameon": False,
+    "lines.linewidth": 1.0,
+    "lines.markersize": 3.5,
+    "errorbar.capsize": 1.5,
+    "axes.grid": False,
+    "xtick.direction": "in",
+    "ytick.direction": "in",
+    "xtick.top": True,
+    "ytick.right": True,
+    "savefig.bbox": "tight",
+    "pdf.fonttype": 42,
+}
+
+#: Axis labels (mathtext) with units; reduced units a = m = P = 1 (dem), a = eta0 = P = 1.
+LABELS = {
+    "I": r"inertial number $I$",
+    "Pstar": r"reduced pressure $P^*$",
+    "Vi": r"viscous number $\mathcal{V}$",
+    "mu": r"$\mu^*$",
+    "Phi": r"solid fraction $\Phi$",
+    "z_c": r"$z_c$",
+    "z_d": r"$z_d$",
+    "z": r"$z$",
+    "N1": r"$N_1/P$",
+    "N2": r"$N_2/P$",
+    "eta_r": r"$\eta/\eta_0$",
+    "sigma": r"$\sigma$ [$F_0/a^2$]",
+    "tau": r"$\tau$ [$F_0/a^2$]",
+    "strain": r"strain $\gamma$",
+    "Delta_loc": r"$\Delta(\gamma)$",
+}
+
+
+def label(name: str, units: str | None = None) -> str:
+    """Axis label of a variable: the table above, else the name with its units."""
+    if name in LABELS:
+        return LABELS[name]
+    text = name.replace("_", " ")
+    return f"{text} [{units}]" if units and units != "1" else text
+
+
+def new_figure(ncols: int = 1, nrows: int = 1, **kw):
+    plt.rcParams.update(RC)
+    w, h = RC["figure.figsize"]
+    return plt.subplots(nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False,
+                        layout="constrained", **kw)
+
+
+def save(fig, outdir: Path, name: str) -> list[Path]:
+    """Write ``<outdir>/<name>.png`` and ``.pdf``; close the figure."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        p = outdir / f"{name}.{ext}"
+        fig.savefig(p)
+        paths.append(p)
+    plt.close(fig)
+    return paths
+
+
+def colors(n: int):
+    """n distinguishable colours (viridis, dark to light, avoiding the pale end)."""
+    cmap = plt.get_cmap("viridis")
+    return [cmap(x) for x in np.linspace(0.0, 0.85, max(n, 1))]
