@@ -87,8 +87,11 @@ class ToySimulation(Simulation):
             spread = p.noise / math.sqrt(2 * p.relaxation)
             self._x = p.mean + spread * self._rng.standard_normal(p.N)
         self._steps = 0
-        self._tag = hashlib.sha1((json.dumps(p.model_dump(mode="json"), sort_keys=True)
-                                  + str(seed)).encode()).hexdigest()[:12]
+        # the tag names the trajectory: every parameter but the wall-clock `sleep`
+        physics = p.model_dump(mode="json", exclude={"sleep"})
+        self._tag = hashlib.sha1((json.dumps(physics, sort_keys=True) + str(seed)
+                                  + ("chained" if start is not None else "")).encode()
+                                 ).hexdigest()[:12]
         self._count(f"init {self._tag} {os.getpid()}")
 
     def _count(self, line):

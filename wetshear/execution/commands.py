@@ -112,8 +112,8 @@ def status_table(campaign: Campaign, records: list[dict[str, Any]]) -> str:
              f"{r['strain']:.4g}/{r['target']:.4g}", _wall(r["wall_seconds"]),
              _pm(r["mu"], r["mu_err"]), _pm(r["Phi"], r["Phi_err"])] for r in records]
     widths = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(header)]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(header, widths)).rstrip()]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(header, widths, strict=True)).rstrip()]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows]
     counts: dict[str, int] = {}
     for r in records:
         counts[r["state"]] = counts.get(r["state"], 0) + 1

@@ -37,7 +37,6 @@ import numpy as np
 
 from wetshear.campaign.spec import RunSpec
 from wetshear.errors import RunFailure
-from wetshear.execution.checkpoint import CorruptCheckpoint
 from wetshear.execution.lock import LockBusy, RunLock
 from wetshear.execution.store import RunStore
 

@@ -1,0 +1,119 @@
+"""``wetshear run`` / ``wetshear status`` as a user runs them: separate processes, killed
+with SIGKILL or SIGTERM, two at once on one campaign, failing runs."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+from collections import defaultdict
+
+from wetshear.campaign.expand import load_campaign
+from wetshear.execution.runner import execute_run, run_store
+
+from .helpers import assert_same_run, counter_lines, wait_for, wetshear, write_campaign
+
+FAST = "N: 64"
+SLOW = FAST + ", sleep: 0.004"  # ~0.4 s of wall time per unit strain: time to kill it
+
+
+def _reference(tmp_path, **blocks):
+    """The same campaign run straight through in this process (2 threads), without the
+    wall-clock ``sleep`` (which does not change the trajectory)."""
+    blocks = dict(blocks, base=FAST)
+    path = write_campaign(tmp_path / "ref.yaml", output="ref", **blocks)
+    campaign = load_campaign(path)
+    for run in campaign.runs:
+        assert execute_run(campaign.output, run, threads=2)["outcome"] == "done"
+    return campaign
+
+
+def _checkpoints(store):
+    return [seq for seq, _ in store.checkpoints.paths()]
+
+
+def test_sigkill_mid_run_then_resume_with_other_threads_is_bitwise_identical(tmp_path, toy_env):
+    blocks = dict(base=SLOW, stop="{strain: 3.0}")
+    ref = _reference(tmp_path, **blocks)
+    path = write_campaign(tmp_path / "c.yaml", output="out", **blocks)
+    campaign = load_campaign(path)
+    store = run_store(campaign.output, campaign.runs[0].run_id)
+    proc = wetshear("run", path, wait=False, env_extra={"NUMBA_NUM_THREADS": "1"})
+    wait_for(lambda: max(_checkpoints(store), default=-1) >= 1, what="two checkpoints")
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert store.status()["state"] == "running"  # as the dead process left it
+    done = wetshear("run", path)
+    assert done.returncode == 0, done.output
+    log = store.log_path.read_text()
+    assert "1 threads" in log and "resuming from checkpoint" in log and "2 threads" in log
+    assert "took over stale lock" in log
+    assert_same_run(run_store(ref.output, ref.runs[0].run_id), store)
+
+
+def test_sigterm_checkpoints_and_exits_cleanly_then_resumes_identically(tmp_path, toy_env):
+    blocks = dict(base=SLOW, stop="{strain: 3.0}", checkpoint="{every_strain: 1.0}")
+    ref = _reference(tmp_path, **blocks)
+    path = write_campaign(tmp_path / "c.yaml", output="out", **blocks)
+    campaign = load_campaign(path)
+    store = run_store(campaign.output, campaign.runs[0].run_id)
+    proc = wetshear("run", path, wait=False)
+    wait_for(lambda: (store.progress() or {}).get("strain", 0) > 0.2, what="progress")
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, out
+    status = store.status()
+    assert status["state"] == "pending" and status["reason"] == "interrupted"
+    ckpt = store.latest_checkpoint()
+    assert ckpt.book["strain"] == status["strain"] and 0.2 < status["strain"] < 3.0
+    assert not store.lock_path.exists()
+    assert "interrupted" in out and "Traceback" not in out
+    assert wetshear("run", path).returncode == 0
+    assert_same_run(run_store(ref.output, ref.runs[0].run_id), store)
+
+
+def test_two_concurrent_processes_do_every_run_exactly_once(tmp_path, toy_env):
+    # two chains of two runs each: the processes divide them and wait for predecessors
+    path = write_campaign(tmp_path / "c.yaml", output="out", base="N: 16, sleep: 0.002",
+                          grid="mean: [0.1, 0.2, 0.3], relaxation: [4.0, 6.0]",
+                          stop="{strain: 1.0}", extra="init: {chain: mean}")
+    procs = [wetshear("run", path, "-j", "1", wait=False) for _ in range(2)]
+    outs = [p.communicate(timeout=120)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    campaign = load_campaign(path)
+    assert all(run_store(campaign.output, r.run_id).status()["state"] == "done"
+               for r in campaign.runs)
+    inits, advances = defaultdict(int), defaultdict(list)
+    for line in counter_lines(toy_env):
+        if line[0] == "init":
+            inits[line[1]] += 1
+        elif line[2] != line[3]:
+            advances[line[1]].append((int(line[2]), int(line[3])))
+    assert len(inits) == len(campaign.runs) and set(inits.values()) == {1}
+    for tag, spans in advances.items():
+        assert spans[0][0] == 0 and spans[-1][1] == 100
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(spans)), f"{tag}: work redone"
+
+
+def test_failing_run_is_isolated_and_run_exits_1(tmp_path, toy_env):
+    path = write_campaign(tmp_path / "c.yaml", output="out", grid="fail_at_strain: [.inf, 0.3]",
+                          stop="{strain: 1.0}")
+    res = wetshear("run", path, "-j", "2")
+    assert res.returncode == 1, res.output
+    status = wetshear("status", path, "--json")
+    records = {r["params"]["fail_at_strain"]: r for r in json.loads(status.output)}
+    assert records[float("inf")]["state"] == "done" and records[0.3]["state"] == "failed"
+    assert records[float("inf")]["mu"] is not None and records[float("inf")]["mu_err"] > 0
+    assert "toy failure" in records[0.3]["reason"]
+    assert {"run_id", "params", "axes", "state", "strain", "target", "wall_seconds", "mu",
+            "mu_err", "Phi", "Phi_err"} <= set(records[0.3])
+    table = wetshear("status", path).output
+    assert "failed" in table and "done" in table and "fail_at_strain" in table
+
+
+def test_dry_run_runs_nothing(tmp_path, toy_env):
+    path = write_campaign(tmp_path / "c.yaml", output="out", grid="mean: [0.1, 0.2]")
+    res = wetshear("run", path, "--dry-run")
+    assert res.returncode == 0 and res.output.count("start") == 2
+    assert not (tmp_path / "out").exists() and not counter_lines(toy_env)
