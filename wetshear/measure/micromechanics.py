@@ -30,7 +30,8 @@ def micromechanics(config, *, method: str = "binned") -> dict[str, np.ndarray | 
     Returns
     -------
     dict with floats ``sigma12_Nc_direct``, ``sigma12_Nc_estimate``, ``sigma12_d_direct``,
-    ``sigma12_d_estimate``, ``N1_c_direct``, ``N1_c_estimate``, ``pressure_direct``
+    ``sigma12_d_estimate``, ``sigma12_Nc_estimate_moment``, ``sigma12_d_estimate_moment``,
+    ``N1_c_direct``, ``N1_c_estimate``, ``pressure_direct``
     (tr sigma / 3, kinetic included), ``pressure_pairs`` (pair part), ``pressure_identity``,
     ``pressure_T219``, and (3,) arrays ``sigma_diag_Nc_direct``, ``sigma_diag_Nc_estimate``.
     """
@@ -52,6 +53,10 @@ def micromechanics(config, *, method: str = "binned") -> dict[str, np.ndarray | 
     pref_d = 3.0 * Phi * zc["z_d"] * l0 / (np.pi * a**2) * fab.mean_force_d
     est_d = pref_d * (fab.fabric_d[0, 1] + fab.force_d[0, 1] + fab.length_d[0, 1]) \
         if distant.any() else 0.0
+    fab1 = Fabric("moment").compute(config)
+    Kc1 = fab1.force_c
+    est_d1 = pref_d * (fab1.fabric_d[0, 1] + fab1.force_d[0, 1] + fab1.length_d[0, 1]) \
+        if distant.any() else 0.0
     st = Stress().compute(config)
     bond = contact | distant
     length = np.linalg.norm(p.branch, axis=1) if len(p.i) else np.zeros(0)
@@ -64,7 +69,10 @@ def micromechanics(config, *, method: str = "binned") -> dict[str, np.ndarray | 
     return {
         "sigma12_Nc_direct": float(0.5 * (sig_nc[0, 1] + sig_nc[1, 0])),
         "sigma12_Nc_estimate": float(pref_c * (Fc[0, 1] + Kc[0, 1])) if contact.any() else 0.0,
+        "sigma12_Nc_estimate_moment": float(pref_c * (Fc[0, 1] + Kc1[0, 1]))
+        if contact.any() else 0.0,
         "sigma12_d_direct": float(0.5 * (sig_d[0, 1] + sig_d[1, 0])),
+        "sigma12_d_estimate_moment": float(est_d1),
         "sigma12_d_estimate": float(est_d),
         "N1_c_direct": float(sig_nc[0, 0] - sig_nc[1, 1]),
         "N1_c_estimate": float(pref_c * ((Fc[0, 0] - Fc[1, 1]) + (Kc[0, 0] - Kc[1, 1])))

@@ -63,6 +63,7 @@ MICROSTRUCTURE_SHAPES = {
     "mean_force_c": (), "mean_force_d": (), "mean_length_d": (),
     "sigma12_Nc_direct": (), "sigma12_Nc_estimate": (),
     "sigma12_d_direct": (), "sigma12_d_estimate": (),
+    "sigma12_Nc_estimate_moment": (), "sigma12_d_estimate_moment": (),
     "N1_c_direct": (), "N1_c_estimate": (),
     "sigma_diag_Nc_direct": (3,), "sigma_diag_Nc_estimate": (3,),
     "pressure_direct": (), "pressure_pairs": (), "pressure_identity": (), "pressure_T219": (),

@@ -1,0 +1,60 @@
+"""The engine entry points: fixed shapes, round trip through a saved configuration, and the
+steady-state summary of stacked microstructure samples."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from wetshear.analysis.steady import summarize
+from wetshear.measure.configuration import Configuration
+from wetshear.measure.sampling import (MICROSTRUCTURE_SHAPES, microstructure_coords,
+                                       microstructure_measures, scalar_measures)
+
+from .helpers import random_configuration
+
+SCALARS = {"z_c", "z_d", "z_plus", "z_minus", "rattlers", "F12_c", "F12_d", "F11_c", "F22_c",
+           "F33_c", "S_w", "Delta_loc", "sigma12_contact_share", "sigma12_distant_share",
+           "sigma12_capillary_share", "sigma12_tangential_share"}
+
+
+def test_scalar_measures_are_floats_with_the_dataset_names():
+    s = scalar_measures(random_configuration(N=200, seed=0))
+    assert SCALARS <= set(s)
+    assert all(isinstance(v, float) for v in s.values())
+
+
+def test_microstructure_shapes_are_fixed_and_coords_match():
+    coords = microstructure_coords()
+    for seed, N in ((0, 150), (1, 300)):
+        m = microstructure_measures(random_configuration(N=N, seed=seed))
+        assert set(m) == set(MICROSTRUCTURE_SHAPES)
+        for k, shape in MICROSTRUCTURE_SHAPES.items():
+            assert m[k].shape == shape
+            for axis, (dim, c) in enumerate(coords.get(k, {}).items()):
+                assert len(c) == shape[axis], (k, dim)
+
+
+def test_measures_of_a_saved_configuration_are_identical(tmp_path):
+    cfg = random_configuration(N=200, seed=2)
+    np.savez(tmp_path / "c.npz", **cfg.to_arrays())
+    back = Configuration.from_arrays(dict(np.load(tmp_path / "c.npz")))
+    assert scalar_measures(back) == scalar_measures(cfg)
+    a, b = microstructure_measures(cfg), microstructure_measures(back)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_summary_of_stacked_samples_is_json():
+    samples = [microstructure_measures(random_configuration(N=150, seed=s)) for s in range(4)]
+    micro = {k: np.stack([m[k] for m in samples]) for k in samples[0]}
+    micro["strain"] = np.arange(4.0)
+    n = 200
+    rng = np.random.default_rng(0)
+    ts = {"strain": np.arange(n) * 0.02, "mu": 0.4 + 0.01 * rng.standard_normal(n),
+          "Phi": 0.6 + 0.001 * rng.standard_normal(n)}
+    out = summarize(ts, micro)
+    json.dumps(out, allow_nan=False)
+    assert np.shape(out["microstructure"]["cluster_size_hist"]["mean"]) == (5, 20)
+    assert "Delta_mean" in out["values"]
