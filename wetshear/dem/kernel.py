@@ -35,8 +35,14 @@ import numpy as np
 
 from wetshear.dem.capillary import bridge_update, capillary_force
 from wetshear.dem.cell import nearest_image, wrap
-from wetshear.dem.contact import (coulomb_projection, elata_berryman_factor, hertz_normal,
-                                  mindlin_increment, objective_rotation, zeta_damping)
+from wetshear.dem.contact import (
+    coulomb_projection,
+    elata_berryman_factor,
+    hertz_normal,
+    mindlin_increment,
+    objective_rotation,
+    zeta_damping,
+)
 
 # fastmath without nnan/ninf: the failure test relies on NaN comparisons.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -88,12 +94,12 @@ def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
-    pf (M, 3): force exerted by i on j; pw (M, 3): n x T (torques are -R n x T on both).
+    pf (M, 3): force exerted by i on j; pw (M, 3): (r/2) n x T (the torque on both grains is
+    -(r/2) n x T, lever arm r/2 = R - h/2).
     vir22 (NBLOCKS,) partial sums of F_2 r_2; maxh (NBLOCKS,) largest overlap per block.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
-    R = 0.5 * a
     sqrt_aeff = consts[C_SQRT_AEFF]
     aeff = sqrt_aeff * sqrt_aeff
     Et = consts[C_ET]
@@ -153,10 +159,16 @@ def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw
             vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * ximg
             vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d * (dy / L2)
             vz = L3 * (sd[j, 2] - sd[i, 2])
-            # contact-point velocity: subtract (R_i w_i + R_j w_j) x n
-            ox = R * (w[i, 0] + w[j, 0])
-            oy = R * (w[i, 1] + w[j, 1])
-            oz = R * (w[i, 2] + w[j, 2])
+            # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
+            # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
+            # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
+            lever = 0.5 * r
+            wsx = w[i, 0] + w[j, 0]
+            wsy = w[i, 1] + w[j, 1]
+            wsz = w[i, 2] + w[j, 2]
+            ox = lever * wsx
+            oy = lever * wsy
+            oz = lever * wsz
             vx -= oy * nz - oz * ny
             vy -= oz * nx - ox * nz
             vz -= ox * ny - oy * nx
@@ -186,7 +198,7 @@ def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw
                 if cbirth[p] < 0.0:
                     cbirth[p] = t_now
                 # objectivity: rotate with the normal, spin with the mean spin about it
-                spin = 0.5 * dt * (ox * nx + oy * ny + oz * nz) / R
+                spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
                 tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
                                                 nx, ny, nz, spin)
                 f = elata_berryman_factor(h, hprev[p])
@@ -209,9 +221,9 @@ def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw
             pf[p, 0] = fx
             pf[p, 1] = fy
             pf[p, 2] = fz
-            pw[p, 0] = ny * tz - nz * ty
-            pw[p, 1] = nz * tx - nx * tz
-            pw[p, 2] = nx * ty - ny * tx
+            pw[p, 0] = lever * (ny * tz - nz * ty)
+            pw[p, 1] = lever * (nz * tx - nx * tz)
+            pw[p, 2] = lever * (nx * ty - ny * tx)
             acc += fy * dy
         vir22[b] = acc
         maxh[b] = hmax
@@ -219,7 +231,7 @@ def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
 def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, entries,
-                    inv_mL1, inv_mL2, inv_mL3, R_over_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
+                    inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
                     maxd2):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping."""
     N = s.shape[0]
@@ -250,13 +262,13 @@ def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, 
                 tx += pw[q, 0]
                 ty += pw[q, 1]
                 tz += pw[q, 2]
-            # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -R sum n x T
+            # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -sum (r/2) n x T
             da0 = fx * inv_mL1 - sdd[i, 0]
             da1 = fy * inv_mL2 - sdd[i, 1]
             da2 = fz * inv_mL3 - sdd[i, 2]
-            dw0 = -R_over_I * tx - wd[i, 0]
-            dw1 = -R_over_I * ty - wd[i, 1]
-            dw2 = -R_over_I * tz - wd[i, 2]
+            dw0 = -inv_I * tx - wd[i, 0]
+            dw1 = -inv_I * ty - wd[i, 1]
+            dw2 = -inv_I * tz - wd[i, 2]
             s[i, 0] += cx * dt2 * da0
             s[i, 1] += cx * dt2 * da1
             s[i, 2] += cx * dt2 * da2
@@ -301,7 +313,6 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
     be rebuilt before the next step, 2 = failure (NaN, or overlap above the bound).
     """
-    N = s.shape[0]
     M = pi.shape[0]
     dt = consts[C_DT]
     gd = consts[C_GAMMA_DOT]
@@ -312,7 +323,6 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     skin = consts[C_SKIN]
     r_list = consts[C_RLIST]
     bound = consts[C_OVERLAP_BOUND]
-    R = 0.5 * consts[C_A]
     gear = flags[F_INTEGRATOR] == 0
     pressure_control = flags[F_CONTROL] == 0
     if gear:
@@ -351,7 +361,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
                      consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
         # --- corrector
         _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, entries,
-                        1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3), R / inertia,
+                        1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3), 1.0 / inertia,
                         cx, cv, cb, dt, L1, L2p, L3, delta, gd, maxd2)
         hmax = 0.0
         kin = 0.0
@@ -393,7 +403,6 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
     bridge (M,) with the conventions of :class:`wetshear.measure.configuration.PairData`.
     """
     a = consts[C_A]
-    R = 0.5 * a
     sqrt_aeff = consts[C_SQRT_AEFF]
     aeff = sqrt_aeff * sqrt_aeff
     Et = consts[C_ET]

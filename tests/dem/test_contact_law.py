@@ -1,0 +1,151 @@
+"""Contact law (SPEC §1.2): Hertz collisions, damping, Coulomb friction, Elata–Berryman
+unloading and objectivity, checked against closed forms and invariances."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wetshear.dem.contact import HERTZ_DURATION_CONSTANT, tangential_stiffness_ratio
+from wetshear.dem.params import DEMParams
+
+ET = 8400.0**1.5
+K_HERTZ = ET / 3.0  # N_e = k h^(3/2), a_eff = 1
+MSTAR = 0.5
+
+
+def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3):
+    """Head-on collision at relative speed v; returns (duration, max overlap, e)."""
+    h_max = (5 * MSTAR * v**2 / (4 * K_HERTZ)) ** 0.4
+    t_c = HERTZ_DURATION_CONSTANT * h_max / v
+    dt = dt or t_c / 400
+    p = DEMParams(N=2, I=1e-9, zeta=zeta, mu=mu, control="volume", dt=dt)
+    gap0 = 2 * v * dt  # touch after ~2 steps
+    sim = make_two_grain_sim(p, (5.5, 6, 6), (6.5 + gap0, 6, 6), (v / 2, 0, 0), (-v / 2, 0, 0))
+    in_contact = 0
+    hmax = 0.0
+    for _ in range(int(3 * t_c / dt) + 10):
+        sim.advance_steps(1)
+        x = sim.positions()
+        h = 1.0 - (x[1, 0] - x[0, 0])
+        if h > 0:
+            in_contact += 1
+            hmax = max(hmax, h)
+        elif in_contact:
+            break
+    vel = sim.velocities()
+    e = (vel[1, 0] - vel[0, 0]) / v
+    return in_contact * dt, hmax, e, t_c, h_max
+
+
+@pytest.mark.parametrize("v", [0.03, 0.3])
+def test_elastic_hertz_collision_matches_analytic_duration_and_overlap(make_two_grain_sim, v):
+    duration, hmax, e, t_c, h_max = collide(make_two_grain_sim, v, zeta=0.0)
+    assert duration == pytest.approx(t_c, rel=0.01)
+    assert hmax == pytest.approx(h_max, rel=1e-3)
+    # zeta = 0: kinetic energy is conserved to integrator order
+    assert e == pytest.approx(1.0, abs=1e-4)
+
+
+def test_restitution_is_velocity_independent(make_two_grain_sim):
+    es = [collide(make_two_grain_sim, v, zeta=0.98)[2] for v in (0.02, 0.06, 0.2)]
+    assert 0.0 < es[0] < 0.5
+    assert max(es) - min(es) < 0.01 * np.mean(es)
+
+
+def test_zeta_damping_shortens_nothing_but_dissipates(make_two_grain_sim):
+    e_small = collide(make_two_grain_sim, 0.1, zeta=0.3)[2]
+    e_large = collide(make_two_grain_sim, 0.1, zeta=0.9)[2]
+    assert 0 < e_large < e_small < 1
+
+
+def _probe_params(**kw):
+    return DEMParams(N=2, I=1e-9, control="volume", **kw)
+
+
+def test_coulomb_limit_and_stick_slip_switch(pair_probe):
+    mu = 0.3
+    probe = pair_probe(_probe_params(mu=mu, zeta=0.0))
+    h = 1e-3
+    Ne = K_HERTZ * h**1.5
+    KT = tangential_stiffness_ratio(0.3) * 1.5 * K_HERTZ * math.sqrt(h)
+    vt = 0.02
+    r0 = np.array([9.5, 10.0, 10.0])
+    r1 = r0 + np.array([1.0 - h, 0, 0])
+    T = []
+    cone = []
+    u = 0.0
+    for k in range(400):  # j slides along +y, then back along -y
+        v = vt if k < 200 else -vt
+        u += v * probe.dt
+        _, spring = probe.step(r0, r1 + np.array([0, u, 0]), v1=(0, v, 0))
+        T.append(np.linalg.norm(spring) * np.sign(spring[1]))
+        hk = 1.0 - math.hypot(1.0 - h, u)  # sliding along y slightly unloads the contact
+        cone.append(mu * K_HERTZ * hk**1.5)
+    T = np.array(T)
+    cone = np.array(cone)
+    assert np.all(np.abs(T) <= cone * (1 + 1e-9))
+    # stick: T = -K_T u while below the cone (force on j opposes its sliding)
+    n_stick = int(mu * Ne / (KT * vt * probe.dt))
+    assert T[n_stick // 2] == pytest.approx(-KT * vt * probe.dt * (n_stick // 2 + 1), rel=0.02)
+    # slip: saturated at the cone
+    assert T[199] == pytest.approx(-cone[199], rel=1e-9)
+    # reversal: sticks again, |T| leaves the cone at once
+    assert abs(T[205]) < cone[205] * 0.99
+    assert T[399] == pytest.approx(cone[399], rel=1e-9)
+
+
+def test_elata_berryman_never_increases_elastic_tangential_energy(pair_probe):
+    probe = pair_probe(_probe_params(mu=0.3, zeta=0.0))
+    r0 = np.array([9.5, 10.0, 10.0])
+    h0 = 2e-3
+    ratio = tangential_stiffness_ratio(0.3)
+    # load tangentially at fixed overlap (stick), then unload normally with no sliding
+    u = 0.0
+    for _ in range(20):
+        u += 1e-6
+        probe.step(r0, r0 + np.array([1 - h0, u, 0]), v1=(0, 1e-6 / probe.dt, 0))
+    energies = []
+    for k in range(1, 60):
+        h = h0 * (1 - k / 60)
+        _, spring = probe.step(r0, r0 + np.array([1 - h, u, 0]), v1=(1e-6, 0, 0))
+        KT = ratio * 1.5 * K_HERTZ * math.sqrt(h)
+        energies.append(float(spring @ spring) / (2 * KT))
+    assert np.all(np.diff(energies) <= 1e-15)
+    assert energies[-1] < energies[0]
+
+
+def _rotate(vec, axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    vec = np.asarray(vec, float)
+    return (vec * math.cos(angle) + np.cross(axis, vec) * math.sin(angle)
+            + axis * (axis @ vec) * (1 - math.cos(angle)))
+
+
+@pytest.mark.parametrize("axis", [(0, 0, 1), (1, 0, 0), (1, 1, 1)])
+def test_rigidly_rotated_bonded_pair_keeps_its_forces_in_its_frame(pair_probe, axis):
+    """A pair in contact with a loaded spring, rotated rigidly (positions, velocities and
+    spins of a rigid body), keeps |T| and N and the spring's direction in the body frame."""
+    probe = pair_probe(_probe_params(mu=0.3, zeta=0.5))
+    c = np.array([10.0, 10.0, 10.0])
+    h = 1e-3
+    half = np.array([(1 - h) / 2, 0, 0])
+    for _ in range(10):  # load the spring (stick) by a small tangential motion along z
+        f_start, sp_start = probe.step(c - half, c + half + np.array([0, 0, 0]), v1=(0, 0, 1e-3))
+    f_start, sp_start = probe.step(c - half, c + half)
+    Omega = 0.5
+    axis_u = np.asarray(axis, float) / np.linalg.norm(axis)
+    wvec = Omega * axis_u
+    angle = 0.0
+    for _ in range(500):
+        angle += Omega * probe.dt
+        r0 = c + _rotate(-half, axis_u, angle)
+        r1 = c + _rotate(half, axis_u, angle)
+        f, sp = probe.step(r0, r1, v0=np.cross(wvec, r0 - c), v1=np.cross(wvec, r1 - c),
+                           w0=wvec, w1=wvec)
+    back = _rotate(sp, axis_u, -angle)
+    assert np.linalg.norm(sp) == pytest.approx(np.linalg.norm(sp_start), rel=1e-9)
+    assert np.linalg.norm(f) == pytest.approx(np.linalg.norm(f_start), rel=1e-6)
+    np.testing.assert_allclose(back, sp_start, atol=1e-3 * np.linalg.norm(sp_start))
