@@ -127,7 +127,13 @@ def _axis_coordinate(values: Iterable[Any]) -> np.ndarray:
     values = list(dict.fromkeys(values))  # unique, order kept
     if all(_is_number(v) for v in values):
         return np.array(sorted(float(v) for v in values), dtype=float)
-    return np.array([str(v) for v in values], dtype=object)
+    return np.array(list(dict.fromkeys(_label(v) for v in values)), dtype=object)
+
+
+def _label(value: Any) -> str:
+    """String coordinate value of a mixed axis (e.g. ``capillary.rupture``: ``cube_root``,
+    0, 0.01): numbers in one canonical form so that 0 and 0.0 are the same point."""
+    return repr(float(value)) if _is_number(value) else str(value)
 
 
 def _index_of(coord: np.ndarray, value: Any) -> int:
@@ -142,7 +148,7 @@ def _index_of(coord: np.ndarray, value: Any) -> int:
     elif coord.dtype.kind in "iu":
         hits = np.flatnonzero(coord == int(value))
     else:
-        hits = np.flatnonzero(coord == str(value))
+        hits = np.flatnonzero(coord == _label(value))
     if hits.size == 0:
         raise KeyError(value)
     return int(hits[0])
@@ -333,7 +339,9 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
         state[pos] = info["state"]
         strain[pos] = info["strain"]
         wall[pos] = info["wall_time"]
-        vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
+        # eta/eta0 = mu*/Vi holds only when sigma_22 = P is imposed (pressure control)
+        if run.params.get("control", "pressure") == "pressure":
+            vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
         result = info["result"]
         if result is None:
             continue
@@ -377,6 +385,11 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
             attrs.setdefault("units", default_units)
         data[name] = xr.DataArray(arr, dims=dims, attrs=attrs)
     data.update(b.microstructure_variables())
+    # a measured quantity that is also a campaign axis (Phi of fixed-volume runs) keeps its
+    # measured values under <name>_measured; the axis is the coordinate
+    for name in [n for n in data if n.removesuffix("_err").removesuffix("_plateau") in coords]:
+        base = name.removesuffix("_err").removesuffix("_plateau")
+        data[name.replace(base, f"{base}_measured", 1)] = data.pop(name)
     data["run_id"] = xr.DataArray(run_id.astype(str), dims=dims, attrs={"long_name": "run id"})
     data["state"] = xr.DataArray(state.astype(str), dims=dims, attrs={
         "long_name": "run state (pending/running/done/failed/localized/excluded)"})
