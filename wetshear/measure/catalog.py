@@ -47,6 +47,14 @@ SCALARS: dict[str, tuple[str, str]] = {
     "sigma12_kinetic_share": ("1", "kinetic share of sigma_12"),
     "sigma12_normal_elastic_share": ("1", "normal elastic share of sigma_12"),
     "sigma12_normal_viscous_share": ("1", "normal viscous share of sigma_12"),
+    "L2": ("a", "cell height L2"),
+    "Delta": ("a", "Lees-Edwards image shift (wrapped to [0, L1))"),
+    "sigma_11": ("P", "stress sigma_11"),
+    "sigma_22": ("P", "stress sigma_22"),
+    "sigma_33": ("P", "stress sigma_33"),
+    "sigma_12": ("P", "shear stress sigma_12 (symmetric part)"),
+    "contact_age_mean": ("1", "mean contact age in strain units"),
+    "bridge_age_mean": ("1", "mean bridge age in strain units"),
     "eta_r": ("1", "relative viscosity sigma_12/(eta0 gamma_dot) (T1.67)"),
 }
 
@@ -55,6 +63,6 @@ def describe(name: str) -> tuple[str, str]:
     """(units, long_name) of a column; stress-like component names ``sigma*`` default to P."""
     if name in SCALARS:
         return SCALARS[name]
-    if name.startswith("sigma") and not name.endswith("share"):
+    if name.startswith(("sigma", "pressure")) and not name.endswith("share"):
         return "P", name
     return "", name
