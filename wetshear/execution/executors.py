@@ -9,7 +9,8 @@ lock and chaining rules are the same.
     A ``ProcessPoolExecutor`` with the ``spawn`` start method (forking a process that has
     started numba/OpenMP threads is unsafe). ``jobs`` concurrent runs, each with
     ``max(1, cores // jobs)`` numba threads, so runs x threads <= cores. Pool workers turn
-    SIGINT/SIGTERM into a clean stop (checkpoint, then return).
+    SIGINT/SIGTERM into a clean stop (checkpoint, then return). With ``jobs = 1`` the run
+    executes in a thread of the parent process instead (same function, no start-up cost).
 
 ``dask``
     A ``dask.distributed.Client``: connected to ``scheduler`` (``tcp://host:port``), or to
@@ -54,6 +55,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
@@ -87,12 +89,47 @@ class LocalExecutor:
     def __init__(self, jobs: int, threads: int):
         self.jobs, self.threads = int(jobs), int(threads)
         self.capacity = self.jobs
-        self._pool = ProcessPoolExecutor(max_workers=self.jobs,
-                                         mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_init_local_worker)
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=self.jobs,
+                                   mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_init_local_worker)
 
     def describe(self) -> str:
         return f"local executor: {self.jobs} concurrent run(s) x {self.threads} thread(s)"
+
+    def submit(self, output: Path, run: RunSpec, stop_file: Path):
+        args = (_local_task, str(output), run, self.threads, str(stop_file))
+        try:
+            return self._pool.submit(*args)
+        except BrokenProcessPool:
+            # a worker was killed (e.g. out of memory): its runs were reported as failed;
+            # carry on with a fresh pool
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+            return self._pool.submit(*args)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class InProcessExecutor:
+    """``jobs = 1``: the run executes in a thread of the parent (no worker start-up cost;
+    numba's thread count is per calling thread). SIGINT/SIGTERM reach the parent, whose stop
+    file stops the run cleanly."""
+
+    kind = "local"
+    capacity = 1
+
+    def __init__(self, threads: int):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.jobs, self.threads = 1, int(threads)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="wetshear-run")
+
+    def describe(self) -> str:
+        return f"local executor: 1 run at a time x {self.threads} thread(s), in-process"
 
     def submit(self, output: Path, run: RunSpec, stop_file: Path):
         return self._pool.submit(_local_task, str(output), run, self.threads, str(stop_file))
@@ -173,4 +210,6 @@ def make_executor(kind: str, *, jobs: int | None, n_runs: int, scheduler: str | 
         return DaskExecutor(scheduler=scheduler or spec.scheduler, spec=spec, client=client)
     cores = available_cores()
     jobs = max(1, int(jobs or spec.jobs or min(max(n_runs, 1), cores)))
+    if jobs == 1:
+        return InProcessExecutor(threads=cores)
     return LocalExecutor(jobs=jobs, threads=max(1, cores // jobs))

@@ -70,14 +70,17 @@ class Progress:
             if self.tty:
                 bar = self.bars.get(rid)
                 if bar is None:
+                    used = {b.pos_slot for b in self.bars.values()}
+                    slot = next(i for i in range(1, len(used) + 2) if i not in used)
                     bar = self._tqdm(total=self.targets[rid], unit="strain", desc=rid[:12],
-                                     position=len(self.bars) + 1, leave=False,
+                                     position=slot, leave=False,
                                      dynamic_ncols=True, initial=0,
                                      bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3g}/"
                                                 "{total:.3g} [{rate_fmt}]")
+                    bar.pos_slot = slot
                     self.bars[rid] = bar
-                bar.n = s
-                bar.refresh()
+                if s > bar.n:
+                    bar.update(s - bar.n)
             self._account(rid, s)
         if not self.tty and now - self._last_line >= self.every:
             self._last_line = now

@@ -217,8 +217,10 @@ class _Session:
         if status.get("state") != "done":
             return None
         ckpt = pred.latest_checkpoint()
-        if ckpt is None:
-            raise RunFailure(f"predecessor run {self.run_spec.after} has no final checkpoint")
+        if ckpt is None or ckpt.book.get("steps") != status.get("steps"):
+            # e.g. its final checkpoint is corrupt: never start from an earlier state
+            raise RunFailure(f"predecessor run {self.run_spec.after} has no valid final "
+                             "checkpoint")
         self.log.info("starting from the final state of %s (strain %.6g)", self.run_spec.after,
                       ckpt.book["strain"])
         return ckpt.state
@@ -270,6 +272,9 @@ class _Session:
             log.info("%s from checkpoint %s at strain %.6g (step %d) to %.6g, %d threads, host %s",
                      what, ckpt.path.name, sim.strain, sim.steps, run.stop.strain, self.threads,
                      socket.gethostname())
+        from wetshear.provenance import provenance
+
+        log.info("provenance: %s", provenance())
         self.sim, self.book = sim, book
         self.segments = dict(book["segments"])
         self.wall_before = float(book.get("wall_seconds", 0.0))
