@@ -102,3 +102,16 @@ def test_relative_error_stop_rule():
     assert not relative_error_reached(ts, "mu", 1e-5)
     assert not relative_error_reached(ts, "mu", 0.01, min_strain=1000.0)
     assert not relative_error_reached({k: v[:50] for k, v in ts.items()}, "mu", 0.5)
+
+
+def test_age_decay_is_fitted_on_the_accumulated_histograms():
+    from wetshear.measure.ages import AGE_EDGES
+
+    x = 0.5 * (AGE_EDGES[1:] + AGE_EDGES[:-1])
+    rng = np.random.default_rng(0)
+    hist = rng.poisson(2000 * np.exp(-x / 0.8), size=(20, len(x))) / 500.0  # per grain
+    micro = {"strain": np.linspace(10, 60, 20), "contact_age_hist": hist}
+    out = summarize(sheared_run(), micro)
+    fit = out["values"]["contact_age_decay"]
+    assert fit["mean"] == pytest.approx(0.8, abs=3 * fit["err"])
+    assert fit["err"] < 0.02

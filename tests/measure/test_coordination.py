@@ -31,7 +31,7 @@ def test_neighbours_across_the_sheared_boundary_use_the_shifted_image():
                         masses=np.ones(2), box=box, shear_rate=0.1, image_shift=shift,
                         strain=0.0, time=0.0, pairs=empty, parameters={})
     i, j, gap = neighbour_gaps(cfg, 0.5)
-    assert list(zip(i, j)) == [(0, 1)]
+    assert list(zip(i, j, strict=True)) == [(0, 1)]
     assert gap[0] == pytest.approx(-0.1)
     cfg.image_shift = 0.0
     assert len(neighbour_gaps(cfg, 0.5)[0]) == 0

@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 
 from wetshear.measure.configuration import Configuration
-from wetshear.measure.localization import (Localization, band_thickness, localization_index,
-                                           slice_centres)
+from wetshear.measure.localization import (
+    Localization,
+    band_thickness,
+    localization_index,
+    slice_centres,
+)
 
 from .helpers import make_pairs
 

@@ -9,8 +9,12 @@ import numpy as np
 
 from wetshear.analysis.steady import summarize
 from wetshear.measure.configuration import Configuration
-from wetshear.measure.sampling import (MICROSTRUCTURE_SHAPES, microstructure_coords,
-                                       microstructure_measures, scalar_measures)
+from wetshear.measure.sampling import (
+    MICROSTRUCTURE_SHAPES,
+    microstructure_coords,
+    microstructure_measures,
+    scalar_measures,
+)
 
 from .helpers import random_configuration
 
@@ -58,3 +62,11 @@ def test_summary_of_stacked_samples_is_json():
     json.dumps(out, allow_nan=False)
     assert np.shape(out["microstructure"]["cluster_size_hist"]["mean"]) == (5, 20)
     assert "Delta_mean" in out["values"]
+
+
+def test_coordinate_names_have_one_length_each():
+    # merge turns coordinate names into dataset dimensions: one name, one length.
+    lengths = {}
+    for name, coords in microstructure_coords().items():
+        for dim, c in coords.items():
+            assert lengths.setdefault(dim, len(c)) == len(c), (name, dim)

@@ -19,8 +19,9 @@ Plateau criterion (documented choice)
    ``s_j - s_k <= 2 sqrt(ds_j**2 + ds_k**2)`` (a still-rising curve is not a plateau).
 
 If any condition fails, ``plateau = False`` and the reported error is the *largest*
-``s_k`` over the levels with at least 4 blocks: a conservative, flagged bar, never a
-silently too small one.
+``s_k`` over the levels with at least 4 blocks: the best bar the series allows, flagged.
+It may still be too small (the curve has not levelled off), so treat it as a lower
+bound; it is never silently reported as converged.
 
 Why not a package: ``pyblock`` (PyPI, last release 2020, tested on Python <= 3.4,
 pandas-centred) implements step 1 only and returns NaN without a usable bar when it fails;

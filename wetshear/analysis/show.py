@@ -103,7 +103,7 @@ def summary_lines(params: dict | None, result: dict, computed: bool = False) -> 
         lines.append(f"{'quantity':<{width}}  {'value ± err':<26} {'units':<6} plateau")
         for k in names:
             v = values[k]
-            flag = "yes" if v.get("plateau") else "NO (err is a conservative bound)"
+            flag = "yes" if v.get("plateau") else "NO (err is a lower bound)"
             lines.append(f"{k:<{width}}  {format_value(v.get('mean'), v.get('err')):<26} "
                          f"{v.get('units', ''):<6} {flag}")
     return lines
@@ -166,7 +166,7 @@ def write_plots(out: Path, ts: dict, result: dict, micro: dict) -> list[Path]:
             fig, axes = plt.subplots(len(panels), 1, figsize=(6, 1.8 * len(panels)),
                                      sharex=True, squeeze=False)
             strain = np.asarray(ts["strain"], float)
-            for ax, (k, lab) in zip(axes[:, 0], panels):
+            for ax, (k, lab) in zip(axes[:, 0], panels, strict=True):
                 ax.plot(strain, np.asarray(ts[k], float), lw=0.6, color="C0")
                 v = values.get(k) or {}
                 if tr is not None:

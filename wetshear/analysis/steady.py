@@ -20,6 +20,10 @@ Flyvbjerg–Petersen blocking errors (:mod:`wetshear.analysis.blocking`) with a 
 ``plateau`` flag. ``steady.plateau_reached`` = a settled transient and a plateau for every
 key variable.
 
+Age statistics: ``contact_age_decay`` / ``bridge_age_decay`` are exponential fits
+(:func:`wetshear.measure.ages.fit_exponential_tail`, ages > 0.5 strain) of the mean
+steady-state age histograms; their ``plateau`` is None (a fit error, not a blocking one).
+
 Localization (T2.9): ``Delta_mean`` = <Delta>_t over the window, from the ``Delta_loc``
 column or else from the ``velocity_profile`` microstructure samples; ``localized`` =
 ``Delta_mean > 0.05``.
@@ -167,6 +171,9 @@ def summarize(timeseries: dict[str, np.ndarray],
     else:
         localized = False
 
+    if microstructure:
+        values.update(_age_fits(micro_out))
+
     keys_plateau = all(values[c]["plateau"] for c in KEY_COLUMNS if c in values)
     steady = {
         "transient_strain": _num(tr["strain"]),
@@ -217,6 +224,24 @@ def _summarize_microstructure(micro: dict[str, np.ndarray], transient_strain):
 
             delta = np.atleast_1d(localization_index(x))
     return out, delta
+
+
+def _age_fits(micro_out: dict) -> dict:
+    """Exponential decay strains of the steady-state age histograms (SPEC §1.8: fits for
+    tau gamma_dot > 0.5, done here on the accumulated histograms, not per sample)."""
+    from wetshear.measure.ages import AGE_EDGES, fit_exponential_tail
+
+    out = {}
+    for kind in ("contact", "bridge"):
+        h = micro_out.get(f"{kind}_age_hist")
+        if not h or not isinstance(h.get("mean"), list) or len(h["mean"]) != len(AGE_EDGES) - 1:
+            continue
+        counts = np.array([0.0 if v is None else v for v in h["mean"]])
+        r = fit_exponential_tail(counts)
+        out[f"{kind}_age_decay"] = {
+            "mean": _num(r["tau"]), "err": _num(r["tau_err"]), "plateau": None, "units": "1",
+            "long_name": f"decay strain of the {kind} age distribution (fit for ages > 0.5)"}
+    return out
 
 
 def _jsonable(a: np.ndarray):

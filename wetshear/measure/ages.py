@@ -53,8 +53,10 @@ def fit_exponential_tail(counts: np.ndarray, edges: np.ndarray = AGE_EDGES,
                          min_age: float = FIT_MIN_AGE) -> dict[str, float]:
     """Fit ``counts ∝ exp(-age / tau)`` for bins with centres > ``min_age``.
 
-    Poisson-weighted linear least squares on log(counts) (weights = counts, the inverse
-    variance of log counts), over the non-empty bins.
+    Weighted linear least squares on log(counts) over the non-empty bins, weights
+    proportional to counts (Poisson: var(log c) = 1/c). The standard error is scaled by the
+    reduced chi^2 of the fit, so it does not depend on how the counts are normalized
+    (histograms averaged per grain and per sample work as well as raw counts).
 
     Returns
     -------
@@ -71,7 +73,10 @@ def fit_exponential_tail(counts: np.ndarray, edges: np.ndarray = AGE_EDGES,
     Aw = A * w[:, None]
     cov = np.linalg.inv(A.T @ Aw)
     coef = cov @ (Aw.T @ y)
-    slope, slope_err = coef[1], np.sqrt(cov[1, 1])
+    resid = y - A @ coef
+    dof = len(X) - 2
+    chi2_red = float(np.sum(w * resid**2) / dof) if dof > 0 else 1.0
+    slope, slope_err = coef[1], np.sqrt(cov[1, 1] * chi2_red)
     if slope >= 0:
         return {"tau": float("inf"), "tau_err": float("nan"), "n_bins": int(sel.sum())}
     return {"tau": float(-1.0 / slope), "tau_err": float(slope_err / slope**2),

@@ -30,6 +30,12 @@ EDGES = {
 }
 
 
+#: coordinate (dimension) name of each pdf's bin centres.
+COORD_NAMES = {"force_pdf_c_mean": "Fc_over_mean", "force_pdf_c_F0": "Fc_over_F0",
+               "force_pdf_d_F0": "Fd_over_F0", "force_pdf_d_mean": "Fd_over_mean",
+               "deflection_pdf": "log10_h_over_a", "gap_pdf": "g_over_a"}
+
+
 def pdf(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """(len(edges) - 1,) density normalized by the number of values (NaN if none)."""
     values = np.asarray(values, float)

@@ -18,7 +18,7 @@ import numpy as np
 from wetshear.measure.ages import AGE_EDGES, age_histograms
 from wetshear.measure.clusters import LOG_SIZE_EDGES, TAU_CL, Clusters
 from wetshear.measure.coordination import Z_OF_H_GRID, Coordination, coordination, saturation
-from wetshear.measure.distributions import EDGES, distributions
+from wetshear.measure.distributions import COORD_NAMES, EDGES, distributions
 from wetshear.measure.fabric import Fabric, fabric_tensor
 from wetshear.measure.localization import N_SLICES, Localization, slice_centres
 from wetshear.measure.micromechanics import micromechanics
@@ -129,7 +129,7 @@ def microstructure_coords() -> dict[str, dict[str, np.ndarray]]:
            "sigma_diag_Nc_direct": {"a": np.array([1, 2, 3])},
            "sigma_diag_Nc_estimate": {"a": np.array([1, 2, 3])}}
     for k, e in EDGES.items():
-        out[k] = {"bin_centre": 0.5 * (e[1:] + e[:-1])}
+        out[k] = {COORD_NAMES[k]: 0.5 * (e[1:] + e[:-1])}
     for k, shape in MICROSTRUCTURE_SHAPES.items():
         if shape == (3, 3):
             out[k] = {"a": np.array([1, 2, 3]), "b": np.array([1, 2, 3])}
