@@ -30,5 +30,6 @@ def test_shipped_campaign_expands_and_merges_empty(path, tmp_path):
     ds = merge_campaign(replace(campaign, output=tmp_path))
     assert int((ds["state"] == "pending").sum()) == len(campaign.runs)
     assert np.isnan(ds["mu"].values).all()
+    renamed = __import__("json").loads(ds.attrs["renamed_axes"])
     for axis in campaign.axes:
-        assert axis in ds.dims
+        assert renamed.get(axis, axis) in ds.dims

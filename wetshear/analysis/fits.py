@@ -9,7 +9,8 @@ Laws (``law`` name: parameters):
 
 * ``mu_I``: mu*(I) = mu0 + c I^alpha (T2.12), per P* (and any other axis);
 * ``Phi_I``: 1/Phi(I) = 1/Phi0 + e I^nu (T2.12), fitted on 1/Phi with the propagated error
-  Phi_err/Phi^2, parameter Phi0 directly;
+  Phi_err/Phi^2, in the parameter 1/Phi0 (>= 1), reported as Phi0 with the transformed
+  covariance;
 * ``mu_Pstar``: mu* = mu_inf + B P*^-beta and ``Phi_Pstar``: Phi = Phi_inf - C P*^-lambda
   (T2.13) on the points at the smallest I available for each P* (recorded as ``I_used``);
   the dry runs (P* = inf) are the asymptote points (P*^-beta = 0);
@@ -66,7 +67,7 @@ class FitResult:
     cov: np.ndarray
     chi2_red: float
     n_points: int
-    message: str = ""
+    message: str = ""  # why the fit gave NaN, or which parameter sits at its bound
     x: np.ndarray = field(default_factory=lambda: np.empty(0))
     y: np.ndarray = field(default_factory=lambda: np.empty(0))
     y_err: np.ndarray = field(default_factory=lambda: np.empty(0))
@@ -120,8 +121,12 @@ def weighted_fit(law: str, model: Callable, x, y, err, p0: Sequence[float],
     resid = (y - model(x, *popt)) / err
     chi2_red = float(resid @ resid / (n - p)) if n > p else math.nan
     perr = np.sqrt(np.clip(np.diag(pcov), 0.0, np.inf))
+    # a parameter stuck at a bound is ill-determined by the data: keep it, but say so
+    lo, hi = (np.broadcast_to(np.asarray(b, float), popt.shape) for b in bounds)
+    at = [f"{name} at its bound {b:g}" for name, v, l, h in zip(params, popt, lo, hi)
+          for b in (l, h) if np.isfinite(b) and abs(v - b) <= 1e-6 * max(1.0, abs(b))]
     return FitResult(law, tuple(params), np.asarray(popt, float), perr, np.asarray(pcov, float),
-                     chi2_red, n, "", x, y, err)
+                     chi2_red, n, "; ".join(at), x, y, err)
 
 
 def _offset_power_guess(x, y, err, sign: float = 1.0) -> tuple[float, float, float]:
@@ -144,10 +149,6 @@ def _offset_power_guess(x, y, err, sign: float = 1.0) -> tuple[float, float, flo
 # -- the laws ------------------------------------------------------------------------------
 def _mu_rate(x, mu0, c, alpha):
     return mu0 + c * x**alpha
-
-
-def _inv_phi_rate(x, Phi0, e, nu):
-    return 1.0 / Phi0 + e * x**nu
 
 
 def _mu_pstar(s, mu_inf, B, beta):
@@ -177,10 +178,21 @@ def fit_phi_rate(rate, Phi, Phi_err, law: str = "Phi_I") -> FitResult:
     if x.size < 3:
         return FitResult.failed(law, ("Phi0", "e", "nu"), x.size, f"{x.size} usable point(s) for 3 parameters")
     a, b, p = _offset_power_guess(x, y, ye)
-    a = a if a > 0 else float(np.min(y))
-    return weighted_fit(law, _inv_phi_rate, x, y, ye, (1.0 / a, b, np.clip(p, *EXPONENT_BOUNDS)),
-                        ("Phi0", "e", "nu"),
-                        bounds=([1e-6, -np.inf, EXPONENT_BOUNDS[0]], [np.inf, np.inf, EXPONENT_BOUNDS[1]]))
+    a = a if a > 1.0 else float(np.min(y))
+    # fitted in 1/Phi0 (linear in the model, so its error is well defined even when the
+    # data barely constrain it), then Phi0 = 1/(1/Phi0) with the covariance transformed by
+    # the Jacobian diag(-Phi0^2, 1, 1); the bound 1/Phi0 >= 1 is Phi0 <= 1.
+    r = weighted_fit(law, _mu_rate, x, y, ye, (max(a, 1.0 + 1e-6), b, np.clip(p, *EXPONENT_BOUNDS)),
+                     ("inv_Phi0", "e", "nu"),
+                     bounds=([1.0, -np.inf, EXPONENT_BOUNDS[0]], [np.inf, np.inf, EXPONENT_BOUNDS[1]]))
+    if not np.isfinite(r.value).all():
+        return FitResult.failed(law, ("Phi0", "e", "nu"), r.n_points, r.message)
+    J = np.diag([-1.0 / r.value[0] ** 2, 1.0, 1.0])
+    cov = J @ r.cov @ J.T
+    value = np.array([1.0 / r.value[0], r.value[1], r.value[2]])
+    return FitResult(law, ("Phi0", "e", "nu"), value, np.sqrt(np.clip(np.diag(cov), 0, np.inf)), cov,
+                     r.chi2_red, r.n_points, r.message.replace("inv_Phi0 at its bound 1", "Phi0 at its bound 1"),
+                     r.x, r.y, r.y_err)
 
 
 def fit_mu_pstar(Pstar, mu, mu_err) -> FitResult:
@@ -310,7 +322,7 @@ def _results_to_dataset(results: list[tuple[dict, list[FitResult]]], group_dims:
          "chi2_red": (dims, chi2, {"long_name": "reduced chi^2 of the law the parameter belongs to (NaN: no degree of freedom)"}),
          "n_points": (dims, npts, {"long_name": "points used by the fit"}),
          "cov": (dims + ("param_j",), cov, {"long_name": "covariance of the parameters (block diagonal per law)"}),
-         "message": (dims, msg.astype(str), {"long_name": "why a fit gave NaN (empty when fine)"})},
+         "message": (dims, msg.astype(str), {"long_name": "why a fit gave NaN, or a parameter at its bound (empty when fine)"})},
         coords={**{d: coords[d] for d in group_dims}, "param": param, "param_j": param,
                 "law": ("param", law_of)},
         attrs=attrs or {})
@@ -577,9 +589,16 @@ def pm(value: float, err: float) -> str:
         return "nan"
     if not np.isfinite(err) or err <= 0:
         return f"{value:.4g} ± ?"
-    digits = max(0, 1 - int(math.floor(math.log10(err))))
-    digits = min(digits, 8)
+    digits = 1 - int(math.floor(math.log10(err)))
+    if digits < 0 or digits > 7 or abs(value) >= 1e6:
+        return f"{value:.4g} ± {err:.2g}"
     return f"{value:.{digits}f} ± {err:.{digits}f}"
+
+
+def _coord_text(v) -> str:
+    if isinstance(v, float):
+        return "inf (dry)" if math.isinf(v) else f"{v:.4g}"
+    return str(v)
 
 
 def format_table(fits: dict[str, xr.Dataset]) -> str:
@@ -602,9 +621,9 @@ def format_table(fits: dict[str, xr.Dataset]) -> str:
             shape = tuple(fds.sizes[d] for d in gdims)
             for idx in np.ndindex(*shape) if shape else [()]:
                 sub = fds.isel(dict(zip(gdims, idx)))
-                row = "".join(f"{sub[d].values.item()!s:>10}"[:10].rjust(10) for d in gdims)
+                row = "".join(" " + f"{_coord_text(sub[d].values.item()):>9}" for d in gdims)
                 for p in params:
-                    row += f"{pm(sub['value'].sel(param=p).item(), sub['value_err'].sel(param=p).item()):>22}"
+                    row += " " + f"{pm(sub['value'].sel(param=p).item(), sub['value_err'].sel(param=p).item()):>21}"
                 c = sub["chi2_red"].sel(param=params[0]).item()
                 n = int(sub["n_points"].sel(param=params[0]).item())
                 row += f"{c:>10.3g}{n:>4}"

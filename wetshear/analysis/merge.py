@@ -16,6 +16,10 @@ to redo and safe while a campaign runs: a run without a readable ``result.json``
 NaN (``result.json`` is written atomically by the runner; a half-written file would be
 reported and skipped, never fatal).
 
+A campaign axis named like a measured variable (``mu`` = the friction coefficient, while
+the variable ``mu`` is mu*; the imposed ``Phi`` of fixed-volume runs) becomes the dimension
+``<axis>_param`` (listed in the attribute ``renamed_axes``).
+
 Microstructure arrays (``result.json`` -> ``microstructure``) get their own extra
 dimensions named after their ``coords`` (e.g. ``h`` for z(h), ``tau_cl`` for <S>_m);
 when two arrays use one coordinate name with different values, or one array's coordinate
@@ -362,6 +366,13 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
         b.attrs["eta_r"] = {"long_name": STABLE_VARIABLES["eta_r"][0] + " (derived at merge)",
                             "units": "1"}
 
+    # An axis named like a measured variable (the friction coefficient `mu` versus mu*, the
+    # imposed `Phi` of fixed-volume runs versus the measured Phi) becomes the dimension
+    # `<axis>_param`: the stable variable names always mean the measured quantities.
+    measured = set(b.scalars) | set(STABLE_VARIABLES) | set(b.micro) | set(RUN_VARIABLES)
+    renamed = {a: f"{a}_param" for a in coords if a in measured}
+    b.dims = tuple(renamed.get(d, d) for d in b.dims)
+    coords = {renamed.get(k, k): v for k, v in coords.items()}
     data: dict[str, xr.DataArray] = {}
     dims = b.dims
     names = list(b.scalars)
@@ -385,11 +396,6 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
             attrs.setdefault("units", default_units)
         data[name] = xr.DataArray(arr, dims=dims, attrs=attrs)
     data.update(b.microstructure_variables())
-    # a measured quantity that is also a campaign axis (Phi of fixed-volume runs) keeps its
-    # measured values under <name>_measured; the axis is the coordinate
-    for name in [n for n in data if n.removesuffix("_err").removesuffix("_plateau") in coords]:
-        base = name.removesuffix("_err").removesuffix("_plateau")
-        data[name.replace(base, f"{base}_measured", 1)] = data.pop(name)
     data["run_id"] = xr.DataArray(run_id.astype(str), dims=dims, attrs={"long_name": "run id"})
     data["state"] = xr.DataArray(state.astype(str), dims=dims, attrs={
         "long_name": "run state (pending/running/done/failed/localized/excluded)"})
@@ -410,8 +416,11 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
         "Vi": {"long_name": "viscous number eta0 gamma_dot / P (T1.66)", "units": "1"},
         "seed": {"long_name": "random seed of the initial packing", "units": "1"},
     }
+    for axis, dim in renamed.items():
+        coord_attrs[dim] = {"long_name": f"campaign axis '{axis}' (engine parameter {axis})", "units": "1"}
     ds = xr.Dataset(data, coords={k: xr.DataArray(v, dims=(k,), attrs=coord_attrs.get(k, {"units": "1"}))
                                   for k, v in coords.items()})
+    ds.attrs["renamed_axes"] = json.dumps(renamed)
     engine = campaign.engine or (sorted(engines)[0] if engines else "")
     ds.attrs.update({
         "title": f"wetshear campaign {campaign.name}",
