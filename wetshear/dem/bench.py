@@ -1,0 +1,227 @@
+"""Throughput of the ``dem`` engine after the flow is established (``wetshear bench``).
+
+The benchmark problem is the peer problem of ``shared/bench/lammps`` (README there):
+dry Hertz–Mindlin spheres, mu = 0.3, kappa = 8400, zeta = 0.98, simple shear at I = 0.1,
+dt = 5e-4, Verlet skin 0.2 a, Gear-3, normal-stress control (sigma_22 = P). Wet variant:
+P* = 1, V = 1e-3 a^3 (Maugis, D0 = 0.1 a).
+
+Start states, in order of preference:
+
+* ``lammps``: the peer's steady volume-controlled state ``steady_vc_phi0.5766.data.gz``
+  (N = 4000, Phi = 0.5766, strain 11 of shear at I = 0.1), replicated nx x 1 x nz along the
+  flow and vorticity directions for N = 4000 nx nz (an exact periodic image: the same
+  work per grain, so cost per particle-step versus N is measured on identical physics);
+  the data file has no contact history, so the warm-up (2000 steps, as ``bench.sh``)
+  rebuilds it;
+* ``packing``: :func:`wetshear.dem.packing.random_packing` dilated to Phi = 0.59 with the
+  affine streaming velocity, sheared for a longer warm-up (strain 0.5) so that the flow is
+  established.
+
+Timing: the first call of the compiled step loop (numba compilation or cache load) is
+timed separately (``compile_seconds``, with ``numba_cache_hits`` to show whether the cache
+was used), then ``warmup`` steps, then ``steps`` timed steps (``time.perf_counter``).
+``particle_steps_per_s = N steps / seconds``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+PEER_DIR_ENV = "WETSHEAR_LAMMPS_BENCH_DIR"
+PEER_STATE = "steady_vc_phi0.5766.data.gz"
+BENCH_DT = 5.0e-4
+BENCH_SKIN = 0.2
+BENCH_I = 0.1
+PACKING_PHI = 0.59
+
+
+def peer_dir() -> Path:
+    """Folder of the LAMMPS peer set-up (``$WETSHEAR_LAMMPS_BENCH_DIR`` or ``../shared/bench/lammps``
+    next to the repository)."""
+    env = os.environ.get(PEER_DIR_ENV)
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[2].parent / "shared" / "bench" / "lammps"
+
+
+def peer_state_path() -> Path | None:
+    p = peer_dir() / PEER_STATE
+    return p if p.is_file() else None
+
+
+def _replication(N: int) -> tuple[int, int] | None:
+    """(nx, nz) with 4000 nx nz = N and nx in {nz, nz + 1} (as cubic as possible), or None."""
+    if N % 4000:
+        return None
+    k = N // 4000
+    for nz in range(int(math.isqrt(k)), 0, -1):
+        if k % nz == 0:
+            return k // nz, nz
+    return None
+
+
+def bench_state(N: int, start: str = "auto", seed: int = 0):
+    """Positions (N, 3), box (3,), velocities (N, 3), angular velocities (N, 3), image shift
+    Delta and the name of the start state used (``lammps`` or ``packing``)."""
+    from wetshear.dem.lammps_io import read_lammps_data
+
+    path = peer_state_path()
+    rep = _replication(N)
+    if start in ("auto", "lammps") and path is not None and rep is not None:
+        d = read_lammps_data(path)
+        nx, nz = rep
+        pos0 = d.lees_edwards_positions()
+        L = d.box
+        pos, vel, om = [], [], []
+        for ix in range(nx):
+            for iz in range(nz):
+                pos.append(pos0 + np.array([ix * L[0], 0.0, iz * L[2]]))
+                vel.append(d.velocities)
+                om.append(d.angular_velocities)
+        box = np.array([nx * L[0], L[1], nz * L[2]])
+        # the image lattice of the replica is periodic in L1 already: Delta mod L1 serves
+        return (np.concatenate(pos), box, np.concatenate(vel), np.concatenate(om),
+                d.delta, "lammps")
+    if start == "lammps":
+        raise FileNotFoundError(f"no LAMMPS start state for N = {N} (needs {PEER_STATE} in "
+                                f"{peer_dir()} and N a multiple of 4000)")
+    from wetshear.dem.packing import random_packing
+
+    pos, box = random_packing(N, seed)
+    phi = N * math.pi / 6.0 / np.prod(box)
+    f = (phi / PACKING_PHI) ** (1.0 / 3.0)
+    pos, box = pos * f, box * f
+    vel = np.zeros((N, 3))
+    vel[:, 0] = BENCH_I * pos[:, 1]
+    om = np.zeros((N, 3))
+    om[:, 2] = -0.5 * BENCH_I
+    return pos, box, vel, om, 0.0, "packing"
+
+
+def make_simulation(N: int, threads: int = 1, Pstar: float = math.inf, *, control: str = "pressure",
+                    integrator: str = "gear3", start: str = "auto", dt: float = BENCH_DT):
+    """A :class:`DEMSimulation` in the benchmark state (not yet warmed up)."""
+    from wetshear.dem import kernel as K
+    from wetshear.dem.engine import DEMSimulation
+    from wetshear.dem.params import DEMParams
+
+    pos, box, vel, om, delta, origin = bench_state(N, start)
+    params = DEMParams(N=N, I=BENCH_I, Pstar=Pstar, V=1e-3, dt=dt, skin=BENCH_SKIN,
+                       control=control, integrator=integrator)
+    sim = DEMSimulation(params, threads=threads)
+    sim.set_configuration(pos, box, velocities=vel, angular_velocities=om)
+    if delta != 0.0:
+        # TODO(core): set_configuration has no image-shift argument yet; set the cell's
+        # Delta and rebuild the list so that pairs across the sheared boundary are right.
+        sim._a["cell"][K.K_DELTA] = delta
+        sim._rebuild()
+    return sim, origin
+
+
+def _select_threading_layer() -> None:
+    # TBB costs ~0.7 ms per parallel launch with 2 threads, OpenMP ~2.5 us (issue 3): use
+    # OpenMP unless the user chose a layer (the Makefile exports omp as well).
+    import numba
+
+    if "NUMBA_THREADING_LAYER" not in os.environ:
+        numba.config.THREADING_LAYER = "omp"
+
+
+def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.inf,
+                  steps: int | None = None, *, warmup: int | None = None, repeats: int = 1,
+                  control: str = "pressure", integrator: str = "gear3", start: str = "auto",
+                  dt: float = BENCH_DT) -> dict:
+    """Build the state, compile, warm up, time ``steps`` steps; return the result dict.
+
+    With ``repeats`` > 1, ``repeats`` segments of ``steps`` are timed and ``seconds`` is the
+    median segment (as ``bench.sh`` does for LAMMPS).
+
+    Defaults: N = 4000; steps such that N steps = 2e7 (5000 for N = 4000); warm-up 2000
+    steps from the LAMMPS state, strain 0.5 (10000 steps) from a packing."""
+    _select_threading_layer()
+    import numba
+
+    from wetshear.dem import kernel as K
+
+    N = 4000 if N is None else int(N)
+    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    steps = int(steps) if steps is not None else max(100, int(2e7 // N))
+    t0 = time.perf_counter()
+    sim, origin = make_simulation(N, threads, Pstar, control=control, integrator=integrator,
+                                  start=start, dt=dt)
+    setup_seconds = time.perf_counter() - t0
+    if warmup is None:
+        warmup = 2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * dt)))
+    t0 = time.perf_counter()
+    sim.advance_steps(1)  # compiles (or loads from the numba cache) every kernel
+    compile_seconds = time.perf_counter() - t0
+    cache_hits = int(sum(K.run_steps.stats.cache_hits.values()))
+    sim.advance_steps(max(0, warmup - 1))
+    rebuilds0 = sim.rebuilds
+    segments = []
+    for _ in range(max(1, int(repeats))):
+        t0 = time.perf_counter()
+        sim.advance_steps(steps)
+        segments.append(time.perf_counter() - t0)
+    seconds = float(np.median(segments))
+    rebuilds = (sim.rebuilds - rebuilds0) / len(segments)
+    sample = sim.sample()
+    try:
+        layer = numba.threading_layer()
+    except ValueError:
+        layer = None
+    return {
+        "engine": "dem",
+        "N": N,
+        "threads": threads,
+        "steps": steps,
+        "seconds": seconds,
+        "particle_steps_per_s": N * steps / seconds,
+        "segment_particle_steps_per_s": [N * steps / t for t in segments],
+        "compile_seconds": compile_seconds,
+        "numba_cache_hits": cache_hits,
+        "Pstar": Pstar if math.isfinite(Pstar) else "inf",
+        "integrator": integrator,
+        "control": control,
+        "dt": dt,
+        "I": BENCH_I,
+        "skin": BENCH_SKIN,
+        "start": origin,
+        "warmup_steps": warmup,
+        "setup_seconds": setup_seconds,
+        "rebuilds": rebuilds,
+        "steps_per_rebuild": steps / rebuilds if rebuilds else None,
+        "threading_layer": layer,
+        "Phi": sample["Phi"],
+        "mu": sample["mu"],
+        "sigma22_over_P": sample["sigma22_over_P"],
+        "z_c": sample["z_c"],
+    }
+
+
+def bench_command(N: int | None = None, threads: int = 1, Pstar: float = math.inf,
+                  steps: int | None = None, as_json: bool = False, **options) -> dict:
+    """``wetshear bench --engine dem``: run :func:`run_benchmark` and print the result
+    (one JSON object with ``--json``, otherwise a few readable lines)."""
+    result = run_benchmark(N=N, threads=threads, Pstar=Pstar, steps=steps, **options)
+    if as_json:
+        print(json.dumps(result))
+    else:
+        r = result
+        wet = "dry" if r["Pstar"] == "inf" else f"P* = {r['Pstar']}"
+        print(f"dem bench: N = {r['N']}, {wet}, {r['threads']} thread(s), {r['integrator']}, "
+              f"{r['control']} control, dt = {r['dt']}, start = {r['start']}")
+        print(f"  {r['steps']} steps in {r['seconds']:.3f} s -> "
+              f"{r['particle_steps_per_s']:.4g} particle-steps/s")
+        print(f"  compile/cache load {r['compile_seconds']:.2f} s "
+              f"(cache hits {r['numba_cache_hits']}), threading layer {r['threading_layer']}")
+        print(f"  rebuilds {r['rebuilds']:g} (every {r['steps_per_rebuild'] or float('nan'):.0f} steps); "
+              f"Phi = {r['Phi']:.4f}, mu = {r['mu']:.3f}, sigma22/P = {r['sigma22_over_P']:.3f}, "
+              f"z_c = {r['z_c']:.2f}")
+    return result
