@@ -10,6 +10,7 @@ import signal
 from collections import defaultdict
 
 from wetshear.campaign.expand import load_campaign
+from wetshear.execution.commands import run_state
 from wetshear.execution.runner import execute_run, run_store
 
 from .helpers import assert_same_run, counter_lines, wait_for, wetshear, write_campaign
@@ -44,6 +45,7 @@ def test_sigkill_mid_run_then_resume_with_other_threads_is_bitwise_identical(tmp
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert store.status()["state"] == "running"  # as the dead process left it
+    assert run_state(campaign.output, campaign.runs[0])["state"] == "pending"  # lock is stale
     done = wetshear("run", path)
     assert done.returncode == 0, done.output
     log = store.log_path.read_text()

@@ -77,8 +77,9 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
     progress = Progress(output, runs, tty=tty)
     handler = _ProgressHandler(progress)
     log.addHandler(handler)
+    saved = (log.level, log.propagate)
     log.setLevel(logging.INFO)
-    log.propagate = False
+    log.propagate = False  # the handler above prints; restored at the end
     stop_file = output / f".stop-{socket.gethostname()}-{os.getpid()}"
     caught: list[int] = []
 
@@ -192,6 +193,8 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
              "%d interrupted", counts["done"], counts["skipped"], counts["elsewhere"],
              counts["failed"], counts["blocked"], counts["interrupted"])
     log.removeHandler(handler)
+    log.setLevel(saved[0])
+    log.propagate = saved[1]
     if caught:
         return 128 + caught[0]
     return 1 if counts["failed"] or counts["blocked"] else 0
