@@ -9,7 +9,10 @@ import os
 import signal
 from collections import defaultdict
 
+from click.testing import CliRunner
+
 from wetshear.campaign.expand import load_campaign
+from wetshear.cli import main
 from wetshear.execution.commands import run_state
 from wetshear.execution.runner import execute_run, run_store
 
@@ -103,14 +106,15 @@ def test_failing_run_is_isolated_and_run_exits_1(tmp_path, toy_env):
                           stop="{strain: 1.0}")
     res = wetshear("run", path, "-j", "2")
     assert res.returncode == 1, res.output
-    status = wetshear("status", path, "--json")
+    status = CliRunner().invoke(main, ["status", str(path), "--json"])  # in-process: fast
+    assert status.exit_code == 0, status.output
     records = {r["params"]["fail_at_strain"]: r for r in json.loads(status.output)}
     assert records[float("inf")]["state"] == "done" and records[0.3]["state"] == "failed"
     assert records[float("inf")]["mu"] is not None and records[float("inf")]["mu_err"] > 0
     assert "toy failure" in records[0.3]["reason"]
     assert {"run_id", "params", "axes", "state", "strain", "target", "wall_seconds", "mu",
             "mu_err", "Phi", "Phi_err"} <= set(records[0.3])
-    table = wetshear("status", path).output
+    table = CliRunner().invoke(main, ["status", str(path)]).output
     assert "failed" in table and "done" in table and "fail_at_strain" in table
 
 

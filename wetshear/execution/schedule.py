@@ -10,6 +10,8 @@ Rules (the same for every executor):
   here once the other process finishes it, or it is taken back if that process dies;
 * SIGINT/SIGTERM: no new submissions; the stop file ``<output>/.stop-<host>-<pid>`` makes
   every active run checkpoint after its current chunk and return; exit status 128 + signal.
+* a run that failed in an earlier invocation is retried (from its last checkpoint); one
+  that another process saw fail during this invocation is not;
 * exit status 1 when any run failed (or could not start), else 0.
 """
 
@@ -101,6 +103,7 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
     retry_at: dict[str, float] = {}
     counts = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0, "elsewhere": 0,
               "blocked": 0}
+    started = time.time()
     log.info("%d run(s) selected; %s", len(runs), executor.describe())
     try:
         while todo or active:
@@ -113,8 +116,17 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
                         continue
                     run = todo[rid]
                     store = run_store(output, rid)
-                    if plan(output, run) == "done":
+                    action = plan(output, run)
+                    if action == "done":
                         counts["elsewhere" if rid in retry_at else "skipped"] += 1
+                        del todo[rid]
+                        continue
+                    if action == "retry" and store.status().get("updated", 0.0) >= started:
+                        # failed during this invocation in another `wetshear run`: do not
+                        # repeat it now (the next invocation retries failed runs)
+                        log.info("run %s failed in another process: %s", rid,
+                                 store.status().get("reason"))
+                        counts["failed"] += 1
                         del todo[rid]
                         continue
                     if run.after:
