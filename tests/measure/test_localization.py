@@ -73,3 +73,21 @@ def test_lattice_with_a_slip_plane_is_localized():
     loc = Localization().compute(cfg)
     # grains of size a/L2 ~ 0.08 smear the jump over ~a: Delta slightly below 1.
     assert 0.8 < loc.delta <= 1.0
+
+
+def test_grains_across_the_boundary_carry_their_image_velocity():
+    # Random gas with an affine velocity field: grains straddling x2 = 0 or L2 put part of
+    # their mass in the opposite boundary slices with velocity v1 +- gamma_dot L2.
+    rng = np.random.default_rng(0)
+    N, gd = 3000, 0.3
+    box = np.array([12.0, 12.0, 12.0])
+    x = rng.random((N, 3)) * box
+    v = np.zeros((N, 3))
+    v[:, 0] = gd * x[:, 1]
+    empty = make_pairs(np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.ones(N))
+    cfg = Configuration(positions=x, velocities=v, diameters=np.ones(N),
+                        masses=np.full(N, np.pi / 6), box=box, shear_rate=gd,
+                        image_shift=0.0, strain=0.0, time=0.0, pairs=empty, parameters={})
+    loc = Localization().compute(cfg)
+    np.testing.assert_allclose(loc.velocity_profile, loc.s, atol=0.02)
+    assert loc.delta < 1e-3

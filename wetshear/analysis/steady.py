@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from wetshear.analysis.blocking import blocking, blocking_columns
-from wetshear.measure.catalog import describe
+from wetshear.measure.catalog import describe, describe_microstructure
 
 KEY_COLUMNS = ("mu", "Phi")
 MSER_BATCH = 5
@@ -217,7 +217,9 @@ def _summarize_microstructure(micro: dict[str, np.ndarray], transient_strain):
             _, e, _, _ = blocking_columns(flat)
             err = e.reshape(shape)
         mean = mean.reshape(shape)
+        units, long_name = describe_microstructure(k)
         out[k] = {"mean": _jsonable(mean), "err": None if err is None else _jsonable(err),
+                  "units": units, "long_name": long_name,
                   "coords": {d: _jsonable(np.asarray(c)) for d, c in coords_all.get(k, {}).items()}}
         if k == "velocity_profile":
             from wetshear.measure.localization import localization_index

@@ -66,3 +66,52 @@ def describe(name: str) -> tuple[str, str]:
     if name.startswith(("sigma", "pressure")) and not name.endswith("share"):
         return "P", name
     return "", name
+
+
+# Microstructure arrays of wetshear.measure.sampling.microstructure_measures: (units, long_name).
+MICROSTRUCTURE: dict[str, tuple[str, str]] = {
+    "velocity_profile": ("1", "velocity profile v1/(gamma_dot L2) over slices of 0.01 L2 (T2.3)"),
+    "solid_fraction_profile": ("1", "solid-fraction profile over slices of 0.01 L2 (T2.3)"),
+    "z_of_h": ("1", "neighbours per grain with gap below h (cumulative)"),
+    "bridged_fraction": ("1", "z_d / (z(D0) - z_c)"),
+    "fabric_c": ("1", "contact fabric tensor F_ab (T1.19)"),
+    "fabric_d": ("1", "distant-bridge fabric tensor F_ab (T1.19)"),
+    "force_anisotropy_c": ("1", "contact force anisotropy tensor (Appendix A, binned)"),
+    "force_anisotropy_d": ("1", "distant-bridge force anisotropy tensor (Appendix A, binned)"),
+    "length_anisotropy_c": ("1", "contact branch-length anisotropy tensor (Appendix A)"),
+    "length_anisotropy_d": ("1", "distant-bridge branch-length anisotropy tensor (Appendix A)"),
+    "mean_force_c": ("P a^2", "mean normal contact force <F^N_c>"),
+    "mean_force_d": ("P a^2", "mean normal distant-bridge force <F^N_d>"),
+    "mean_length_d": ("a", "mean branch length of distant bridges"),
+    "sigma12_Nc_direct": ("P", "normal contact part of sigma_12 (direct)"),
+    "sigma12_Nc_estimate": ("P", "T2.25 estimate of sigma_12^{N,c} (binned anisotropy)"),
+    "sigma12_Nc_estimate_moment": ("P", "T2.25 estimate of sigma_12^{N,c} (moment anisotropy)"),
+    "sigma12_d_direct": ("P", "distant-bridge part of sigma_12 (direct)"),
+    "sigma12_d_estimate": ("P", "T2.26 estimate of sigma_12^d (binned anisotropy)"),
+    "sigma12_d_estimate_moment": ("P", "T2.26 estimate of sigma_12^d (moment anisotropy)"),
+    "N1_c_direct": ("P", "normal contact part of N1 (direct)"),
+    "N1_c_estimate": ("P", "T2.27 estimate of N1^c"),
+    "sigma_diag_Nc_direct": ("P", "diagonal of the normal contact stress (direct)"),
+    "sigma_diag_Nc_estimate": ("P", "estimated diagonal of the normal contact stress"),
+    "pressure_direct": ("P", "pressure tr(sigma)/3"),
+    "pressure_pairs": ("P", "pair part of the pressure"),
+    "pressure_identity": ("P", "pair pressure from <F^N l> (exact identity)"),
+    "pressure_T219": ("P", "pressure estimate T2.19"),
+    "force_pdf_c_mean": ("1", "pdf of contact normal forces F/<F^N_c>"),
+    "force_pdf_c_F0": ("1", "pdf of contact normal forces F/F0"),
+    "force_pdf_d_F0": ("1", "pdf of distant-bridge forces F/F0"),
+    "force_pdf_d_mean": ("1", "pdf of distant-bridge forces F/<F^N_d>"),
+    "deflection_pdf": ("1", "pdf of log10(h/a) of contact deflections"),
+    "gap_pdf": ("1", "pdf of gaps g/a of near pairs"),
+    "contact_age_hist": ("1", "contacts per grain by age in strain units"),
+    "bridge_age_hist": ("1", "bridges per grain by age in strain units"),
+    "contact_age_mean": ("1", "mean contact age in strain units"),
+    "bridge_age_mean": ("1", "mean bridge age in strain units"),
+    "cluster_size_hist": ("1", "clusters per log10(size) bin of width 1/4, per tau_cl"),
+    "cluster_mass_size": ("1", "mass-averaged cluster size <S>_m (T2.28) per tau_cl"),
+}
+
+
+def describe_microstructure(name: str) -> tuple[str, str]:
+    """(units, long_name) of a microstructure array ("" and the name when unknown)."""
+    return MICROSTRUCTURE.get(name, ("", name))

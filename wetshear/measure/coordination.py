@@ -123,12 +123,18 @@ class Coordination:
 
     def compute(self, config) -> "Coordination":
         r = coordination(config)
-        r["z_of_h"] = z_of_h(config, self.grid)
         a = float(np.mean(config.diameters))
+        N = len(config.diameters)
         D0 = config.parameters.get("D0")
+        D0 = None if D0 is None else float(D0)
+        reach = max(float(self.grid[-1]), D0 or 0.0) * a + 1e-12
+        _, _, gap = neighbour_gaps(config, reach)
+        g = np.sort(gap / a)
+        r["z_of_h"] = 2.0 * np.searchsorted(g, self.grid, side="left") / N
         r["bridged_fraction"] = float("nan")
-        if D0 is not None and float(D0) > 0:
-            zD0 = z_of_h(config, np.array([float(D0) / a]))[0]
+        if D0 is not None and D0 > 0:
+            # neighbours with gap <= D0 (the rupture rule keeps a bridge up to g = D0)
+            zD0 = 2.0 * np.searchsorted(g, D0 / a, side="right") / N
             denom = zD0 - r["z_c"]
             r["bridged_fraction"] = r["z_d"] / denom if denom > 0 else float("nan")
         V = config.parameters.get("V")

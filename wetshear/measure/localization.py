@@ -37,8 +37,12 @@ def _cap(t: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 def slice_weights(x2: np.ndarray, radius: np.ndarray, L2: float,
-                  n_slices: int = N_SLICES) -> tuple[np.ndarray, np.ndarray]:
-    """Volume of each grain inside each slice, with periodic images along 2.
+                  n_slices: int = N_SLICES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Volume of each grain inside each slice it overlaps, periodic along 2.
+
+    Each grain is cut by the slices of a window of ``K`` consecutive slice indices around it
+    (K covers its diameter); an index outside [0, n_slices) belongs to the periodic image
+    of the grain shifted by -floor(k / n_slices) L2 (+L2 for the part below 0).
 
     Parameters
     ----------
@@ -48,20 +52,20 @@ def slice_weights(x2: np.ndarray, radius: np.ndarray, L2: float,
 
     Returns
     -------
-    W : (3, N, n_slices) float64
-        Volume of grain i in slice k through image shift -L2, 0, +L2 (index 0, 1, 2).
-    shifts : (3,) float64
-        The image shifts (-1, 0, 1) in units of L2.
+    volume : (N, K) float64 — volume of grain i in slice ``slices[i, m]``
+    slices : (N, K) int64 — slice index in [0, n_slices)
+    image : (N, K) int64 — image shift in units of L2 (-1, 0 or +1)
     """
-    edges = np.linspace(0.0, L2, n_slices + 1)
-    shifts = np.array([-1.0, 0.0, 1.0])
-    W = np.empty((3, len(x2), n_slices))
-    for k, sh in enumerate(shifts):
-        c = x2 + sh * L2
-        rel = edges[None, :] - c[:, None]
-        V = _cap(rel, radius[:, None])
-        W[k] = np.diff(V, axis=1)
-    return W, shifts
+    x2 = np.asarray(x2, float)
+    radius = np.asarray(radius, float)
+    dz = L2 / n_slices
+    K = int(np.ceil(2.0 * radius.max() / dz)) + 2 if len(radius) else 1
+    k0 = np.floor((x2 - radius) / dz).astype(np.int64)
+    k = k0[:, None] + np.arange(K)[None, :]
+    lo = k * dz - x2[:, None]
+    vol = _cap(lo + dz, radius[:, None]) - _cap(lo, radius[:, None])
+    image = -np.floor_divide(k, n_slices)
+    return vol, np.mod(k, n_slices), image
 
 
 def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarray,
@@ -82,18 +86,16 @@ def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarra
     """
     L1, L2, L3 = (float(b) for b in box)
     radius = 0.5 * np.asarray(diameters, float)
-    W, shifts = slice_weights(np.asarray(positions)[:, 1], radius, L2, n_slices)
-    vol = 4.0 / 3.0 * np.pi * radius**3
-    density = np.asarray(masses, float) / vol
+    vol, sl, image = slice_weights(np.asarray(positions)[:, 1], radius, L2, n_slices)
+    density = np.asarray(masses, float) / (4.0 / 3.0 * np.pi * radius**3)
     v1 = np.asarray(velocities)[:, 0]
-    mass = np.zeros(n_slices)
-    momentum = np.zeros(n_slices)
-    solid = np.zeros(n_slices)
-    for k, sh in enumerate(shifts):
-        # The image displaced by sh*L2 moves sh*gamma_dot*L2 faster along 1 (Lees–Edwards).
-        mass += (density[:, None] * W[k]).sum(axis=0)
-        momentum += ((density * (v1 + sh * shear_rate * L2))[:, None] * W[k]).sum(axis=0)
-        solid += W[k].sum(axis=0)
+    # The image displaced by image*L2 moves image*gamma_dot*L2 faster along 1 (Lees–Edwards).
+    v_img = v1[:, None] + image * shear_rate * L2
+    mass_w = density[:, None] * vol
+    flat = sl.ravel()
+    mass = np.bincount(flat, weights=mass_w.ravel(), minlength=n_slices)
+    momentum = np.bincount(flat, weights=(mass_w * v_img).ravel(), minlength=n_slices)
+    solid = np.bincount(flat, weights=vol.ravel(), minlength=n_slices)
     with np.errstate(invalid="ignore", divide="ignore"):
         u = momentum / mass / (shear_rate * L2) if shear_rate != 0 else np.full(n_slices, np.nan)
     return {"velocity_profile": u,
