@@ -213,8 +213,12 @@ def _summarize_microstructure(micro: dict[str, np.ndarray], transient_strain):
         with np.errstate(invalid="ignore"):
             mean = np.nanmean(flat, axis=0) if len(flat) else np.full(flat.shape[1], np.nan)
         err = None
-        if len(flat) >= 2 and np.isfinite(flat).all():
-            _, e, _, _ = blocking_columns(flat)
+        if len(flat) >= 2:
+            # blocking per element over the samples; elements with NaNs get no error
+            e = np.full(flat.shape[1], np.nan)
+            ok = np.isfinite(flat).all(axis=0)
+            if ok.any():
+                e[ok] = blocking_columns(flat[:, ok])[1]
             err = e.reshape(shape)
         mean = mean.reshape(shape)
         units, long_name = describe_microstructure(k)
