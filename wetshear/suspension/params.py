@@ -34,9 +34,10 @@ class SolverOptions(BaseModel):
 
     backend: Literal["auto", "cholmod", "splu", "direct"] = Field(
         "auto", description="auto = cholmod when scikit-sparse is installed, else splu")
-    rtol: float = Field(1e-9, gt=0.0, lt=1e-2, description="CG relative residual tolerance")
+    rtol: float = Field(1e-7, gt=0.0, lt=1e-2,
+                        description="CG stop: relative error of the velocities in the energy norm")
     refactor_iterations: int = Field(
-        20, ge=1, description="refactorize once a preconditioned CG solve needs more iterations")
+        8, ge=1, description="refactorize once a preconditioned CG solve needs more iterations")
     max_iterations: int = Field(200, ge=5, description="CG iterations before a forced refactor")
     skin: float = Field(0.1, gt=0.0, le=1.0,
                         description="pair-list skin beyond g_max (units of the pair mean diameter)")

@@ -59,7 +59,10 @@ class PreconditionedSolver:
     backend : str
         ``cholmod`` | ``splu`` | ``direct``.
     rtol : float
-        Relative residual ``|b - A u| <= rtol |b|``.
+        Relative error in the energy norm: stop when ``sqrt(r.M^-1 r) <= rtol sqrt(b.u)``.
+        With a factor of a nearby matrix as M, ``M^-1 r`` is close to the error itself, so
+        this bounds the error of the velocities in the dissipation norm, independent of the
+        (ill-)conditioning that makes plain residual tests either too strict or too loose.
     refactor_iterations : int
         Refactorize before the next solve once a solve needed more iterations than this.
     max_iterations : int
@@ -67,7 +70,7 @@ class PreconditionedSolver:
         factor (then converges in one or two).
     """
 
-    def __init__(self, backend: str, rtol: float = 1e-9, refactor_iterations: int = 20,
+    def __init__(self, backend: str, rtol: float = 1e-7, refactor_iterations: int = 8,
                  max_iterations: int = 200):
         self.backend = backend
         self.rtol = float(rtol)
@@ -177,21 +180,20 @@ class PreconditionedSolver:
         n = b.shape[0]
         indptr, indices = self.indptr, self.indices
         Ap = np.empty(n)
-        bnorm = float(np.sqrt(b @ b))
-        if bnorm == 0.0:
+        if not np.any(b):
             return np.zeros(n), 0
-        tol = self.rtol * bnorm
         if x0 is None or x0.shape[0] != n:
             x = self.factor(b)
         else:
             x = x0.copy()
         sym_matvec(indptr, indices, data, x, Ap)
         r = b - Ap
-        if np.sqrt(r @ r) <= tol:
-            return x, 0
         z = self.factor(r)
-        p = z.copy()
         rz = r @ z
+        rtol2 = self.rtol * self.rtol
+        if rz <= rtol2 * abs(b @ x):
+            return x, 0
+        p = z.copy()
         for it in range(1, self.max_iterations + 1):
             sym_matvec(indptr, indices, data, p, Ap)
             pAp = p @ Ap
@@ -200,10 +202,10 @@ class PreconditionedSolver:
             alpha = rz / pAp
             x += alpha * p
             r -= alpha * Ap
-            if np.sqrt(r @ r) <= tol:
-                return x, it
             z = self.factor(r)
             rz_new = r @ z
+            if rz_new <= rtol2 * abs(b @ x):
+                return x, it
             p *= rz_new / rz
             p += z
             rz = rz_new

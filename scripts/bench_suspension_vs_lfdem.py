@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""Run LF-DEM and the wetshear suspension engine back to back on the same configuration.
+
+LF-DEM (github.com/ryseto/LF_DEM) is built OUTSIDE this project (see
+../shared/bench/lfdem/README.md: fetch the repository, ``build.sh SRC BUILD``); pass the
+binary with ``--lfdem``. The script
+
+1. generates a bidisperse (1:1.4, equal volume fractions) packing with LF-DEM's generator,
+2. runs LF-DEM rate-controlled (``-r 1h``, frictionless, squeeze lubrication, cutoff 0.1 mean
+   diameters, kn = 1e4 F0/a1, one-body drag, parameter file ``--lfdem-params``) on one core,
+3. converts the same configuration (LF-DEM: radius of the small grain = 1, gradient = z;
+   here: small diameter = 1, gradient = x2) and runs the suspension engine in rate control
+   with the matching stiffness ``kappa = 3 pi 1e4`` at ``Vi = gamma_dot = 1``, g_min = 5e-5
+   (LF-DEM regularises 1/(xi + 1e-4) with xi = gap / mean radius),
+4. prints both: s/step (wall and CPU), steps and wall time per unit strain, eta_r over the
+   window (mean and a blocking error bar for ours).
+
+Differences that remain (quantify them with long windows): LF-DEM has 6 dof per grain
+(rotations decouple exactly for normal-only lubrication), regularises 1/(xi + delta)
+instead of the tangent line, and sets dt by a maximal displacement (disp_max) instead of
+x_obj; contact dashpots equal the lubrication at contact in both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def lfdem_generate(binary: str, work: Path, N: int, phi: float, seed: int) -> Path:
+    answers = f"{N}\n3\n{phi}\n1\n1\nb\n1.4\n0.5\n-1\n"
+    subprocess.run(["taskset", "-c", "0", binary, "-g", "-a", str(seed)], input=answers, text=True,
+                   cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    files = sorted(glob.glob(str(work / f"D3N{N}VF*Bidi1.4_0.5Cubic_{seed}_.dat")), key=os.path.getmtime)
+    return Path(files[-1])
+
+
+def read_lfdem_config(path: Path):
+    """LF-DEM text configuration -> (positions (N,3), diameters (N,), box (3,)) in our units."""
+    with open(path) as fh:
+        fh.readline()
+        head = fh.readline().lstrip("#").split()
+    lx, ly, lz = (float(v) for v in head[3:6])
+    data = np.loadtxt(path, comments="#")
+    # LF-DEM: x flow, y vorticity, z gradient, lengths in small radii
+    pos = np.column_stack([data[:, 0], data[:, 2], data[:, 1]]) / 2.0
+    diam = data[:, 3]  # radius in a1 units = diameter in our units
+    box = np.array([lx, lz, ly]) / 2.0
+    return np.ascontiguousarray(pos), diam, box
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: float, window: float):
+    text = params_file.read_text()
+    lines = [f"time_end = {skip + window}h;" if ln.strip().startswith("time_end") else ln
+             for ln in text.splitlines()]
+    (work / "params.txt").write_text("\n".join(lines) + "\n")
+    for f in glob.glob(str(work / "data_*params_rate1h_shear.dat")):
+        os.remove(f)
+    c0, t0 = _children_cpu(), time.perf_counter()
+    subprocess.run(["taskset", "-c", "0", binary, "-f", "-r", "1h", conf.name, "params.txt"],
+                   cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True,
+                   env=dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"))
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
+    data = np.loadtxt(glob.glob(str(work / "data_*params_rate1h_shear.dat"))[0], comments="#")
+    strain, eta, dt = data[:, 1], data[:, 3], data[:, 22]
+    # steps: each output interval holds (interval / mean dt) steps (as bench.sh counts them)
+    steps_total = float(np.sum(np.diff(strain, prepend=0.0) / np.where(dt > 0, dt, np.inf)))
+    sel = strain >= skip - 1e-9
+    s = strain[sel]
+    steps_window = float(np.sum(np.diff(s) / dt[sel][1:])) if s.size > 1 else float("nan")
+    return {"seconds": wall, "cpu_seconds": cpu, "steps": steps_total,
+            "seconds_per_step": wall / steps_total, "cpu_seconds_per_step": cpu / steps_total,
+            "steps_per_unit_strain": steps_window / (s[-1] - s[0]) if s.size > 1 else steps_total / (skip + window),
+            "eta_r": float(np.mean(eta[sel])), "eta_r_sd": float(np.std(eta[sel]))}
+
+
+def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_min: float = 5e-5):
+    from wetshear.suspension.engine import SuspensionSimulation, make_state
+    from wetshear.suspension.params import SuspensionParams
+
+    N = pos.shape[0]
+    p = SuspensionParams(N=N, Vi=1.0, control="rate", kappa=3 * np.pi * 1e4, g_min=g_min,
+                         Phi=float(np.pi * np.sum(diam**3) / 6 / np.prod(box)),
+                         polydispersity={"size_ratio": 1.4})
+    sim = SuspensionSimulation(p)
+    sim.initialize(0, start=make_state(pos, diam, box))
+    sim.advance_steps(2)  # compile / first factorization outside the timing
+    for k in sim.timers:
+        sim.timers[k] = 0.0
+    c0, t0 = time.process_time(), time.perf_counter()
+    n0, s0 = sim.steps, sim.strain
+    etas, n_skip, s_skip = [], None, None
+    target = every
+    while sim.strain < skip + window:
+        sim.advance_to(target)
+        if sim.strain >= skip:
+            if n_skip is None:
+                n_skip, s_skip = sim.steps, sim.strain
+            etas.append(sim.sample()["eta_r"])
+        target += every
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    steps = sim.steps - n0
+    try:
+        from wetshear.analysis.blocking import blocking
+
+        err = float(blocking(np.array(etas)).err)
+    except Exception:  # the statistics module is optional here
+        err = float(np.std(etas) / np.sqrt(max(len(etas), 1)))
+    return {"seconds": wall, "cpu_seconds": cpu, "steps": steps, "seconds_per_step": wall / steps,
+            "cpu_seconds_per_step": cpu / steps,
+            "steps_per_unit_strain": (sim.steps - n_skip) / (sim.strain - s_skip) if sim.strain > s_skip else steps / (sim.strain - s0),
+            "eta_r": float(np.mean(etas)), "eta_r_err": err,
+            "split_ms": {k: 1e3 * v / steps for k, v in sim.timers.items()},
+            "cg_iterations_per_solve": sim._solver.counts["iterations"] / max(sim._solver.counts["solves"], 1)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--lfdem", required=True, help="LF_DEM binary (built outside this project)")
+    default_params = HERE.parent.parent / "shared" / "bench" / "lfdem" / "params_frictionless_normal_lub.txt"
+    ap.add_argument("--lfdem-params", default=str(default_params))
+    ap.add_argument("--N", type=int, default=500)
+    ap.add_argument("--phi", type=float, default=0.55)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--skip", type=float, default=0.0, help="strain before the measuring window")
+    ap.add_argument("--window", type=float, default=0.1, help="measured strain window")
+    ap.add_argument("--workdir", default=None)
+    ap.add_argument("--skip-lfdem", action="store_true", help="only run ours on LF-DEM's packing")
+    a = ap.parse_args(argv)
+    work = Path(a.workdir or f"/tmp/lfdem_vs_wetshear_{a.N}_{a.phi}")
+    work.mkdir(parents=True, exist_ok=True)
+    binary = str(Path(a.lfdem).resolve())
+    conf = lfdem_generate(binary, work, a.N, a.phi, a.seed)
+    pos, diam, box = read_lfdem_config(conf)
+    print(f"configuration {conf.name}: N = {pos.shape[0]}, Phi = {np.pi * np.sum(diam**3) / 6 / np.prod(box):.4f}, "
+          f"strain window {a.skip}..{a.skip + a.window}", flush=True)
+    ours = run_ours(pos, diam, box, a.skip, a.window)
+    lf = None if a.skip_lfdem else run_lfdem(binary, work, conf, Path(a.lfdem_params), a.skip, a.window)
+    rows = [("wetshear", ours)] + ([("LF-DEM", lf)] if lf else [])
+    print(f"{'code':10s} {'ms/step':>9s} {'cpu ms/step':>12s} {'steps/strain':>13s} {'s/strain':>9s} {'eta_r':>14s}")
+    for name, r in rows:
+        err = r.get("eta_r_err", r.get("eta_r_sd", float("nan")))
+        print(f"{name:10s} {1e3 * r['seconds_per_step']:9.2f} {1e3 * r['cpu_seconds_per_step']:12.2f} "
+              f"{r['steps_per_unit_strain']:13.0f} {r['seconds_per_step'] * r['steps_per_unit_strain']:9.1f} "
+              f"{r['eta_r']:8.2f} ± {err:4.2f}")
+    print("wetshear split (ms/step):", {k: round(v, 2) for k, v in ours["split_ms"].items()},
+          f"CG iterations/solve {ours['cg_iterations_per_solve']:.1f}")
+    if lf:
+        print(f"speed-up per step (wall) {lf['seconds_per_step'] / ours['seconds_per_step']:.1f}x, "
+              f"(cpu) {lf['cpu_seconds_per_step'] / ours['cpu_seconds_per_step']:.1f}x; "
+              f"per unit strain {lf['seconds_per_step'] * lf['steps_per_unit_strain'] / (ours['seconds_per_step'] * ours['steps_per_unit_strain']):.1f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

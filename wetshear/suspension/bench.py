@@ -1,0 +1,90 @@
+"""``wetshear bench --engine suspension``: cost per step, split, and cost per unit strain.
+
+Times ``steps`` trapezoidal steps (two solves each) after a short warm-up and reports the
+time per step split into matrix build (pair geometry, resistances, assembly), Cholesky
+factorization (analysis included) and solve (preconditioned CG), the steps per unit strain
+over the window and the wall time per unit strain. Numbers from a fresh packing are those
+of the early transient; runs chained from a sheared state are the production figure.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from wetshear.suspension.engine import SuspensionSimulation
+from wetshear.suspension.params import SuspensionParams
+
+
+def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: int = 20,
+            start=None, threads: int = 1) -> dict:
+    """Run ``warmup`` + ``steps`` steps and return the timing record (seconds, per step)."""
+    sim = SuspensionSimulation(params, threads=threads)
+    t0 = time.perf_counter()
+    sim.initialize(seed, start=start)
+    t_init = time.perf_counter() - t0
+    sim.advance_steps(warmup)
+    for k in sim.timers:
+        sim.timers[k] = 0.0
+    s0 = sim.strain
+    c0 = dict(sim._solver.counts)
+    t0 = time.perf_counter()
+    sim.advance_steps(steps)
+    wall = time.perf_counter() - t0
+    dstrain = sim.strain - s0
+    counts = {k: sim._solver.counts[k] - c0[k] for k in c0}
+    split = {k: v / steps for k, v in sim.timers.items()}
+    per_step = wall / steps
+    steps_per_strain = steps / dstrain if dstrain > 0 else float("inf")
+    row = sim.sample()
+    return {
+        "engine": "suspension", "N": params.N, "threads": threads, "steps": steps,
+        "seconds": wall, "seconds_per_step": per_step,
+        "build_seconds_per_step": split["build"], "factorize_seconds_per_step": split["factorize"],
+        "solve_seconds_per_step": split["solve"],
+        "other_seconds_per_step": max(per_step - split["build"] - split["factorize"] - split["solve"], 0.0),
+        "particle_steps_per_s": params.N * steps / wall,
+        "steps_per_unit_strain": steps_per_strain,
+        "seconds_per_unit_strain": per_step * steps_per_strain,
+        "cg_iterations_per_solve": counts["iterations"] / max(counts["solves"], 1),
+        "factorizations": counts["factorizations"], "analyses": counts["analyses"],
+        "Vi": params.Vi, "control": params.control, "Phi": row["Phi"], "eta_r": row["eta_r"],
+        "mu": row["mu"], "strain": sim.strain, "init_seconds": t_init,
+        "backend": sim._solver.backend,
+    }
+
+
+def bench_command(N: int | None = None, threads: int = 1, Vi: float | None = None,
+                  steps: int | None = None, as_json: bool = False) -> dict:
+    """CLI entry: N = 1372, Vi = 0.01 (pressure control, fresh packing at Phi = 0.58) by default."""
+    params = SuspensionParams(N=N or 1372, Vi=Vi if Vi is not None else 0.01)
+    rec = measure(params, steps=steps or 100, threads=threads)
+    if as_json:
+        print(json.dumps(rec))
+    else:
+        ms = 1e3
+        print(f"suspension engine, N = {rec['N']}, Vi = {rec['Vi']}, {rec['control']} control, "
+              f"solver {rec['backend']}, {rec['steps']} steps")
+        print(f"  time per step       {rec['seconds_per_step'] * ms:8.2f} ms  "
+              f"(build {rec['build_seconds_per_step'] * ms:.2f}, factorize "
+              f"{rec['factorize_seconds_per_step'] * ms:.2f}, solve {rec['solve_seconds_per_step'] * ms:.2f}, "
+              f"other {rec['other_seconds_per_step'] * ms:.2f})")
+        print(f"  CG iterations/solve {rec['cg_iterations_per_solve']:8.1f}  "
+              f"factorizations {rec['factorizations']}, analyses {rec['analyses']}")
+        print(f"  steps / unit strain {rec['steps_per_unit_strain']:8.0f}")
+        print(f"  wall s / unit strain{rec['seconds_per_unit_strain']:9.1f}")
+        print(f"  particle steps / s  {rec['particle_steps_per_s']:8.3g}")
+    return rec
+
+
+def scaling(Ns=(500, 1372, 4000), **kw) -> list[dict]:
+    """Cost per step against N (same parameters otherwise); fits the exponent."""
+    recs = [measure(SuspensionParams(N=n, **kw)) for n in Ns]
+    x = np.log([r["N"] for r in recs])
+    y = np.log([r["seconds_per_step"] for r in recs])
+    slope = float(np.polyfit(x, y, 1)[0]) if len(recs) > 1 else float("nan")
+    for r in recs:
+        r["cost_exponent"] = slope
+    return recs
