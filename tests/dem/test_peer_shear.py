@@ -33,7 +33,7 @@ LAMMPS_MU_SPREAD = 0.5 * (LAMMPS_MU[1] - LAMMPS_MU[0])
 def test_dry_pressure_controlled_shear_agrees_with_lammps():
     from wetshear.dem.bench import make_simulation
 
-    sim, origin = make_simulation(4000, threads=2, control="pressure", start="lammps")
+    sim, origin = make_simulation(4000, threads=1, control="pressure", start="lammps")
     assert origin == "lammps"
     steps_per_strain = int(round(1.0 / (sim.dt * sim.shear_rate)))
     sim.advance_steps(steps_per_strain)  # transient: strain 1

@@ -11,20 +11,30 @@ Algorithm (jamming of a frictionless soft-sphere "granular gas", O'Hern et al., 
    ``U = sum_{i<j} (1/2) (1 - r_ij / sigma_ij)^2`` for ``r_ij < sigma_ij = s (d_i + d_j)/2``
    is minimised with FIRE (Bitzek et al., PRL 97, 170201 (2006)) — a damped molecular
    dynamics of frictionless grains, i.e. the relaxation of the granular gas.
-3. The packing is compressed (``s`` grows) in steps ``dphi``; after each step the energy is
-   minimised again. If the minimum has a non-vanishing energy the packing is *jammed*: it is
-   kept as the current candidate, the last unjammed state is restored and ``dphi`` is halved
-   (bisection on the jamming point). The loop stops when a jammed state has its largest
-   overlap below :data:`OVERLAP_TARGET` (relative to the diameter) or ``dphi`` is tiny.
-4. The jammed state is rescaled to the requested diameters (``s = 1``): positions and box
+3. The packing is compressed (``s`` grows) in steps of :data:`DPHI_START` in Phi, with an
+   energy minimisation after each step, until a minimum keeps a non-vanishing energy
+   (U/N > :data:`ENERGY_JAMMED`): the packing is *jammed* (first at Phi = 0.65, with
+   overlaps ~1e-2).
+4. Descent along the jammed branch to the jamming point Phi_J: near Phi_J the mean contact
+   overlap of a harmonic packing grows linearly, <h> = A (Phi - Phi_J). The secant through
+   the last two jammed minima (first guess: affine shrink, A = 1/(3 Phi)) estimates Phi_J;
+   the jammed state is shrunk to the Phi where <h> = :data:`MEAN_OVERLAP_TARGET` and
+   re-minimised. A minimum that unjams brackets Phi_J from below and the next try is the
+   midpoint. Stops when the largest overlap is below :data:`OVERLAP_TARGET` (2-4 jumps).
+5. The jammed state is rescaled to the requested diameters (``s = 1``): positions and box
    are divided by ``s``, so overlaps become ``h_ij / a`` relative to the true diameters.
 
-Result (measured for N = 4000, seeds 0..2): Phi = 0.637–0.641 (random close packing of
-monodisperse spheres, ~0.64), largest overlap ~ 1e-5 a, mean contact overlap ~ 1e-6 a,
-about 6 contacts per non-rattler (isostatic, frictionless); ~10–20 s on one core.
-With the standard stiffness (kappa = 8400, SPEC §1.1) a 1e-5 a overlap carries a Hertz force
-of ~1e-2 P a^2: the packing is a mechanically stable, practically stress-free RCP state
-that the engine then loads to P.
+The grains are processed in cell order (better memory locality) and returned in the order
+they were drawn, so ``diameters[i]`` is grain ``i``'s.
+
+Result (N = 1000 and 4000, seeds 0-2): Phi = 0.637-0.642 (random close packing of
+monodisperse spheres; O'Hern et al. find Phi_J = 0.639 for large N), largest overlap
+~1e-4 a, mean contact overlap 2e-5 a, z = 5.93-5.98 contacts per grain (isostatic 6 on the
+non-rattlers), contact fabric isotropic within its statistical error; 18-25 thousand FIRE
+iterations in 5-7 minimisations: ~5 s for N = 1000 and ~30-40 s for N = 4000 on one
+unloaded core (numba compilation, ~10 s, excluded; cached afterwards). With the standard
+stiffness (kappa = 8400, SPEC §1.1) a 1e-4 a overlap carries a Hertz force of ~0.26 P a^2:
+a mechanically stable, nearly stress-free RCP state that the engine then loads to P.
 
 Determinism: the kernels are serial numba functions (no ``prange``, no reductions whose
 order depends on threads), so the same seed gives the same bits whatever the numba thread
@@ -109,56 +119,76 @@ def _neighbour_pairs(pos, radius, L, cutoff_extra):
                     m += 1
         return pairs[:m].copy()
     cw = L / nc
-    head = -np.ones(nc * nc * nc, np.int64)
-    nxt = np.empty(n, np.int64)
-    cell = np.empty((n, 3), np.int64)
+    ncell = nc * nc * nc
+    # counting sort of the grains by cell: members of a cell are contiguous
+    cell_of = np.empty(n, np.int64)
+    count = np.zeros(ncell + 1, np.int64)
     for i in range(n):
-        cx = int(pos[i, 0] / cw) % nc
-        cy = int(pos[i, 1] / cw) % nc
-        cz = int(pos[i, 2] / cw) % nc
-        cell[i, 0] = cx
-        cell[i, 1] = cy
-        cell[i, 2] = cz
+        cx = min(int(pos[i, 0] / cw), nc - 1)
+        cy = min(int(pos[i, 1] / cw), nc - 1)
+        cz = min(int(pos[i, 2] / cw), nc - 1)
         c = (cx * nc + cy) * nc + cz
-        nxt[i] = head[c]
-        head[c] = i
+        cell_of[i] = c
+        count[c + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    members = np.empty(n, np.int64)
+    fill = count[:ncell].copy()
     for i in range(n):
-        for ox in range(-1, 2):
-            for oy in range(-1, 2):
-                for oz in range(-1, 2):
-                    c = (((cell[i, 0] + ox) % nc) * nc + (cell[i, 1] + oy) % nc) * nc \
-                        + (cell[i, 2] + oz) % nc
-                    j = head[c]
-                    while j >= 0:
-                        if j > i:
-                            dx = pos[j, 0] - pos[i, 0]
-                            dy = pos[j, 1] - pos[i, 1]
-                            dz = pos[j, 2] - pos[i, 2]
-                            # positions are wrapped into [0, L) before each build
-                            if dx > half:
-                                dx -= L
-                            elif dx < -half:
-                                dx += L
-                            if dy > half:
-                                dy -= L
-                            elif dy < -half:
-                                dy += L
-                            if dz > half:
-                                dz -= L
-                            elif dz < -half:
-                                dz += L
-                            cut = radius[i] + radius[j] + cutoff_extra
-                            if dx * dx + dy * dy + dz * dz < cut * cut:
-                                if m == cap:
-                                    cap *= 2
-                                    new = np.empty((cap, 2), np.int64)
-                                    new[:m] = pairs[:m]
-                                    pairs = new
-                                pairs[m, 0] = i
-                                pairs[m, 1] = j
-                                m += 1
-                        j = nxt[j]
-    # Sort for a memory-friendly, order-independent list (cell traversal order is fixed anyway).
+        c = cell_of[i]
+        members[fill[c]] = i
+        fill[c] += 1
+    # the 27 neighbour cells of every cell, computed once (no modulo in the pair search)
+    stencil = np.empty((ncell, 27), np.int64)
+    for cx in range(nc):
+        for cy in range(nc):
+            for cz in range(nc):
+                c = (cx * nc + cy) * nc + cz
+                k = 0
+                for ox in range(-1, 2):
+                    for oy in range(-1, 2):
+                        for oz in range(-1, 2):
+                            stencil[c, k] = ((((cx + ox) % nc) * nc + (cy + oy) % nc) * nc
+                                             + (cz + oz) % nc)
+                            k += 1
+    for i in range(n):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
+        ri = radius[i] + cutoff_extra
+        ci = cell_of[i]
+        for k in range(27):
+            c = stencil[ci, k]
+            for e in range(count[c], count[c + 1]):
+                j = members[e]
+                if j <= i:
+                    continue
+                dx = pos[j, 0] - xi
+                dy = pos[j, 1] - yi
+                dz = pos[j, 2] - zi
+                # positions are wrapped into [0, L) before each build
+                if dx > half:
+                    dx -= L
+                elif dx < -half:
+                    dx += L
+                if dy > half:
+                    dy -= L
+                elif dy < -half:
+                    dy += L
+                if dz > half:
+                    dz -= L
+                elif dz < -half:
+                    dz += L
+                cut = ri + radius[j]
+                if dx * dx + dy * dy + dz * dz < cut * cut:
+                    if m == cap:
+                        cap *= 2
+                        new = np.empty((cap, 2), np.int64)
+                        new[:m] = pairs[:m]
+                        pairs = new
+                    pairs[m, 0] = i
+                    pairs[m, 1] = j
+                    m += 1
     return pairs[:m].copy()
 
 
@@ -371,6 +401,14 @@ def random_packing(N: int, seed: int, *, diameters: np.ndarray | None = None,
     L = 1.0  # box fixed; the diameters' common scale s grows (compression)
     pos = rng.random((N, 3)) * L
     base = np.pi / 6.0 * np.sum(d**3) / L**3  # Phi at s = 1
+    # work in cell order (neighbours close in memory: ~30% faster pair loops for N = 4000);
+    # the grains are put back in their drawn order at the end, so d[i] stays grain i's
+    cells = max(1, int(L / (1.3 * (PHI_START / base) ** (1.0 / 3.0) * d.max())))
+    c = np.minimum((pos * (cells / L)).astype(np.int64), cells - 1)
+    perm = np.argsort((c[:, 0] * cells + c[:, 1]) * cells + c[:, 2], kind="stable")
+    pos = pos[perm]
+    d_drawn = d
+    d = d[perm]
 
     # (1) compress the relaxed gas in steps DPHI_START until the first jammed minimum
     phi = PHI_START
@@ -420,7 +458,9 @@ def random_packing(N: int, seed: int, *, diameters: np.ndarray | None = None,
             jammed[-2] = jammed[-1]
     phi_j, _, hmax, work = jammed[-1]
     s = (phi_j / base) ** (1.0 / 3.0)
-    positions = work / s
+    positions = np.empty_like(work)
+    positions[perm] = work / s
+    d = d_drawn
     Lf = L / s
     positions %= Lf
     positions[positions >= Lf] = 0.0
