@@ -7,12 +7,21 @@ import logging
 import math
 
 import numpy as np
+import pytest
 
 from wetshear.analysis.fits import fit_campaign
 from wetshear.analysis.merge import merge_campaign
 from wetshear.plots.figures import FIGURES, FigureContext, make_figures
 
 from ..analysis.test_merge_helpers import make_campaign, write_run
+
+
+@pytest.fixture(autouse=True)
+def _draft_resolution(monkeypatch):
+    """Figures at draft resolution: the content is the same, the test 3x cheaper."""
+    from wetshear.plots import style
+
+    monkeypatch.setitem(style.RC, "savefig.dpi", 80)
 
 
 def _wet_campaign(tmp_path, with_micro=True):
@@ -34,11 +43,16 @@ def _wet_campaign(tmp_path, with_micro=True):
                      "force_pdf_c_mean": {"mean": np.exp(-np.linspace(0, 5, 20)).tolist(),
                                           "coords": {"f": np.linspace(0, 5, 20).tolist()}},
                      "gap_pdf": {"mean": np.linspace(1, 2, 10).tolist(), "coords": {"g": np.linspace(0, .3, 10).tolist()}},
-                     "contact_age_pdf": {"mean": np.exp(-np.linspace(0, 10, 11)).tolist(),
-                                         "coords": {"age": np.linspace(0, 10, 11).tolist()}},
-                     "mass_averaged_size": {"mean": [40.0, 20, 8, 3, 1.5],
-                                            "coords": {"tau_cl": [0.25, 0.5, 1, 2, 5]}},
-                     "fabric_c": {"mean": (np.eye(3) / 3).tolist(), "coords": {"alpha": [1, 2, 3], "beta": [1, 2, 3]}}}
+                     "contact_age_hist": {"mean": np.exp(-np.linspace(0, 10, 11)).tolist(),
+                                          "coords": {"age_strain": np.linspace(0, 10, 11).tolist()}},
+                     "cluster_mass_size": {"mean": [40.0, 20, 8, 3, 1.5],
+                                           "coords": {"tau_cl": [0.25, 0.5, 1, 2, 5]}},
+                     "cluster_size_hist": {"mean": np.ones((5, 4)).tolist(),
+                                           "coords": {"tau_cl": [0.25, 0.5, 1, 2, 5],
+                                                      "log10_size": [0.125, 0.375, 0.625, 0.875]}},
+                     "force_anisotropy_c": {"mean": (np.eye(3) / 3).tolist(),
+                                            "coords": {"a": [1, 2, 3], "b": [1, 2, 3]}},
+                     "fabric_c": {"mean": (np.eye(3) / 3).tolist(), "coords": {"a": [1, 2, 3], "b": [1, 2, 3]}}}
         write_run(c, run, values, microstructure=micro)
     return c
 
@@ -52,10 +66,10 @@ def test_every_dem_figure_is_written_as_png_and_pdf(tmp_path):
     names = {p.stem for p in written}
     for expected in ("mu_I", "Phi_I", "quasistatic_Pstar", "yield_locus", "coordination",
                      "stress_shares", "normal_stress_differences", "anisotropy", "profiles",
-                     "force_pdfs", "gap_pdfs", "age_pdfs", "clusters"):
+                     "force_pdfs", "gap_pdfs", "age_pdfs", "clusters", "cluster_histograms"):
         assert expected in names, expected
-        assert (out / f"{expected}.png").stat().st_size > 1000
-        assert (out / f"{expected}.pdf").stat().st_size > 1000
+        assert (out / f"{expected}.png").stat().st_size > 500
+        assert (out / f"{expected}.pdf").stat().st_size > 500
 
 
 def test_figures_skip_cleanly_without_their_variables(tmp_path, caplog):

@@ -354,8 +354,11 @@ def fig_anisotropy(ctx):
     for n in ("F12_c", "F12_d"):
         if has(ds, n):
             names.append(n)
-    for tensor, new in (("fabric_c", "F12_c"), ("fabric_d", "F12_d"), ("force_c", "calF12_c"),
-                        ("force_d", "calF12_d"), ("length_c", "calL12_c"), ("length_d", "calL12_d")):
+    for tensor, new in (("fabric_c", "F12_c"), ("fabric_d", "F12_d"),
+                        ("force_anisotropy_c", "force_anisotropy_12_c"),
+                        ("force_anisotropy_d", "force_anisotropy_12_d"),
+                        ("length_anisotropy_c", "length_anisotropy_12_c"),
+                        ("length_anisotropy_d", "length_anisotropy_12_d")):
         comp = _tensor_component(ds, tensor)
         if comp is not None and new not in names:
             ds[new] = comp
@@ -364,7 +367,8 @@ def fig_anisotropy(ctx):
                 ds[f"{new}_err"] = err
             names.append(new)
     for n in ds.data_vars:  # scalar anisotropy columns (any naming with "aniso" and 12)
-        if re.search(r"aniso.*12|12.*aniso", str(n)) and not str(n).endswith(("_err", "_plateau")):
+        if (re.search(r"aniso.*12|12.*aniso", str(n)) and not str(n).endswith(("_err", "_plateau"))
+                and str(n) not in names and ds[n].ndim == ds["mu"].ndim):
             names.append(str(n))
     return _vs_rate_and_pstar(FigureContext(ds, ctx.fits, ctx.outdir), names, "anisotropy")
 
@@ -470,8 +474,35 @@ def fig_age_pdfs(ctx):
 
 def fig_clusters(ctx):
     """Mass-averaged cluster size <S>_m versus minimum bond age tau_cl (T2.28)."""
-    return _curves_figure(ctx, _matching(ctx.ds, r"mass_averaged_size|S_m"), "clusters",
+    return _curves_figure(ctx, _matching(ctx.ds, r"cluster_mass_size|mass_averaged_size|S_m"), "clusters",
                           xlabel=r"$\tau_{cl}\dot\gamma$", ylabel=r"$\langle S\rangle_m$", ylog=True)
+
+
+def fig_cluster_histograms(ctx):
+    """Cluster-size histograms in bins of log10(size) (width 1/4), one curve per tau_cl, for
+    the first chosen run (SPEC §1.8)."""
+    ds = ctx.ds
+    name = "cluster_size_hist"
+    if not has(ds, name) or ds[name].ndim != ds["mu"].ndim + 2:
+        return _skip("cluster_histograms", "no cluster-size histograms")
+    runs = [sel for sel in chosen_runs(ds, ctx.max_runs) if np.isfinite(ds[name].sel(sel).values).any()]
+    if not runs:
+        return _skip("cluster_histograms", "no finished run with clusters")
+    h = ds[name].sel(runs[0])
+    d_tau, d_size = h.dims
+    fig, axs = new_figure()
+    ax = axs[0, 0]
+    taus = h[d_tau].values if d_tau in h.coords else np.arange(h.shape[0])
+    xs = h[d_size].values if d_size in h.coords else np.arange(h.shape[1])
+    for k, c in zip(range(h.shape[0]), colors(h.shape[0])):
+        y = h.values[k]
+        ax.step(xs, np.where(y > 0, y, np.nan), where="mid", color=c, label=rf"$\tau_{{cl}}\dot\gamma$={taus[k]:g}")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$\log_{10}$ cluster size")
+    ax.set_ylabel("clusters per sample")
+    ax.set_title(series_label(runs[0]), fontsize=7)
+    ax.legend(loc="best")
+    return save(fig, ctx.outdir, "cluster_histograms")
 
 
 def fig_z_of_h(ctx):
@@ -562,7 +593,8 @@ def fig_suspension_structure(ctx):
 FIGURES: list[Callable[[FigureContext], list[Path]]] = [
     fig_mu_rate, fig_phi_rate, fig_quasistatic, fig_yield_locus, fig_coordination,
     fig_stress_shares, fig_normal_stress_differences, fig_anisotropy, fig_delta_gamma,
-    fig_velocity_profiles, fig_force_pdfs, fig_gap_pdfs, fig_age_pdfs, fig_clusters, fig_z_of_h,
+    fig_velocity_profiles, fig_force_pdfs, fig_gap_pdfs, fig_age_pdfs, fig_clusters,
+    fig_cluster_histograms, fig_z_of_h,
     fig_viscosity, fig_suspension_structure,
 ]
 

@@ -51,6 +51,10 @@ LABELS = {
     "tau": r"$\tau$ [$F_0/a^2$]",
     "strain": r"strain $\gamma$",
     "Delta_loc": r"$\Delta(\gamma)$",
+    "x2_over_L2": r"$x_2/L_2$",
+    "h_over_a": r"gap $h/a$",
+    "age_strain": r"age $\tau\dot\gamma$",
+    "tau_cl": r"$\tau_{cl}\dot\gamma$",
 }
 
 
