@@ -9,10 +9,19 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from wetshear.analysis.fits import (fit_campaign, fit_mu_pstar, fit_mu_rate, fit_phi_pstar,
-                                    fit_phi_rate, fit_quasistatic, fit_rate_laws,
-                                    fit_viscosity_divergence, format_table, write_fits,
-                                    yield_locus)
+from wetshear.analysis.fits import (
+    fit_campaign,
+    fit_mu_pstar,
+    fit_mu_rate,
+    fit_phi_pstar,
+    fit_phi_rate,
+    fit_quasistatic,
+    fit_rate_laws,
+    fit_viscosity_divergence,
+    format_table,
+    write_fits,
+    yield_locus,
+)
 
 I_GRID = np.logspace(-3, -0.25, 8)
 PSTAR = np.array([0.436, 1.0, 2.0, 5.0, 10.0, math.inf])

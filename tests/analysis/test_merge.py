@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from wetshear.analysis.merge import (STABLE_VARIABLES, merge_campaign, open_dataset,
-                                     write_dataset)
+from wetshear.analysis.merge import STABLE_VARIABLES, merge_campaign, open_dataset, write_dataset
 
 from .test_merge_helpers import DEM_AXES, make_campaign, write_run
 

@@ -8,7 +8,14 @@ import json
 import math
 from pathlib import Path
 
-from wetshear.campaign.spec import Campaign, CheckpointRule, ExecutorSpec, RunSpec, SampleRule, StopRule
+from wetshear.campaign.spec import (
+    Campaign,
+    CheckpointRule,
+    ExecutorSpec,
+    RunSpec,
+    SampleRule,
+    StopRule,
+)
 
 
 def make_campaign(tmp_path: Path, axes: dict, *, engine: str = "dem", seeds=(1,), exclude=()) -> Campaign:
@@ -20,7 +27,7 @@ def make_campaign(tmp_path: Path, axes: dict, *, engine: str = "dem", seeds=(1,)
     names = list(axes)
     k = 0
     for combo in itertools.product(*axes.values()):
-        point = dict(zip(names, combo))
+        point = dict(zip(names, combo, strict=False))
         if any(all(point[a] == v for a, v in ex.items()) for ex in exclude):
             continue
         for seed in seeds:

@@ -83,7 +83,7 @@ class FitResult:
         return not self.message and bool(np.isfinite(self.value).all())
 
     def as_dict(self) -> dict[str, float]:
-        return dict(zip(self.params, self.value.tolist()))
+        return dict(zip(self.params, self.value.tolist(), strict=False))
 
 
 def _select(x, y, err) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,7 +123,7 @@ def weighted_fit(law: str, model: Callable, x, y, err, p0: Sequence[float],
     perr = np.sqrt(np.clip(np.diag(pcov), 0.0, np.inf))
     # a parameter stuck at a bound is ill-determined by the data: keep it, but say so
     lo, hi = (np.broadcast_to(np.asarray(b, float), popt.shape) for b in bounds)
-    at = [f"{name} at its bound {b:g}" for name, v, l, h in zip(params, popt, lo, hi)
+    at = [f"{name} at its bound {b:g}" for name, v, l, h in zip(params, popt, lo, hi, strict=False)
           for b in (l, h) if np.isfinite(b) and abs(v - b) <= 1e-6 * max(1.0, abs(b))]
     return FitResult(law, tuple(params), np.asarray(popt, float), perr, np.asarray(pcov, float),
                      chi2_red, n, "; ".join(at), x, y, err)
@@ -283,7 +283,7 @@ def _iter_groups(da: xr.DataArray, dims: Sequence[str]):
 
     values = [da[d].values for d in dims]
     for combo in itertools.product(*values):
-        sel = dict(zip(dims, combo))
+        sel = dict(zip(dims, combo, strict=False))
         yield sel
 
 
@@ -434,7 +434,7 @@ def yield_locus(quasistatic: xr.Dataset, sigma=None) -> xr.Dataset:
     out = {k: np.full(shape + (sigma.size,), np.nan) for k in
            ("tau", "tau_err", "cohesion", "cohesion_err", "friction_secant", "friction_secant_err")}
     for idx in np.ndindex(*shape) if shape else [()]:
-        isel = dict(zip(gdims, idx))
+        isel = dict(zip(gdims, idx, strict=False))
         p = q["value"].isel(isel).values
         C = q["cov"].isel(isel).values
         if not np.isfinite(p).all():
@@ -538,7 +538,7 @@ def fits_to_json(fits: dict[str, xr.Dataset]) -> dict:
         rows = []
         shape = tuple(fds.sizes[d] for d in gdims)
         for idx in np.ndindex(*shape) if shape else [()]:
-            sub = fds.isel(dict(zip(gdims, idx)))
+            sub = fds.isel(dict(zip(gdims, idx, strict=False)))
             for law in dict.fromkeys(sub["law"].values.tolist()):
                 s = sub.sel(param=sub["param"].values[sub["law"].values == law])
                 rows.append({
@@ -620,7 +620,7 @@ def format_table(fits: dict[str, xr.Dataset]) -> str:
             lines.append("  " + head)
             shape = tuple(fds.sizes[d] for d in gdims)
             for idx in np.ndindex(*shape) if shape else [()]:
-                sub = fds.isel(dict(zip(gdims, idx)))
+                sub = fds.isel(dict(zip(gdims, idx, strict=False)))
                 row = "".join(" " + f"{_coord_text(sub[d].values.item()):>9}" for d in gdims)
                 for p in params:
                     row += " " + f"{pm(sub['value'].sel(param=p).item(), sub['value_err'].sel(param=p).item()):>21}"
@@ -630,7 +630,7 @@ def format_table(fits: dict[str, xr.Dataset]) -> str:
                 m = str(sub["message"].sel(param=params[0]).item())
                 lines.append("  " + row + (f"   ({m})" if m else ""))
         if "I_used" in fds:
-            used = ", ".join(f"P*={p:g}: I={i:g}" for p, i in zip(fds["Pstar"].values, np.ravel(fds["I_used"].values))
+            used = ", ".join(f"P*={p:g}: I={i:g}" for p, i in zip(fds["Pstar"].values, np.ravel(fds["I_used"].values), strict=False)
                              if np.isfinite(i))
             lines.append(f"  points at the smallest I: {used}")
     return "\n".join(lines)

@@ -238,7 +238,7 @@ class _Builder:
             pos0, mean0, _, coords0 = entries[0]
             names = list(coords0) if len(coords0) == mean0.ndim else [f"{name}_dim{k}" for k in range(mean0.ndim)]
             dims = []
-            for k, cname in enumerate(names):
+            for cname in names:
                 values = [e[3].get(cname) for e in entries]
                 same = all(v is not None and values[0] is not None and v.shape == values[0].shape
                            and np.array_equal(v, values[0]) for v in values)

@@ -107,7 +107,7 @@ def series(ds: xr.Dataset, name: str, x: str):
     da, err = seed_mean(ds[name], ds[f"{name}_err"] if f"{name}_err" in ds else None)
     others = [d for d in da.dims if d != x]
     for combo in itertools.product(*[da[d].values for d in others]):
-        sel = dict(zip(others, combo))
+        sel = dict(zip(others, combo, strict=False))
         y = da.sel(sel).values.astype(float)
         if not np.isfinite(y).any():
             continue
@@ -170,7 +170,7 @@ def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] 
     ax = axs[0, 0]
     groups = list(series(ds, var, x))
     fit = ctx.fits.get("rate")
-    for (sel, xv, y, e), c in zip(groups, colors(len(groups))):
+    for (sel, xv, y, e), c in zip(groups, colors(len(groups)), strict=False):
         errorbar(ax, xv, y, e, c, series_label(sel))
         p = _fit_params(fit, sel, fit_params) if fit_params else None
         if p is not None and model is not None:
@@ -210,7 +210,7 @@ def fig_quasistatic(ctx):
     I_used = qs["I_used"]
     gdims = [d for d in I_used.dims if d != "Pstar"]
     for gi, combo in enumerate(itertools.product(*[I_used[d].values for d in gdims])):
-        sel = dict(zip(gdims, combo))
+        sel = dict(zip(gdims, combo, strict=False))
         used = I_used.sel(sel).values
         for ax, var, params, model in (
                 (axs[0, 0], "mu", ["mu_inf", "B", "beta"], lambda P, a, b, p: a + b * P**-p),
@@ -218,9 +218,9 @@ def fig_quasistatic(ctx):
             da, err = seed_mean(ds[var], ds[f"{var}_err"])
             ps = ds["Pstar"].values
             y = np.array([da.sel(sel | {"Pstar": p, "I": i}).item() if np.isfinite(i) else np.nan
-                          for p, i in zip(ps, used)])
+                          for p, i in zip(ps, used, strict=False)])
             e = np.array([err.sel(sel | {"Pstar": p, "I": i}).item() if np.isfinite(i) else np.nan
-                          for p, i in zip(ps, used)])
+                          for p, i in zip(ps, used, strict=False)])
             xpos, dry_x = pstar_positions(ps)
             c = colors(1)[0] if not gdims else colors(max(1, len(list(itertools.product(
                 *[I_used[d].values for d in gdims])))))[gi]
@@ -254,7 +254,7 @@ def fig_yield_locus(ctx):
     coh = yl["cohesion"].values.reshape(-1, s.size)
     cerr = yl["cohesion_err"].values.reshape(-1, s.size)
     ax, ax2 = axs[0]
-    for k, c in zip(range(tau.shape[0]), colors(tau.shape[0])):
+    for k, c in zip(range(tau.shape[0]), colors(tau.shape[0]), strict=False):
         ax.plot(s, tau[k], "-", color=c, label="fit (T2.29)")
         ax.fill_between(s, tau[k] - terr[k], tau[k] + terr[k], color=c, alpha=0.25, lw=0)
         ax2.plot(s, coh[k], "-", color=c)
@@ -265,9 +265,9 @@ def fig_yield_locus(ctx):
         mu, mue = seed_mean(ds["mu"], ds["mu_err"])
         used = np.ravel(qs["I_used"].values)[: ds.sizes["Pstar"]]
         pts = [(p, mu.sel(Pstar=p, I=i).values.ravel()[0], mue.sel(Pstar=p, I=i).values.ravel()[0])
-               for p, i in zip(ds["Pstar"].values, used) if np.isfinite(p) and np.isfinite(i)]
+               for p, i in zip(ds["Pstar"].values, used, strict=False) if np.isfinite(p) and np.isfinite(i)]
         if pts:
-            p, m, e = (np.array(v) for v in zip(*pts))
+            p, m, e = (np.array(v) for v in zip(*pts, strict=False))
             ax.errorbar(p, m * p, yerr=e * p, fmt="o", color="k", ms=3, label=r"$\mu^* P^*$ (data)")
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -293,7 +293,7 @@ def _vs_rate_and_pstar(ctx, names: list[str], fname: str, ylabel: str | None = N
     for row, var in enumerate(names):
         ax = axs[row, 0]
         groups = list(series(ds, var, x))
-        for (sel, xv, y, e), c in zip(groups, colors(len(groups))):
+        for (sel, xv, y, e), c in zip(groups, colors(len(groups)), strict=False):
             errorbar(ax, xv, y, e, c, series_label(sel))
         ax.set_xscale("log")
         ax.set_xlabel(label(x))
@@ -386,7 +386,7 @@ def chosen_runs(ds: xr.Dataset, max_runs: int = 6) -> list[dict]:
     others = [d for d in mu.dims if d != x]
     out = []
     for combo in itertools.product(*[mu[d].values for d in others]):
-        sel = dict(zip(others, combo))
+        sel = dict(zip(others, combo, strict=False))
         col = mu.sel(sel) if sel else mu
         ok = np.flatnonzero(np.isfinite(col.values)) if x else []
         if x and len(ok):
@@ -423,7 +423,7 @@ def _curves_figure(ctx: FigureContext, names: list[str], fname: str, *, xlabel: 
     fig, axs = new_figure(ncols=min(len(names), 3), nrows=math.ceil(len(names) / 3))
     for k, name in enumerate(names):
         ax = axs[k // 3, k % 3]
-        for sel, c in zip(runs, colors(len(runs))):
+        for sel, c in zip(runs, colors(len(runs)), strict=False):
             y = ds[name].sel(sel).values
             if not np.isfinite(y).any():
                 continue
@@ -494,7 +494,7 @@ def fig_cluster_histograms(ctx):
     ax = axs[0, 0]
     taus = h[d_tau].values if d_tau in h.coords else np.arange(h.shape[0])
     xs = h[d_size].values if d_size in h.coords else np.arange(h.shape[1])
-    for k, c in zip(range(h.shape[0]), colors(h.shape[0])):
+    for k, c in zip(range(h.shape[0]), colors(h.shape[0]), strict=False):
         y = h.values[k]
         ax.step(xs, np.where(y > 0, y, np.nan), where="mid", color=c, label=rf"$\tau_{{cl}}\dot\gamma$={taus[k]:g}")
     ax.set_yscale("log")
@@ -538,7 +538,7 @@ def fig_delta_gamma(ctx):
         return _skip("Delta_gamma", "no Delta time series in the chosen runs")
     fig, axs = new_figure()
     ax = axs[0, 0]
-    for (sel, g, d), c in zip(curves, colors(len(curves))):
+    for (sel, g, d), c in zip(curves, colors(len(curves)), strict=False):
         ax.plot(g, d, "-", color=c, lw=0.7, label=series_label(sel))
     ax.axhline(0.05, color="grey", ls=":", lw=0.8)
     ax.set_xlabel(label("strain"))
