@@ -530,10 +530,11 @@ def fig_delta_gamma(ctx):
         except Exception as exc:  # a run being written, a corrupt segment: just skip it
             log.info("Delta_gamma: run %s unreadable (%s)", rid, exc)
             continue
-        col = next((c for c in ("Delta_loc", "Delta") if c in ts), None)
-        if col is None or "strain" not in ts:
+        # "Delta_loc" is the localization index (T2.9); the engine's "Delta" is the
+        # Lees-Edwards image shift, not to be confused with it
+        if "Delta_loc" not in ts or "strain" not in ts:
             continue
-        curves.append((sel, ts["strain"], ts[col]))
+        curves.append((sel, ts["strain"], ts["Delta_loc"]))
     if not curves:
         return _skip("Delta_gamma", "no Delta time series in the chosen runs")
     fig, axs = new_figure()
