@@ -103,7 +103,9 @@ def summary_lines(params: dict | None, result: dict, computed: bool = False) -> 
         lines.append(f"{'quantity':<{width}}  {'value ± err':<26} {'units':<6} plateau")
         for k in names:
             v = values[k]
-            flag = "yes" if v.get("plateau") else "NO (err is a lower bound)"
+            plateau = v.get("plateau")
+            flag = ("-" if plateau is None else  # not a blocking error (e.g. a fit)
+                    "yes" if plateau else "NO (err is a lower bound)")
             lines.append(f"{k:<{width}}  {format_value(v.get('mean'), v.get('err')):<26} "
                          f"{v.get('units', ''):<6} {flag}")
     return lines

@@ -41,7 +41,9 @@ from wetshear.measure.catalog import describe, describe_microstructure
 KEY_COLUMNS = ("mu", "Phi")
 MSER_BATCH = 5
 LOCALIZATION_THRESHOLD = 0.05
-NOT_AVERAGED = ("strain", "time", "step", "steps")
+# Bookkeeping columns whose time average means nothing ("Delta" / "image_shift": the
+# Lees–Edwards image shift of the DEM engine, not the localization index Delta_loc).
+NOT_AVERAGED = ("strain", "time", "step", "steps", "Delta", "image_shift")
 METHOD = (f"MSER-{MSER_BATCH} on {'/'.join(KEY_COLUMNS)} (latest cut); "
           "Flyvbjerg-Petersen blocking, plateau: Wolff/Lee optimal block with >= 16 blocks "
           "and no significant rise above it")
