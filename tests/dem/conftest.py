@@ -36,7 +36,7 @@ class PairProbe:
         self.sim = DEMSimulation(params)
         self.box = np.array(box, float)
         self.delta = float(delta)
-        self.pi = np.array([0], np.int64)
+        self.istart = np.array([0, 1, 1], np.int64)  # grain 0 owns pair 0, grain 1 none
         self.pj = np.array([1], np.int64)
         self.spring = np.zeros((1, 3))
         self.bridge = np.zeros(1, np.bool_)
@@ -51,15 +51,17 @@ class PairProbe:
         s = np.array([r0, r1], float) / L
         sd = np.array([v0, v1], float) / L
         w = np.array([w0, w1], float)
-        pf = np.zeros((1, 3))
-        pw = np.zeros((1, 3))
+        pfw = np.zeros((1, 6))
+        own = np.zeros((2, 6))
         vir = np.zeros(K.NBLOCKS)
         maxh = np.zeros(K.NBLOCKS)
         self.t += self.dt
-        K._pair_forces(s, sd, w, self.pi, self.pj, self.spring, self.bridge, self.cbirth,
-                       self.bbirth, self.hprev, pf, pw, self.sim.consts, self.sim.flags,
+        K._pair_forces(s, sd, w, self.istart, self.pj, self.spring, self.bridge, self.cbirth,
+                       self.bbirth, self.hprev, pfw, own, self.sim.consts, self.sim.flags,
                        L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh)
-        return pf[0].copy(), self.spring[0].copy()
+        # action on j and reaction on i must balance
+        np.testing.assert_array_equal(own[0, :3], -pfw[0, :3])
+        return pfw[0, :3].copy(), self.spring[0].copy()
 
 
 @pytest.fixture

@@ -162,3 +162,15 @@ def test_chaining_resets_progress_and_keeps_the_packing(sheared_wet):
     assert nxt.steps == 0 and nxt.strain == 0.0
     np.testing.assert_array_equal(nxt.positions(), sheared_wet.positions())
     nxt.advance_steps(50)
+
+
+def test_non_deterministic_scatter_mode_gives_the_same_physics(sheared_wet):
+    """deterministic=False on one thread scatters pair forces directly: only the rounding
+    of the per-grain sums differs from the fixed-order gather."""
+    fast = DEMSimulation(sheared_wet.params, threads=1, deterministic=False)
+    ref = DEMSimulation(sheared_wet.params, threads=1, deterministic=True)
+    for sim in (fast, ref):
+        sim.load_state(sheared_wet.state())
+        sim.advance_steps(20)
+    np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.velocities(), ref.velocities(), rtol=0, atol=1e-8)

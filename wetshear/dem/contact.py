@@ -29,20 +29,21 @@ def hertz_normal(h, sqrt_aeff, Et):
     """Hertz elastic normal force and stiffness (T1.7, T1.8).
 
     h : overlap (> 0 in contact), sqrt_aeff : sqrt(a_eff), Et = E/(1-nu^2).
-    Returns (N_e, K_N) = ((Et/3) sqrt(a_eff) h^(3/2), (Et/2) sqrt(a_eff) h^(1/2)).
+    Returns (N_e, K_N, sqrt(h)) = ((Et/3) sqrt(a_eff) h^(3/2), (Et/2) sqrt(a_eff) h^(1/2), h^(1/2)).
     """
     sh = math.sqrt(h)
-    return (Et / 3.0) * sqrt_aeff * h * sh, 0.5 * Et * sqrt_aeff * sh
+    return (Et / 3.0) * sqrt_aeff * h * sh, 0.5 * Et * sqrt_aeff * sh, sh
 
 
 @nb.njit(cache=True, inline="always")
-def zeta_damping(h, hdot, damping_prefactor, aeff):
+def zeta_damping(sqrt_h, hdot, damping_prefactor, sqrt_aeff):
     """Normal viscous force N_v = alpha_N(h) dh/dt (T1.9–1.10), > 0 when approaching.
 
     ``damping_prefactor = zeta sqrt(2 m* Et)``, so alpha_N = prefactor (a_eff h)^(1/4),
     i.e. 2 zeta sqrt(m* K_N): the restitution coefficient is velocity independent.
+    Takes sqrt(h) and sqrt(a_eff) (already known to the caller: one square root less).
     """
-    return damping_prefactor * math.sqrt(math.sqrt(aeff * h)) * hdot
+    return damping_prefactor * math.sqrt(sqrt_aeff * sqrt_h) * hdot
 
 
 @nb.njit(cache=True, inline="always")
@@ -63,12 +64,25 @@ def objective_rotation(tx, ty, tz, nx, ny, nz, spin_angle):
     p2 = px * px + py * py + pz * pz
     if p2 == 0.0:
         return 0.0, 0.0, 0.0
-    scale = math.sqrt(t2 / p2)
+    # |T| / |T - (T.n) n| = 1/sqrt(1 - x), x = (T.n)^2/|T|^2 ~ (normal rotation per step)^2,
+    # tiny in practice: a 2nd-order series is exact to double precision below 1e-6
+    x = tn * tn / t2
+    if x < 1e-6:
+        scale = 1.0 + x * (0.5 + 0.375 * x)
+    else:
+        scale = math.sqrt(t2 / p2)
     px *= scale
     py *= scale
     pz *= scale
-    c = math.cos(spin_angle)
-    s = math.sin(spin_angle)
+    # the spin angle per step is tiny (|omega| dt << 1e-3): a 4th-order series is exact to
+    # double precision there and avoids two transcendental calls per contact per step
+    th2 = spin_angle * spin_angle
+    if th2 < 1e-6:
+        c = 1.0 - 0.5 * th2 * (1.0 - th2 / 12.0)
+        s = spin_angle * (1.0 - th2 / 6.0 * (1.0 - th2 / 20.0))
+    else:
+        c = math.cos(spin_angle)
+        s = math.sin(spin_angle)
     # n x p
     qx = ny * pz - nz * py
     qy = nz * px - nx * pz
@@ -77,13 +91,14 @@ def objective_rotation(tx, ty, tz, nx, ny, nz, spin_angle):
 
 
 @nb.njit(cache=True, inline="always")
-def elata_berryman_factor(h_new, h_old):
+def elata_berryman_factor(sqrt_h_new, sqrt_h_old):
     """Unloading rescale K_T(h_new)/K_T(h_old) = sqrt(h_new/h_old) when h decreases, else 1.
 
-    K_T is proportional to K_N ~ h^(1/2) (T1.11–1.12), so scaling |T| by this ratio on
-    unloading never creates elastic tangential energy T^2/(2 K_T)."""
-    if h_old > 0.0 and h_new < h_old:
-        return math.sqrt(h_new / h_old)
+    Takes square roots of the overlaps (the pair history stores sqrt(h_old)). K_T is
+    proportional to K_N ~ h^(1/2) (T1.11–1.12), so scaling |T| by this ratio on unloading
+    never creates elastic tangential energy T^2/(2 K_T)."""
+    if sqrt_h_old > 0.0 and sqrt_h_new < sqrt_h_old:
+        return sqrt_h_new / sqrt_h_old
     return 1.0
 
 

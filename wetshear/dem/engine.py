@@ -46,7 +46,7 @@ INERTIA = MASS * DIAMETER**2 / 10.0
 
 _GRAIN_KEYS = ("s", "s_dot", "s_ddot", "s_dddot", "omega", "omega_dot", "omega_ddot", "nl_disp")
 _PAIR_KEYS = ("pair_i", "pair_j", "tangential_spring", "bridge_alive", "contact_birth",
-              "bridge_birth", "overlap_prev")
+              "bridge_birth", "sqrt_overlap_prev")
 
 
 def default_time_step(params: DEMParams) -> float:
@@ -89,8 +89,9 @@ class DEMSimulation(Simulation):
     threads : int
         Numba threads (clamped to the number available).
     deterministic : bool
-        Reductions are always fixed-order (thread-count independent); the flag is kept for
-        the protocol.
+        True (default): fixed-order reductions, bitwise identical on any thread count.
+        False with one thread: pair forces are scattered directly (faster, same physics,
+        different rounding); False with several threads behaves as True.
     """
 
     name = "dem"
@@ -135,6 +136,8 @@ class DEMSimulation(Simulation):
         flags[K.F_RULE] = RULES["hysteresis" if p.capillary.hysteresis else "no_hysteresis"]
         flags[K.F_INTEGRATOR] = 0 if p.integrator == "gear3" else 1
         flags[K.F_CONTROL] = 0 if p.control == "pressure" else 1
+        # non-deterministic mode on one thread: direct scatter of pair forces (no gather)
+        flags[K.F_SCATTER] = 1 if (not self.deterministic and self.threads == 1) else 0
         self.flags = flags
         self._a: dict[str, np.ndarray] = {}
         self._steps = 0
@@ -192,7 +195,7 @@ class DEMSimulation(Simulation):
                                   ("bridge_alive", (0,), np.bool_),
                                   ("contact_birth", (0,), np.float64),
                                   ("bridge_birth", (0,), np.float64),
-                                  ("overlap_prev", (0,), np.float64)):
+                                  ("sqrt_overlap_prev", (0,), np.float64)):
             a[key] = np.zeros(shape, dtype)
         self._steps = 0
         self._rebuild()
@@ -215,9 +218,9 @@ class DEMSimulation(Simulation):
         pi, pj = build_pairs(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3], cell[K.K_DELTA],
                              self.r_list)
         (a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
-         a["overlap_prev"]) = transfer_history(
+         a["sqrt_overlap_prev"]) = transfer_history(
             a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
-            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["overlap_prev"])
+            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
         a["pair_i"], a["pair_j"] = pi, pj
         a["nl_disp"][:] = 0.0
         a["nl_ref"][K.R_STEP] = self._steps
@@ -226,8 +229,8 @@ class DEMSimulation(Simulation):
         self.rebuilds += 1
 
     def _csr(self) -> None:
-        self._offsets, self._entries = grain_pair_csr(self._a["pair_i"], self._a["pair_j"],
-                                                      self.params.N)
+        self._istart, self._joffsets, self._jentries = grain_pair_csr(
+            self._a["pair_i"], self._a["pair_j"], self.params.N)
 
     # -- state ----------------------------------------------------------------------------
     def state(self) -> State:
@@ -290,9 +293,9 @@ class DEMSimulation(Simulation):
             taken, status, hmax = K.run_steps(
                 target - self._steps, self._steps, a["s"], a["s_dot"], a["s_ddot"], a["s_dddot"],
                 a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
-                a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
-                a["contact_birth"], a["bridge_birth"], a["overlap_prev"], self._offsets,
-                self._entries, self.consts, self.flags)
+                self._istart, a["pair_j"], a["tangential_spring"], a["bridge_alive"],
+                a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
+                self._jentries, self.consts, self.flags)
             self._steps += int(taken)
             if status == K.STATUS_FAILED:
                 raise RunFailure(
@@ -413,7 +416,7 @@ class DEMSimulation(Simulation):
         pi, pj = build_pairs(a["s"], L1, L2, L3, delta, cut)
         spring, bridge, cbirth, bbirth, _ = transfer_history(
             a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
-            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["overlap_prev"])
+            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
         branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge)
         n = branch / np.linalg.norm(branch, axis=1)[:, None]
         force = (Ne + Nv + Fcap)[:, None] * n + T

@@ -4,8 +4,11 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 :func:`run_steps` advances many steps in one call and returns when the requested number is
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
-Deterministic reductions (always on): pair forces go into per-pair arrays, then every
-grain sums its pairs in the fixed order of a CSR list (:func:`neighbours.grain_pair_csr`);
+Deterministic reductions (the default; with ``deterministic=False`` on one thread the
+action on j is scattered directly, see ``F_SCATTER``): the pair loop runs over grains i and their (i, j > i)
+list segment; the reaction on i is summed in segment order in registers, the action on j
+is stored per pair and every grain then adds the pairs where it is j in the fixed order of
+a CSR list (:func:`neighbours.grain_pair_csr`);
 scalar reductions (virial, kinetic sum, max overlap, max displacement) use a fixed number of
 blocks independent of the thread count, summed serially. Results are bitwise identical on
 1, 2 or N threads.
@@ -52,8 +55,8 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
  C_GAMMA_DOT, C_MASS, C_INERTIA, C_P, C_CELL_MASS, C_SKIN, C_RLIST, C_OVERLAP_BOUND, C_REACH) = range(21)
 N_CONSTS = 21
 # indices into the flag vector
-F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL = range(4)
-N_FLAGS = 4
+F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_SCATTER = range(5)
+N_FLAGS = 5
 # indices into the cell vector
 (K_L1, K_L2, K_L3, K_L2D, K_L2DD, K_L2DDD, K_DELTA) = range(7)
 N_CELL = 7
@@ -90,18 +93,20 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2, L2d, L3, kin22):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw,
+def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pfw, own,
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
-    pf (M, 3): force exerted by i on j; pw (M, 3): (r/2) n x T (the torque on both grains is
-    -(r/2) n x T, lever arm r/2 = R - h/2).
+    Loops over grains i (fixed blocks) and their list segment ``istart[i]:istart[i+1]``
+    (pairs (i, pj[p]), j > i). The reaction on i is summed in registers in segment order
+    into ``own`` (N, 6) = (force on i, -torque on i); the action on j goes to
+    ``pfw`` (M, 6) = (force exerted by i on j, (r/2) n x T) for the fixed-order gather.
+    The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
     vir22 (NBLOCKS,) partial sums of F_2 r_2; maxh (NBLOCKS,) largest overlap per block.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
     sqrt_aeff = consts[C_SQRT_AEFF]
-    aeff = sqrt_aeff * sqrt_aeff
     Et = consts[C_ET]
     damp = consts[C_DAMP]
     kt_ratio = consts[C_KT_RATIO]
@@ -116,123 +121,166 @@ def _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw
     reach = consts[C_REACH]
     law = flags[F_LAW]
     rule = flags[F_RULE]
+    # scatter: serial shortcut of the non-deterministic mode (1 thread only): the action on j
+    # is added to own[j] at once, no per-pair storage and no gather (own zeroed by the caller)
+    scatter = flags[F_SCATTER] != 0
     wet = law != 0
     rint = a + reach
     rint2 = rint * rint
     ximg = gd * L2
-    M = pi.shape[0]
+    L2d_over_L2 = L2d / L2
+    N = s.shape[0]
     for b in nb.prange(NBLOCKS):
-        lo = b * M // NBLOCKS
-        hi = (b + 1) * M // NBLOCKS
+        lo = b * N // NBLOCKS
+        hi = (b + 1) * N // NBLOCKS
         acc = 0.0
         hmax = 0.0
-        for p in range(lo, hi):
-            i = pi[p]
-            j = pj[p]
-            dx, dy, dz, nimg = nearest_image(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1], s[j, 2],
-                                             L1, L2, L3, delta)
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 > rint2:
-                # out of range: no contact, no bridge, history reset (SPEC §1.2–1.3)
-                spring[p, 0] = 0.0
-                spring[p, 1] = 0.0
-                spring[p, 2] = 0.0
-                bridge[p] = False
-                cbirth[p] = -1.0
-                bbirth[p] = -1.0
-                hprev[p] = 0.0
-                pf[p, 0] = 0.0
-                pf[p, 1] = 0.0
-                pf[p, 2] = 0.0
-                pw[p, 0] = 0.0
-                pw[p, 1] = 0.0
-                pw[p, 2] = 0.0
-                continue
-            r = math.sqrt(r2)
-            inv = 1.0 / r
-            nx = dx * inv
-            ny = dy * inv
-            nz = dz * inv
-            g = r - a
-            h = -g
-            # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-            vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * ximg
-            vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d * (dy / L2)
-            vz = L3 * (sd[j, 2] - sd[i, 2])
-            # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
-            # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
-            # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
-            lever = 0.5 * r
-            wsx = w[i, 0] + w[j, 0]
-            wsy = w[i, 1] + w[j, 1]
-            wsz = w[i, 2] + w[j, 2]
-            ox = lever * wsx
-            oy = lever * wsy
-            oz = lever * wsz
-            vx -= oy * nz - oz * ny
-            vy -= oz * nx - ox * nz
-            vz -= ox * ny - oy * nx
-            vn = vx * nx + vy * ny + vz * nz
-            # capillary bridge (state update then force)
-            fcap = 0.0
-            if wet:
-                alive_old = bridge[p]
-                alive = bridge_update(rule, alive_old, g, D0)
-                if alive and not alive_old:
-                    bbirth[p] = t_now
-                elif not alive:
-                    bbirth[p] = -1.0
-                bridge[p] = alive
-                if alive:
-                    fcap = capillary_force(law, g, F0, c1, c2, c3)
-            fn = fcap
-            tx = 0.0
-            ty = 0.0
-            tz = 0.0
-            if h > 0.0:
-                if h > hmax:
-                    hmax = h
-                Ne, KN = hertz_normal(h, sqrt_aeff, Et)
-                Nv = zeta_damping(h, -vn, damp, aeff)
-                fn += Ne + Nv
-                if cbirth[p] < 0.0:
-                    cbirth[p] = t_now
-                # objectivity: rotate with the normal, spin with the mean spin about it
-                spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
-                tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
-                                                nx, ny, nz, spin)
-                f = elata_berryman_factor(h, hprev[p])
-                tx *= f
-                ty *= f
-                tz *= f
-                tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN,
-                                               vx - vn * nx, vy - vn * ny, vz - vn * nz, dt)
-                tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
-                hprev[p] = h
+        for i in range(lo, hi):
+            sxi = s[i, 0]
+            syi = s[i, 1]
+            szi = s[i, 2]
+            ufx = 0.0
+            ufy = 0.0
+            ufz = 0.0
+            uwx = 0.0
+            uwy = 0.0
+            uwz = 0.0
+            for p in range(istart[i], istart[i + 1]):
+                j = pj[p]
+                dx, dy, dz, nimg = nearest_image(sxi, syi, szi, s[j, 0], s[j, 1], s[j, 2],
+                                                 L1, L2, L3, delta)
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 > rint2:
+                    # out of range: no contact, no bridge, history reset (SPEC §1.2–1.3); a
+                    # non-zero spring (or pfw row) implies a live contact birth time or bridge, so
+                    # test before writing: rows of idle pairs stay zero
+                    if cbirth[p] >= 0.0 or bridge[p]:
+                        spring[p, 0] = 0.0
+                        spring[p, 1] = 0.0
+                        spring[p, 2] = 0.0
+                        bridge[p] = False
+                        cbirth[p] = -1.0
+                        bbirth[p] = -1.0
+                        hprev[p] = 0.0
+                        for k in range(6):
+                            pfw[p, k] = 0.0
+                    continue
+                r = math.sqrt(r2)
+                inv = 1.0 / r
+                nx = dx * inv
+                ny = dy * inv
+                nz = dz * inv
+                g = r - a
+                h = -g
+                # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
+                vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * ximg
+                vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d_over_L2 * dy
+                vz = L3 * (sd[j, 2] - sd[i, 2])
+                # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
+                # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
+                # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
+                lever = 0.5 * r
+                wsx = w[i, 0] + w[j, 0]
+                wsy = w[i, 1] + w[j, 1]
+                wsz = w[i, 2] + w[j, 2]
+                ox = lever * wsx
+                oy = lever * wsy
+                oz = lever * wsz
+                vx -= oy * nz - oz * ny
+                vy -= oz * nx - ox * nz
+                vz -= ox * ny - oy * nx
+                vn = vx * nx + vy * ny + vz * nz
+                # capillary bridge (state update then force)
+                fcap = 0.0
+                if wet:
+                    alive_old = bridge[p]
+                    alive = bridge_update(rule, alive_old, g, D0)
+                    if alive and not alive_old:
+                        bbirth[p] = t_now
+                    elif not alive:
+                        bbirth[p] = -1.0
+                    bridge[p] = alive
+                    if alive:
+                        fcap = capillary_force(law, g, F0, c1, c2, c3)
+                fn = fcap
+                tx = 0.0
+                ty = 0.0
+                tz = 0.0
+                if h > 0.0:
+                    if h > hmax:
+                        hmax = h
+                    Ne, KN, sh = hertz_normal(h, sqrt_aeff, Et)
+                    Nv = zeta_damping(sh, -vn, damp, sqrt_aeff)
+                    fn += Ne + Nv
+                    if cbirth[p] < 0.0:
+                        cbirth[p] = t_now
+                    # objectivity: rotate with the normal, spin with the mean spin about it
+                    spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
+                    tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
+                                                    nx, ny, nz, spin)
+                    f = elata_berryman_factor(sh, hprev[p])
+                    tx *= f
+                    ty *= f
+                    tz *= f
+                    tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN,
+                                                   vx - vn * nx, vy - vn * ny, vz - vn * nz, dt)
+                    tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
+                    hprev[p] = sh
+                else:
+                    cbirth[p] = -1.0
+                    hprev[p] = 0.0
+                spring[p, 0] = tx
+                spring[p, 1] = ty
+                spring[p, 2] = tz
+                fx = fn * nx + tx
+                fy = fn * ny + ty
+                fz = fn * nz + tz
+                wx = lever * (ny * tz - nz * ty)
+                wy = lever * (nz * tx - nx * tz)
+                wz = lever * (nx * ty - ny * tx)
+                if scatter:
+                    own[j, 0] += fx
+                    own[j, 1] += fy
+                    own[j, 2] += fz
+                    own[j, 3] += wx
+                    own[j, 4] += wy
+                    own[j, 5] += wz
+                else:
+                    pfw[p, 0] = fx
+                    pfw[p, 1] = fy
+                    pfw[p, 2] = fz
+                    pfw[p, 3] = wx
+                    pfw[p, 4] = wy
+                    pfw[p, 5] = wz
+                ufx -= fx
+                ufy -= fy
+                ufz -= fz
+                uwx += wx
+                uwy += wy
+                uwz += wz
+                acc += fy * dy
+            if scatter:
+                own[i, 0] += ufx
+                own[i, 1] += ufy
+                own[i, 2] += ufz
+                own[i, 3] += uwx
+                own[i, 4] += uwy
+                own[i, 5] += uwz
             else:
-                cbirth[p] = -1.0
-                hprev[p] = 0.0
-            spring[p, 0] = tx
-            spring[p, 1] = ty
-            spring[p, 2] = tz
-            fx = fn * nx + tx
-            fy = fn * ny + ty
-            fz = fn * nz + tz
-            pf[p, 0] = fx
-            pf[p, 1] = fy
-            pf[p, 2] = fz
-            pw[p, 0] = lever * (ny * tz - nz * ty)
-            pw[p, 1] = lever * (nz * tx - nx * tz)
-            pw[p, 2] = lever * (nx * ty - ny * tx)
-            acc += fy * dy
+                own[i, 0] = ufx
+                own[i, 1] = ufy
+                own[i, 2] = ufz
+                own[i, 3] = uwx
+                own[i, 4] = uwy
+                own[i, 5] = uwz
         vir22[b] = acc
         maxh[b] = hmax
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, entries,
+def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffsets, jentries,
                     inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
-                    maxd2):
+                    scatter, maxd2):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping."""
     N = s.shape[0]
     inv_dt = 1.0 / dt
@@ -242,26 +290,21 @@ def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, 
         hi = (b + 1) * N // NBLOCKS
         dmax = 0.0
         for i in range(lo, hi):
-            fx = 0.0
-            fy = 0.0
-            fz = 0.0
-            tx = 0.0
-            ty = 0.0
-            tz = 0.0
-            for e in range(offsets[i], offsets[i + 1]):
-                q = entries[e]
-                if q >= 0:
-                    fx += pf[q, 0]
-                    fy += pf[q, 1]
-                    fz += pf[q, 2]
-                else:
-                    q = -q - 1
-                    fx -= pf[q, 0]
-                    fy -= pf[q, 1]
-                    fz -= pf[q, 2]
-                tx += pw[q, 0]
-                ty += pw[q, 1]
-                tz += pw[q, 2]
+            fx = own[i, 0]
+            fy = own[i, 1]
+            fz = own[i, 2]
+            tx = own[i, 3]
+            ty = own[i, 4]
+            tz = own[i, 5]
+            jend = joffsets[i] if scatter else joffsets[i + 1]
+            for e in range(joffsets[i], jend):
+                q = jentries[e]
+                fx += pfw[q, 0]
+                fy += pfw[q, 1]
+                fz += pfw[q, 2]
+                tx += pfw[q, 3]
+                ty += pfw[q, 4]
+                tz += pfw[q, 5]
             # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -sum (r/2) n x T
             da0 = fx * inv_mL1 - sdd[i, 0]
             da1 = fy * inv_mL2 - sdd[i, 1]
@@ -307,13 +350,14 @@ def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, 
 
 @nb.njit(cache=True)
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
-              pi, pj, spring, bridge, cbirth, bbirth, hprev, offsets, entries, consts, flags):
+              istart, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags):
     """Advance up to ``nsteps`` steps from step index ``step0``.
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
     be rebuilt before the next step, 2 = failure (NaN, or overlap above the bound).
     """
-    M = pi.shape[0]
+    N = s.shape[0]
+    M = pj.shape[0]
     dt = consts[C_DT]
     gd = consts[C_GAMMA_DOT]
     mass = consts[C_MASS]
@@ -330,8 +374,9 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
     s_old = np.empty_like(s)
-    pf = np.empty((M, 3))
-    pw = np.empty((M, 3))
+    pfw = np.zeros((M, 6))  # rows of idle pairs stay zero (see _pair_forces)
+    own = np.zeros((N, 6))
+    scatter = flags[F_SCATTER] != 0
     kin22 = np.zeros(NBLOCKS)
     vir22 = np.zeros(NBLOCKS)
     maxh = np.zeros(NBLOCKS)
@@ -357,12 +402,14 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
             L2ddp = 0.0
         _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2p, L2dp, L3, kin22)
         # --- forces
-        _pair_forces(s, sd, w, pi, pj, spring, bridge, cbirth, bbirth, hprev, pf, pw,
+        if scatter:
+            own[:] = 0.0
+        _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pfw, own,
                      consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
         # --- corrector
-        _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pf, pw, offsets, entries,
+        _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffsets, jentries,
                         1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3), 1.0 / inertia,
-                        cx, cv, cb, dt, L1, L2p, L3, delta, gd, maxd2)
+                        cx, cv, cb, dt, L1, L2p, L3, delta, gd, scatter, maxd2)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
@@ -404,7 +451,6 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
     """
     a = consts[C_A]
     sqrt_aeff = consts[C_SQRT_AEFF]
-    aeff = sqrt_aeff * sqrt_aeff
     Et = consts[C_ET]
     damp = consts[C_DAMP]
     F0 = consts[C_F0]
@@ -444,8 +490,8 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
             vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d * (dy / L2)
             vz = L3 * (sd[j, 2] - sd[i, 2])
             vn = vx * nx + vy * ny + vz * nz  # rotations do not change the normal rate
-            Ne[p], _ = hertz_normal(h, sqrt_aeff, Et)
-            Nv[p] = zeta_damping(h, -vn, damp, aeff)
+            Ne[p], _, sh = hertz_normal(h, sqrt_aeff, Et)
+            Nv[p] = zeta_damping(sh, -vn, damp, sqrt_aeff)
             T[p, 0] = spring[p, 0]
             T[p, 1] = spring[p, 1]
             T[p, 2] = spring[p, 2]

@@ -147,7 +147,7 @@ def transfer_history(old_i, old_j, new_i, new_j, N, spring, bridge, cbirth, bbir
     """Carry per-pair history from the old (i, j)-sorted list to the new one.
 
     spring (M_old, 3), bridge (M_old,) bool, cbirth/bbirth (M_old,) birth times (-1 = none),
-    hprev (M_old,) previous overlap. Pairs absent from the old list start fresh.
+    hprev (M_old,) sqrt of the previous overlap (Elata–Berryman). Pairs absent from the old list start fresh.
     Returns the arrays for the new list.
     """
     M = new_i.shape[0]
@@ -180,25 +180,24 @@ def transfer_history(old_i, old_j, new_i, new_j, N, spring, bridge, cbirth, bbir
 
 @nb.njit(cache=True)
 def grain_pair_csr(pi, pj, N):
-    """CSR list of the pairs of each grain, in a fixed order (deterministic gather).
+    """Index structures of the (i, j)-sorted list for the deterministic force sums.
 
-    Returns (offsets (N+1,), entries (2M,)): entry e >= 0 means grain is the j of pair e
-    (receives +f), e < 0 means it is the i of pair ~e = -e-1 (receives -f)."""
+    Returns (istart (N+1,), joffsets (N+1,), jentries (M,)): pairs of grain i as first
+    member are ``istart[i]:istart[i+1]``; pairs where grain g is the second member are
+    ``jentries[joffsets[g]:joffsets[g+1]]`` in increasing pair order."""
     M = pi.shape[0]
+    istart = np.zeros(N + 1, np.int64)
     count = np.zeros(N + 1, np.int64)
     for p in range(M):
-        count[pi[p] + 1] += 1
+        istart[pi[p] + 1] += 1
         count[pj[p] + 1] += 1
     for k in range(N):
+        istart[k + 1] += istart[k]
         count[k + 1] += count[k]
-    offsets = count.copy()
     fill = count[:N].copy()
-    entries = np.empty(2 * M, np.int64)
+    jentries = np.empty(M, np.int64)
     for p in range(M):
-        i = pi[p]
         j = pj[p]
-        entries[fill[i]] = -p - 1
-        fill[i] += 1
-        entries[fill[j]] = p
+        jentries[fill[j]] = p
         fill[j] += 1
-    return offsets, entries
+    return istart, count, jentries
