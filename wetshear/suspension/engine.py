@@ -71,6 +71,10 @@ class SuspensionSimulation(Simulation):
             d = species_diameters(p.N, p.polydispersity.size_ratio,
                                   p.polydispersity.large_volume_fraction)
             pos, box = random_configuration(p.N, p.Phi, d, seed, p.aspect, p.min_gap)
+            if p.equilibrate_collisions > 0:
+                from wetshear.suspension.isotropic import equilibrate_hard_spheres
+
+                pos = equilibrate_hard_spheres(pos, d, box, seed, p.equilibrate_collisions)
             shift = 0.0
         else:
             pos = np.array(start["positions"], dtype=float)

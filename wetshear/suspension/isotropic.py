@@ -159,6 +159,6 @@ def isotropic_viscosity(N: int, Phi: float, seed: int, params=None,
 
     p = params if params is not None else SuspensionParams(N=N, Phi=Phi, control="rate")
     d = species_diameters(N, p.polydispersity.size_ratio, p.polydispersity.large_volume_fraction)
-    pos, box = random_configuration(N, Phi, d, seed, (1.0, 1.0, 1.0), 0.0)
+    pos, box = random_configuration(N, Phi, d, seed, (1.0, 1.0, 1.0), p.min_gap)
     pos = equilibrate_hard_spheres(pos, d, box, seed, collisions_per_grain)
     return shear_viscosity(pos, d, box, p.model_copy(update={"N": N, "Phi": Phi}))

@@ -64,6 +64,10 @@ class SuspensionParams(BaseModel):
     stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3)")
     x_obj: float = Field(0.01, gt=0.0, le=0.2, description="adaptive-dt target (SPEC §2.4)")
     min_gap: float = Field(0.01, ge=0.0, le=0.2, description="smallest gap of the initial packing / a")
+    equilibrate_collisions: float = Field(
+        0.0, ge=0.0, le=1000.0,
+        description="hard-sphere EDMD collisions per grain applied to a fresh packing "
+                    "(50 for the isotropic-viscosity protocol, SPEC 2.6; 0 = none)")
     aspect: tuple[float, float, float] = Field(
         (1.0, 1.0, 1.0), description="initial cell edge ratios L1 : L2 : L3")
     polydispersity: Polydispersity = Field(default_factory=Polydispersity)
