@@ -96,3 +96,14 @@ def test_suspension_figures(tmp_path):
     written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
     names = {p.stem for p in written}
     assert {"mu_Vi", "Phi_Vi", "viscosity_Phi", "suspension_structure"} <= names
+
+
+def test_isotropic_viscosity_campaign_figure(tmp_path):
+    c = make_campaign(tmp_path, {"Phi": [0.45, 0.5, 0.55]}, engine="suspension")
+    for run in c.runs:
+        write_run(c, run, {"eta_r": (1 / (1 - run.axes["Phi"] / 0.64) ** 2, 0.1),
+                           "Phi": (run.axes["Phi"], 0.0), "mu": (0.1, 0.01)})
+    ds = merge_campaign(c)
+    assert "Phi_param" in ds.dims
+    written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
+    assert "isotropic_viscosity" in {p.stem for p in written}

@@ -553,6 +553,9 @@ def fig_viscosity(ctx):
     """eta/eta0 versus Phi with the divergence fit A (1 - Phi/Phi*)^-alpha (T1.56) and the
     isotropic-suspension viscosity curve eta_i(Phi) when available."""
     ds = ctx.ds
+    if "Vi" not in ds.dims and "Phi_param" in ds.dims and has(ds, "eta_r"):
+        # the isotropic-viscosity campaign itself: eta_i over the imposed Phi
+        return _isotropic_figure(ctx)
     if not has(ds, "eta_r", "Phi") or "Vi" not in ds.dims:
         return _skip("viscosity", "needs eta_r and Phi over Vi")
     fig, axs = new_figure()
@@ -581,6 +584,24 @@ def fig_viscosity(ctx):
     ax.set_ylabel(label("eta_r"))
     ax.legend(loc="best")
     return save(fig, ctx.outdir, "viscosity_Phi")
+
+
+def _isotropic_figure(ctx) -> list[Path]:
+    ds = ctx.ds
+    eta, err = seed_mean(ds["eta_r"], ds.get("eta_r_err"))
+    others = [d for d in eta.dims if d != "Phi_param"]
+    if others:
+        eta = eta.isel({d: 0 for d in others})
+        err = err.isel({d: 0 for d in others}) if err is not None else None
+    fig, axs = new_figure()
+    ax = axs[0, 0]
+    ax.errorbar(eta["Phi_param"].values, eta.values, yerr=None if err is None else np.nan_to_num(err.values),
+                fmt="s-", color="tab:red", ms=3, mfc="white", label=r"isotropic $\eta_i(\Phi)$ (pair lubrication)")
+    ax.set_yscale("log")
+    ax.set_xlabel(label("Phi"))
+    ax.set_ylabel(label("eta_r"))
+    ax.legend(loc="best")
+    return save(fig, ctx.outdir, "isotropic_viscosity")
 
 
 def fig_suspension_structure(ctx):
