@@ -70,3 +70,14 @@ def test_coordinate_names_have_one_length_each():
     for name, coords in microstructure_coords().items():
         for dim, c in coords.items():
             assert lengths.setdefault(dim, len(c)) == len(c), (name, dim)
+
+
+def test_suspension_measures_count_neighbours_within_g_max():
+    from wetshear.measure.coordination import Coordination
+    from wetshear.measure.sampling import suspension_scalar_measures
+
+    cfg = random_configuration(N=300, seed=5, F0=0.0)
+    s = suspension_scalar_measures(cfg, g_max=0.1)
+    zh = Coordination(grid=np.array([0.0, 0.1])).compute(cfg).z_of_h
+    assert s["z_c"] == zh[0] and s["z"] == zh[1]
+    assert abs(s["F11_near"] + s["F22_near"] + s["F33_near"] - 1.0) < 1e-12

@@ -134,3 +134,29 @@ def microstructure_coords() -> dict[str, dict[str, np.ndarray]]:
         if shape == (3, 3):
             out[k] = {"a": np.array([1, 2, 3]), "b": np.array([1, 2, 3])}
     return out
+
+
+def suspension_scalar_measures(config, g_max: float = 0.1) -> dict[str, float]:
+    """Per-sample scalars of SPEC §2.6 for the suspension engine (dimensionless).
+
+    ``z_c`` (contacts per grain), ``z`` (neighbours with gap below ``g_max`` a, from the
+    positions), fabric components ``F11/F22/F33/F12`` over contacts (``_c``) and over all
+    pairs within ``g_max`` (``_near``), and ``sigma12_contact_share`` = the share of the
+    contact springs (``force_normal_elastic``) in sigma_12.
+    """
+    from wetshear.measure.coordination import neighbour_gaps
+
+    a = float(np.mean(config.diameters))
+    N = len(config.diameters)
+    p = config.pairs
+    contact = np.asarray(p.contact, bool)
+    i, j, gap = neighbour_gaps(config, g_max * a)
+    out = {"z_c": 2.0 * contact.sum() / N, "z": 2.0 * len(gap) / N}
+    n = p.normal if len(p.i) else np.zeros((0, 3))
+    near = np.asarray(p.gap, float) < g_max * a
+    for suffix, sel in (("c", contact), ("near", near)):
+        F = fabric_tensor(n[sel])
+        for x, y in ((0, 0), (1, 1), (2, 2), (0, 1)):
+            out[f"F{x + 1}{y + 1}_{suffix}"] = float(F[x, y])
+    out["sigma12_contact_share"] = Stress().compute(config).shares()["sigma12_normal_elastic_share"]
+    return {k: float(v) for k, v in out.items()}
