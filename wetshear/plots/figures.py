@@ -589,6 +589,10 @@ def fig_viscosity(ctx):
 def _isotropic_figure(ctx) -> list[Path]:
     ds = ctx.ds
     eta, err = seed_mean(ds["eta_r"], ds.get("eta_r_err"))
+    if "seed" in ds["eta_r"].dims and ds.sizes["seed"] > 1:
+        # each run is a near-instantaneous value: the scatter between seeds is the error bar
+        n = np.isfinite(ds["eta_r"]).sum("seed")
+        err = ds["eta_r"].std("seed", ddof=1, skipna=True) / np.sqrt(n.where(n > 1))
     others = [d for d in eta.dims if d != "Phi_param"]
     if others:
         eta = eta.isel({d: 0 for d in others})
