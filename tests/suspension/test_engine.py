@@ -68,7 +68,7 @@ def test_sample_columns_and_configuration_follow_the_dataset_conventions(warm_ke
     sim.advance_steps(3)
     row = sim.sample()
     for name in ("mu", "Phi", "sigma22_over_P", "eta_r", "N1", "N2", "z_c", "z",
-                 "sigma12_contact_share", "F12", "F12_c"):
+                 "sigma12_contact_share", "F12_near", "F12_c"):
         assert name in row and isinstance(row[name], float)
     assert row["mu"] == pytest.approx(row["eta_r"] * sim.gamma_dot / row["sigma22_over_P"])
     conf = sim.configuration()
@@ -87,3 +87,13 @@ def test_parameters_are_explicit_and_strict():
         model(Vii=0.1)
     with pytest.raises(ValidationError):
         model(g_min=0.2, g_max=0.1)
+
+
+def test_microstructure_arrays_keep_their_shapes(warm_kernels):
+    sim = _sim()
+    first = sim.microstructure()
+    sim.advance_steps(3)
+    second = sim.microstructure()
+    assert first.keys() == second.keys() and first
+    for k in first:
+        assert first[k].shape == second[k].shape, k

@@ -340,7 +340,7 @@ class SuspensionSimulation(Simulation):
             "max_overlap": float(max(0.0, np.max(-gap / dmean))) if gap.size else 0.0,
             "L2": float(self._box[1]),
         }
-        for tag, sel in (("", near), ("_c", cont)):
+        for tag, sel in (("_near", near), ("_c", cont)):
             nn = nrm[sel]
             k = max(nn.shape[0], 1)
             for name, (a, b) in (("F11", (0, 0)), ("F22", (1, 1)), ("F33", (2, 2)), ("F12", (0, 1))):
@@ -348,7 +348,11 @@ class SuspensionSimulation(Simulation):
         return {k: float(v) for k, v in out.items()}
 
     def microstructure(self) -> dict[str, np.ndarray]:
-        return {}
+        """The engine-independent microstructure arrays (velocity and Phi profiles, z(h),
+        fabric and force anisotropy, distributions, ...) of :mod:`wetshear.measure.sampling`."""
+        from wetshear.measure.sampling import microstructure_measures
+
+        return microstructure_measures(self.configuration())
 
     def configuration(self) -> Configuration:
         p = self.params
