@@ -63,7 +63,8 @@ def placeholder_packing(N: int, seed: int, phi: float = 0.45) -> tuple[np.ndarra
     only when that import fails. Returns positions (N, 3) in [0, L)^3 and box (3,)."""
     rng = np.random.default_rng(seed)
     n = int(math.ceil(N ** (1.0 / 3.0) - 1e-9))
-    L = (N * math.pi / 6.0 / phi) ** (1.0 / 3.0)
+    # at most Phi, and never closer than 1.05 a on the lattice (no initial overlaps)
+    L = max((N * math.pi / 6.0 / phi) ** (1.0 / 3.0), 1.05 * DIAMETER * n)
     spacing = L / n
     grid = np.stack(np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 3)
     sites = grid[rng.permutation(len(grid))[:N]]
