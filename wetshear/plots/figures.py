@@ -96,6 +96,8 @@ SYMBOLS = {"Pstar": "$P^*$", "I": "$I$", "Vi": r"$\mathcal{V}$", "V": "$V$"}
 def series_label(sel: dict) -> str:
     parts = []
     for d, v in sel.items():
+        if d == "seed":  # per-run figures show the first seed only
+            continue
         text = fmt_value(d, v)
         parts.append(text if text == "dry" else f"{SYMBOLS.get(d, d)}={text}")
     return ", ".join(parts)
@@ -375,25 +377,28 @@ def fig_anisotropy(ctx):
 
 # -- figures: per-run profiles and distributions ------------------------------------------------
 def chosen_runs(ds: xr.Dataset, max_runs: int = 6) -> list[dict]:
-    """Runs to show in per-run figures: for each value of the non-rate axes (first seed), the
-    run at the smallest rate with a result; at most ``max_runs``."""
+    """Runs to show in per-run figures (first seed): the run at the smallest rate with a
+    result for each value of the other axes; when that gives fewer than ``max_runs`` runs
+    (e.g. the localization campaign, one P*), every run with a result, evenly thinned to
+    ``max_runs``."""
     x = rate_axis(ds)
-    if "mu" not in ds:
+    if "mu" not in ds or x is None:
         return []
     mu = ds["mu"]
     if "seed" in mu.dims:
         mu = mu.isel(seed=0)
     others = [d for d in mu.dims if d != x]
-    out = []
+    smallest, every = [], []
     for combo in itertools.product(*[mu[d].values for d in others]):
-        sel = dict(zip(others, combo, strict=False))
+        sel = dict(zip(others, combo, strict=True))
         col = mu.sel(sel) if sel else mu
-        ok = np.flatnonzero(np.isfinite(col.values)) if x else []
-        if x and len(ok):
-            sel = sel | {x: col[x].values[ok[0]]}
-            if "seed" in ds.dims:
-                sel["seed"] = ds["seed"].values[0]
-            out.append(sel)
+        ok = np.flatnonzero(np.isfinite(col.values))
+        runs = [sel | {x: col[x].values[k]} for k in ok]
+        if "seed" in ds.dims:
+            runs = [r | {"seed": ds["seed"].values[0]} for r in runs]
+        smallest += runs[:1]
+        every += runs
+    out = smallest if len(smallest) >= max_runs or len(every) == len(smallest) else every
     if len(out) > max_runs:
         out = [out[k] for k in np.linspace(0, len(out) - 1, max_runs).round().astype(int)]
     return out
