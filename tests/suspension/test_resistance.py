@@ -129,7 +129,7 @@ def test_cell_list_finds_the_same_pairs_as_the_all_pairs_search(warm_kernels):
     for shift in (0.0, 2.7, 8.9):
         a = _pairs_all(pos, d, *box, shift, 0.2)
         c = _pairs_cells(pos, d, *box, shift, 0.2, 1.4 * 1.2)
-        sa = set(zip(*a))
-        assert sa == set(zip(*c)) and len(c[0]) == len(sa)
+        sa = set(zip(*a, strict=True))
+        assert sa == set(zip(*c, strict=True)) and len(c[0]) == len(sa)
     pi, pj = find_pairs(pos, d, box, 2.7, 0.2)
     assert np.all(pi < pj) and np.all(np.diff(pi) >= 0)

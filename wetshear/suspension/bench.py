@@ -30,9 +30,10 @@ def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: i
         sim.timers[k] = 0.0
     s0 = sim.strain
     c0 = dict(sim._solver.counts)
-    t0 = time.perf_counter()
+    t0, c0cpu = time.perf_counter(), time.process_time()
     sim.advance_steps(steps)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0cpu
     dstrain = sim.strain - s0
     counts = {k: sim._solver.counts[k] - c0[k] for k in c0}
     split = {k: v / steps for k, v in sim.timers.items()}
@@ -41,7 +42,7 @@ def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: i
     row = sim.sample()
     return {
         "engine": "suspension", "N": params.N, "threads": threads, "steps": steps,
-        "seconds": wall, "seconds_per_step": per_step,
+        "seconds": wall, "seconds_per_step": per_step, "cpu_seconds_per_step": cpu / steps,
         "build_seconds_per_step": split["build"], "factorize_seconds_per_step": split["factorize"],
         "solve_seconds_per_step": split["solve"],
         "other_seconds_per_step": max(per_step - split["build"] - split["factorize"] - split["solve"], 0.0),
@@ -67,6 +68,7 @@ def bench_command(N: int | None = None, threads: int = 1, Vi: float | None = Non
         ms = 1e3
         print(f"suspension engine, N = {rec['N']}, Vi = {rec['Vi']}, {rec['control']} control, "
               f"solver {rec['backend']}, {rec['steps']} steps")
+        print(f"  cpu time per step   {rec['cpu_seconds_per_step'] * ms:8.2f} ms")
         print(f"  time per step       {rec['seconds_per_step'] * ms:8.2f} ms  "
               f"(build {rec['build_seconds_per_step'] * ms:.2f}, factorize "
               f"{rec['factorize_seconds_per_step'] * ms:.2f}, solve {rec['solve_seconds_per_step'] * ms:.2f}, "

@@ -101,7 +101,13 @@ class SuspensionSimulation(Simulation):
         return 3 * self.params.N + (1 if self.pressure else 0)
 
     def _rebuild_list(self) -> None:
-        self._pi, self._pj = find_pairs(self._pos, self._diam, self._box, self._shift, self.reach)
+        try:
+            self._pi, self._pj = find_pairs(self._pos, self._diam, self._box, self._shift, self.reach)
+        except ValueError as exc:
+            if self._steps == 0:
+                raise InputError("the cell is smaller than twice the pair-search radius",
+                                 key="N", value=self.params.N, hint="use more grains") from exc
+            raise RunFailure(f"the cell became too thin (L2 = {self._box[1]:.3g})") from exc
         (self._indptr, self._indices, self._diag_ptr, self._pair_ptr,
          self._eps_ptr) = rs.build_pattern(self.params.N, self._pi, self._pj, self.pressure)
         self._solver.set_pattern(self._indptr, self._indices)

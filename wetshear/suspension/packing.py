@@ -91,8 +91,6 @@ def random_configuration(N: int, Phi: float, diameters: np.ndarray, seed: int,
             if it > max_iterations:
                 raise InputError("could not build a random packing with the requested gaps",
                                  key="Phi", value=Phi, allowed="Phi below about 0.6 (with min_gap 0.01)")
-    # final check with an exact pair scan
-    pi, pj = find_pairs(pos, diameters, box, 0.0, reach)
     return pos, box
 
 
