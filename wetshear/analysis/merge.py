@@ -159,9 +159,10 @@ def _index_of(coord: np.ndarray, value: Any) -> int:
 
 
 def _coords_of(campaign: Campaign) -> dict[str, np.ndarray]:
-    coords = {axis: _axis_coordinate(values) for axis, values in campaign.axes.items()}
-    if "seed" not in coords:
-        coords["seed"] = np.array(sorted({int(r.seed) for r in campaign.runs}) or [0], dtype=int)
+    coords = {axis: _axis_coordinate(values) for axis, values in campaign.axes.items()
+              if axis != "seed"}
+    # seed: always a dimension (integer), also when the campaign lists a single seed
+    coords["seed"] = np.array(sorted({int(r.seed) for r in campaign.runs}) or [0], dtype=int)
     return coords
 
 
