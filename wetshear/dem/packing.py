@@ -31,9 +31,10 @@ Result (N = 1000 and 4000, seeds 0-2): Phi = 0.637-0.642 (random close packing o
 monodisperse spheres; O'Hern et al. find Phi_J = 0.639 for large N), largest overlap
 ~1e-4 a, mean contact overlap 2e-5 a, z = 5.93-5.98 contacts per grain (isostatic 6 on the
 non-rattlers), contact fabric isotropic within its statistical error; 18-25 thousand FIRE
-iterations in 5-7 minimisations: ~5 s for N = 1000 and ~30-40 s for N = 4000 on one
-unloaded core (numba compilation, ~10 s, excluded; cached afterwards). With the standard
-stiffness (kappa = 8400, SPEC §1.1) a 1e-4 a overlap carries a Hertz force of ~0.26 P a^2:
+iterations (N = 1000) and ~48 thousand (N = 4000) in 5-7 minimisations. Timing, measured on a shared 2-core machine under heavy
+load (load average 4-12): N = 1000 in 5-10 s, N = 4000 in ~110 s wall (numba compilation,
+~10-60 s, excluded; cached afterwards); the per-iteration cost is ~25 ns per listed pair.
+With the standard stiffness (kappa = 8400, SPEC §1.1) a 1e-4 a overlap carries a Hertz force of ~0.26 P a^2:
 a mechanically stable, nearly stress-free RCP state that the engine then loads to P.
 
 Determinism: the kernels are serial numba functions (no ``prange``, no reductions whose
