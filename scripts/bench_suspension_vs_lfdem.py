@@ -141,11 +141,17 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=0.1, help="measured strain window")
     ap.add_argument("--workdir", default=None)
     ap.add_argument("--skip-lfdem", action="store_true", help="only run ours on LF-DEM's packing")
+    ap.add_argument("--config", default=None, help="an existing LF-DEM configuration (skips generation)")
     a = ap.parse_args(argv)
     work = Path(a.workdir or f"/tmp/lfdem_vs_wetshear_{a.N}_{a.phi}")
     work.mkdir(parents=True, exist_ok=True)
     binary = str(Path(a.lfdem).resolve())
-    conf = lfdem_generate(binary, work, a.N, a.phi, a.seed)
+    if a.config:
+        conf = work / Path(a.config).name
+        if not conf.exists():
+            conf.write_bytes(Path(a.config).read_bytes())
+    else:
+        conf = lfdem_generate(binary, work, a.N, a.phi, a.seed)
     pos, diam, box = read_lfdem_config(conf)
     print(f"configuration {conf.name}: N = {pos.shape[0]}, Phi = {np.pi * np.sum(diam**3) / 6 / np.prod(box):.4f}, "
           f"strain window {a.skip}..{a.skip + a.window}", flush=True)

@@ -40,4 +40,4 @@ def test_reused_factor_keeps_cg_iterations_low_and_is_refreshed(warm_kernels):
     c = sim._solver.counts
     # one factorization serves several steps, and no solve needed many iterations
     assert c["factorizations"] < c["solves"] / 4
-    assert c["iterations"] / c["solves"] <= sim.params.solver.refactor_iterations + 1
+    assert c["iterations"] / c["solves"] <= sim._solver.refactor_iterations + 1

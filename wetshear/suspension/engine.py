@@ -35,6 +35,17 @@ P_REF = 1.0  # reduced pressure unit (SPEC §2.5)
 MAX_OVERLAP = 0.05  # overlap / pair mean diameter beyond which a run fails (pass-through risk)
 
 
+def refactor_threshold(params: SuspensionParams) -> int:
+    """CG iterations beyond which the preconditioner is refreshed (solver.refactor_iterations).
+
+    Automatic rule: if iterations grow linearly since the last factorization, the average
+    cost per solve is least when refreshing at i0 + sqrt(2 s F / c) iterations (F: one
+    factorization, c: one iteration); F/c grows like N^(2/3) for 3D nested-dissection
+    orderings, hence 8 (N/500)^(1/3), 8 being the best value measured at N = 500."""
+    n = params.solver.refactor_iterations
+    return n if n > 0 else max(4, int(round(8.0 * (params.N / 500.0) ** (1.0 / 3.0))))
+
+
 def make_state(positions: np.ndarray, diameters: np.ndarray, box, shift: float = 0.0) -> State:
     """A start state from a hand-made configuration (for ``initialize(seed, start=...)``).
 
@@ -60,7 +71,7 @@ class SuspensionSimulation(Simulation):
         self.external_force: np.ndarray | None = None  # (N, 3) test/extension hook
         self.timers = {"build": 0.0, "factorize": 0.0, "solve": 0.0, "other": 0.0}
         self._solver = PreconditionedSolver(resolve_backend(p.solver.backend), p.solver.rtol,
-                                            p.solver.refactor_iterations, p.solver.max_iterations)
+                                            refactor_threshold(p), p.solver.max_iterations)
         self._cache = None
         self.last_dt = 0.0
 

@@ -37,7 +37,9 @@ class SolverOptions(BaseModel):
     rtol: float = Field(1e-7, gt=0.0, lt=1e-2,
                         description="CG stop: relative error of the velocities in the energy norm")
     refactor_iterations: int = Field(
-        8, ge=1, description="refactorize once a preconditioned CG solve needs more iterations")
+        0, ge=0,
+        description="refactorize once a preconditioned CG solve needs more iterations; "
+                    "0 = automatic, round(8 (N/500)^(1/3)) (factor / iteration cost grows ~N^(2/3))")
     max_iterations: int = Field(200, ge=5, description="CG iterations before a forced refactor")
     skin: float = Field(0.1, gt=0.0, le=1.0,
                         description="pair-list skin beyond g_max (units of the pair mean diameter)")
