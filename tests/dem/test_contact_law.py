@@ -16,12 +16,12 @@ K_HERTZ = ET / 3.0  # N_e = k h^(3/2), a_eff = 1
 MSTAR = 0.5
 
 
-def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3):
+def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3, integrator="gear3"):
     """Head-on collision at relative speed v; returns (duration, max overlap, e)."""
     h_max = (5 * MSTAR * v**2 / (4 * K_HERTZ)) ** 0.4
     t_c = HERTZ_DURATION_CONSTANT * h_max / v
     dt = dt or t_c / 400
-    p = DEMParams(N=2, I=1e-9, zeta=zeta, mu=mu, control="volume", dt=dt)
+    p = DEMParams(N=2, I=1e-9, zeta=zeta, mu=mu, control="volume", dt=dt, integrator=integrator)
     gap0 = 2 * v * dt  # touch after ~2 steps
     sim = make_two_grain_sim(p, (5.5, 6, 6), (6.5 + gap0, 6, 6), (v / 2, 0, 0), (-v / 2, 0, 0))
     in_contact = 0
@@ -40,9 +40,10 @@ def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3):
     return in_contact * dt, hmax, e, t_c, h_max
 
 
+@pytest.mark.parametrize("integrator", ["gear3", "verlet"])
 @pytest.mark.parametrize("v", [0.03, 0.3])
-def test_elastic_hertz_collision_matches_analytic_duration_and_overlap(make_two_grain_sim, v):
-    duration, hmax, e, t_c, h_max = collide(make_two_grain_sim, v, zeta=0.0)
+def test_elastic_hertz_collision_matches_analytic_duration_and_overlap(make_two_grain_sim, v, integrator):
+    duration, hmax, e, t_c, h_max = collide(make_two_grain_sim, v, zeta=0.0, integrator=integrator)
     assert duration == pytest.approx(t_c, rel=0.01)
     assert hmax == pytest.approx(h_max, rel=1e-3)
     # zeta = 0: kinetic energy is conserved to integrator order

@@ -57,10 +57,9 @@ def default_time_step(params: DEMParams) -> float:
 
 
 def placeholder_packing(N: int, seed: int, phi: float = 0.45) -> tuple[np.ndarray, np.ndarray]:
-    """Simple-cubic lattice with small random displacements (test placeholder).
-
-    TODO(lead): replaced by :func:`wetshear.dem.packing.random_packing` once it lands; used
-    only when that import fails. Returns positions (N, 3) in [0, L)^3 and box (3,)."""
+    """Simple-cubic lattice with small random displacements: a cheap start for unit tests
+    (fresh runs use :func:`wetshear.dem.packing.random_packing`). Returns positions (N, 3)
+    in [0, L)^3 and box (3,)."""
     rng = np.random.default_rng(seed)
     n = int(math.ceil(N ** (1.0 / 3.0) - 1e-9))
     # at most Phi, and never closer than 1.05 a on the lattice (no initial overlaps)
@@ -74,10 +73,8 @@ def placeholder_packing(N: int, seed: int, phi: float = 0.45) -> tuple[np.ndarra
 
 
 def _packing(N: int, seed: int):
-    try:
-        from wetshear.dem.packing import random_packing
-    except Exception:  # packing module not available yet
-        return placeholder_packing(N, seed)
+    from wetshear.dem.packing import random_packing  # SPEC §1.6: dense random packing
+
     return random_packing(N, seed)
 
 
@@ -257,7 +254,20 @@ class DEMSimulation(Simulation):
         a["pair_j"] = a["pair_j"].astype(np.int64)
         self._a = a
         self._steps = int(state["steps"])
+        self._sanitize()
         self._csr()
+
+    def _sanitize(self) -> None:
+        """Make derivatives consistent with the chosen integrator and control (a chained
+        state may come from a run with other settings): velocity Verlet carries no third
+        derivatives; at fixed volume L2 does not move."""
+        a = self._a
+        if self.params.integrator == "verlet":
+            a["s_dddot"][:] = 0.0
+            a["omega_ddot"][:] = 0.0
+            a["cell"][K.K_L2DDD] = 0.0
+        if self.params.control == "volume":
+            a["cell"][K.K_L2D:K.K_L2DDD + 1] = 0.0
 
     # -- progress -------------------------------------------------------------------------
     @property
