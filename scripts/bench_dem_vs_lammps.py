@@ -92,10 +92,14 @@ def main(argv=None) -> int:
     if results["lammps"]:
         ref = sum(x["particle_steps_per_s"] for x in results["lammps"]) / len(results["lammps"])
         print(f"ratio wetshear/LAMMPS (LAMMPS mean {ref:.4g}):")
+        best = max(max(x["segments"] or [x["particle_steps_per_s"]]) for x in results["lammps"])
+        print(f"  (and best segment / best LAMMPS segment {best:.4g}: the least loaded moments)")
         for r in results["wetshear"]:
             ratio = r["particle_steps_per_s"] / ref
             r["ratio_to_lammps"] = ratio
-            print(f"  {r['control']:8s} {r['threads']} thread(s): {ratio:.3f}")
+            r["best_segment_ratio_to_lammps"] = max(r["segment_particle_steps_per_s"]) / best
+            print(f"  {r['control']:8s} {r['threads']} thread(s): {ratio:.3f}  "
+                  f"(best segments: {r['best_segment_ratio_to_lammps']:.3f})")
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     return 0

@@ -17,9 +17,11 @@ Start states, in order of preference:
   affine streaming velocity, sheared for a longer warm-up (strain 0.5) so that the flow is
   established.
 
-Timing: the first call of the compiled step loop (numba compilation or cache load) is
-timed separately (``compile_seconds``, with ``numba_cache_hits`` to show whether the cache
-was used), then ``warmup`` steps, then ``steps`` timed steps (``time.perf_counter``).
+Timing: compilation (or numba cache load) of every kernel, on a 64-grain lattice with the
+same model, is timed separately (``compile_seconds``, with ``numba_cache_hits`` of the step
+loop to show whether the cache was used; cached runs take ~0.1 s); then the state is built
+(``setup_seconds``), ``warmup`` steps establish the flow, and ``repeats`` segments of
+``steps`` steps are timed (``time.perf_counter``; the median is reported).
 ``particle_steps_per_s = N steps / seconds``.
 """
 
@@ -124,6 +126,23 @@ def make_simulation(N: int, threads: int = 1, Pstar: float = math.inf, *, contro
     return sim, origin
 
 
+def _compile(Pstar: float, control: str, integrator: str, dt: float, threads: int) -> None:
+    """Compile (or load from the numba cache) every kernel the benchmark uses, on a
+    64-grain simple-cubic lattice, so that the timed run includes no compilation."""
+    from wetshear.dem.engine import DEMSimulation
+    from wetshear.dem.params import DEMParams
+
+    n = 4
+    spacing = 1.05
+    grid = np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    params = DEMParams(N=n**3, I=BENCH_I, Pstar=Pstar, V=1e-3, dt=dt, skin=BENCH_SKIN,
+                       control=control, integrator=integrator)
+    sim = DEMSimulation(params, threads=threads)
+    sim.set_configuration((grid + 0.5) * spacing, np.full(3, n * spacing))
+    sim.advance_steps(2)
+    sim.sample()
+
+
 def _select_threading_layer() -> None:
     # TBB costs ~0.7 ms per parallel launch with 2 threads, OpenMP ~2.5 us (issue 3): use
     # OpenMP unless the user chose a layer (the Makefile exports omp as well).
@@ -153,16 +172,16 @@ def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.in
     threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
     steps = int(steps) if steps is not None else max(100, int(2e7 // N))
     t0 = time.perf_counter()
+    _compile(Pstar, control, integrator, dt, threads)
+    compile_seconds = time.perf_counter() - t0
+    cache_hits = int(sum(K.run_steps.stats.cache_hits.values()))
+    t0 = time.perf_counter()
     sim, origin = make_simulation(N, threads, Pstar, control=control, integrator=integrator,
                                   start=start, dt=dt)
     setup_seconds = time.perf_counter() - t0
     if warmup is None:
         warmup = 2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * dt)))
-    t0 = time.perf_counter()
-    sim.advance_steps(1)  # compiles (or loads from the numba cache) every kernel
-    compile_seconds = time.perf_counter() - t0
-    cache_hits = int(sum(K.run_steps.stats.cache_hits.values()))
-    sim.advance_steps(max(0, warmup - 1))
+    sim.advance_steps(warmup)
     rebuilds0 = sim.rebuilds
     segments = []
     for _ in range(max(1, int(repeats))):
