@@ -64,7 +64,7 @@ def _push_apart(pos, diam, L1, L2, L3, pi, pj, scale, margin):
 
 def random_configuration(N: int, Phi: float, diameters: np.ndarray, seed: int,
                          aspect=(1.0, 1.0, 1.0), min_gap: float = 0.01,
-                         max_iterations: int = 40000) -> tuple[np.ndarray, np.ndarray]:
+                         max_iterations: int = 400000) -> tuple[np.ndarray, np.ndarray]:
     """Positions (N, 3) wrapped in a box (3,) at solid fraction Phi, all gaps >= min_gap.
 
     Raises InputError when Phi (with the gap margin) is too dense to relax."""
@@ -90,7 +90,7 @@ def random_configuration(N: int, Phi: float, diameters: np.ndarray, seed: int,
                 break
             if it > max_iterations:
                 raise InputError("could not build a random packing with the requested gaps",
-                                 key="Phi", value=Phi, allowed="Phi below about 0.6 (with min_gap 0.01)")
+                                 key="Phi", value=Phi, allowed="Phi below about 0.62 (with min_gap 0.01)")
     return pos, box
 
 
