@@ -11,7 +11,8 @@ N = 1000 and 16000 for the scaling of the cost per particle-step with N
 
     python scripts/bench.py [--quick] [--json out.json]
 
-``--quick``: short segments, N = 4000 only (a smoke test; numbers are noisy).
+``--quick``: short segments, N = 4000 plus one N = 16000 row for the exponent (a smoke
+test; numbers are noisy).
 Timings on a shared machine: only ratios from the same run mean anything.
 """
 
@@ -50,6 +51,7 @@ def main(argv=None) -> int:
     if args.quick:
         cases = [dict(N=4000, threads=t, Pstar=p, steps=500, warmup=200)
                  for p in (math.inf, 1.0) for t in (1, 2)]
+        cases += [dict(N=16000, threads=1, Pstar=math.inf, steps=200, warmup=200)]
     else:
         cases = [dict(N=4000, threads=t, Pstar=p, repeats=3) for p in (math.inf, 1.0) for t in (1, 2)]
         cases += [dict(N=n, threads=1, Pstar=math.inf, repeats=3) for n in (1000, 16000)]
