@@ -174,3 +174,13 @@ def test_non_deterministic_scatter_mode_gives_the_same_physics(sheared_wet):
         sim.advance_steps(20)
     np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-10)
     np.testing.assert_allclose(fast.velocities(), ref.velocities(), rtol=0, atol=1e-8)
+
+
+def test_microstructure_has_fixed_shapes_and_sample_carries_measure_scalars(sheared_wet):
+    from wetshear.measure.sampling import MICROSTRUCTURE_SHAPES
+
+    first = sheared_wet.microstructure()
+    assert {k: v.shape for k, v in first.items()} == MICROSTRUCTURE_SHAPES
+    row = sheared_wet.sample()
+    for key in ("z_plus", "z_minus", "rattlers", "F12_c", "S_w"):
+        assert key in row

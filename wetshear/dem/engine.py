@@ -414,21 +414,40 @@ class DEMSimulation(Simulation):
             out[f"pressure_{tag}"] = np.trace(m) / 3.0
         for name, tag in (("distant", "d"), ("capillary", "cap"), ("tangential", "T"), ("contact", "c")):
             out[f"sigma12_{name}_share"] = out[f"sigma12_{tag}"] / sig12 if sig12 != 0 else math.nan
-        return {k: float(v) for k, v in out.items()}
+        # per-sample microstructure scalars (z_plus, rattlers, fabric, S_w, Delta_loc, ...)
+        # from the measurements module; interacting pairs are all in the engine's list
+        from wetshear.measure.sampling import scalar_measures
 
-    def configuration(self):
-        """Snapshot (:class:`wetshear.measure.configuration.Configuration`) with every pair
-        of gap below max(D0, 0.1 a) + 0.02 a (a fresh list, history copied from the engine's)."""
+        row = scalar_measures(self.configuration(full=False))
+        row.update(out)
+        return {k: float(v) for k, v in row.items()}
+
+    def configuration(self, full: bool = True):
+        """Snapshot (:class:`wetshear.measure.configuration.Configuration`).
+
+        ``full=True``: every pair of gap below max(D0, 0.1 a) + 0.02 a (a fresh list, history
+        copied from the engine's), as needed for z(h). ``full=False``: the pairs of the
+        engine's own list with gap below that bound — complete for every interacting pair
+        (contacts, bridges), cheaper (used for the per-sample scalars)."""
         from wetshear.measure.configuration import Configuration, PairData
 
         a = self._a
         L1, L2, L3, _, delta = self._cellview()
-        cut = DIAMETER + max(self.D0, 0.1) + 0.02
-        pi, pj = build_pairs(a["s"], L1, L2, L3, delta, cut)
-        spring, bridge, cbirth, bbirth, _ = transfer_history(
-            a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
-            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
+        reach = max(self.D0, 0.1) + 0.02
+        if full:
+            pi, pj = build_pairs(a["s"], L1, L2, L3, delta, DIAMETER + reach)
+            spring, bridge, cbirth, bbirth, _ = transfer_history(
+                a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
+                a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
+        else:
+            pi, pj = a["pair_i"], a["pair_j"]
+            spring, bridge = a["tangential_spring"], a["bridge_alive"]
+            cbirth, bbirth = a["contact_birth"], a["bridge_birth"]
         branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge)
+        if not full:
+            keep = gap < reach
+            pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth = (
+                x[keep] for x in (pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth))
         n = branch / np.linalg.norm(branch, axis=1)[:, None]
         force = (Ne + Nv + Fcap)[:, None] * n + T
         t = self.time
@@ -449,7 +468,11 @@ class DEMSimulation(Simulation):
                         "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt})
 
     def microstructure(self) -> dict[str, np.ndarray]:
-        return {}
+        """Fixed-shape microstructure arrays (SPEC §1.8) of
+        :func:`wetshear.measure.sampling.microstructure_measures` on the full snapshot."""
+        from wetshear.measure.sampling import microstructure_measures
+
+        return microstructure_measures(self.configuration())
 
     def info(self) -> dict[str, Any]:
         """Numerical set-up (dt, D0, list reach, rebuild count) for logs."""
