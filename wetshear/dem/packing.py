@@ -27,13 +27,13 @@ Algorithm (jamming of a frictionless soft-sphere "granular gas", O'Hern et al., 
 The grains are processed in cell order (better memory locality) and returned in the order
 they were drawn, so ``diameters[i]`` is grain ``i``'s.
 
-Result (N = 1000 and 4000, seeds 0-2): Phi = 0.637-0.642 (random close packing of
+Result (N = 1000 and 4000, seeds 0-1): Phi = 0.637-0.642 (random close packing of
 monodisperse spheres; O'Hern et al. find Phi_J = 0.639 for large N), largest overlap
 ~1e-4 a, mean contact overlap 2e-5 a, z = 5.93-5.98 contacts per grain (isostatic 6 on the
-non-rattlers), contact fabric isotropic within its statistical error; 18-25 thousand FIRE
-iterations (N = 1000) and ~48 thousand (N = 4000) in 5-7 minimisations. Timing, measured on a shared 2-core machine under heavy
-load (load average 4-12): N = 1000 in 5-10 s, N = 4000 in ~110 s wall (numba compilation,
-~10-60 s, excluded; cached afterwards); the per-iteration cost is ~25 ns per listed pair.
+non-rattlers), contact fabric isotropic within its statistical error; 18-31 thousand FIRE
+iterations in 5-7 minimisations. Timing on the shared 2-core machine (load average ~3):
+N = 4000, seed 0 in 22 s wall / 16 s CPU (31k iterations, Phi = 0.6391); N = 1000 in
+5-10 s; numba compilation (~10 s, more under load) excluded and cached afterwards.
 With the standard stiffness (kappa = 8400, SPEC §1.1) a 1e-4 a overlap carries a Hertz force of ~0.26 P a^2:
 a mechanically stable, nearly stress-free RCP state that the engine then loads to P.
 
