@@ -1,0 +1,43 @@
+"""``wetshear bench`` (PRODUCT.md): the JSON contract and the benchmark start states."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from wetshear.dem.bench import bench_command, bench_state, make_simulation, peer_state_path
+
+needs_peer = pytest.mark.skipif(peer_state_path() is None,
+                                reason="peer start state (shared/bench/lammps) missing")
+
+
+def test_bench_json_has_the_documented_fields(capsys, warm_kernels):
+    bench_command(N=64, steps=5, as_json=True, warmup=5)
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("engine", "N", "threads", "steps", "seconds", "particle_steps_per_s",
+                "compile_seconds", "Pstar"):
+        assert key in out
+    assert out["engine"] == "dem" and out["N"] == 64 and out["steps"] == 5
+    assert out["Pstar"] == "inf" and out["start"] == "packing"
+    assert out["particle_steps_per_s"] == pytest.approx(64 * 5 / out["seconds"])
+
+
+def test_packing_start_state_is_dilated_to_the_benchmark_solid_fraction():
+    pos, box, vel, om, delta, origin = bench_state(64, start="packing")
+    assert origin == "packing" and delta == 0.0
+    assert 64 * math.pi / 6 / np.prod(box) == pytest.approx(0.59)
+    assert np.allclose(vel[:, 0], 0.1 * pos[:, 1])  # affine streaming profile
+
+
+@needs_peer
+def test_replicated_peer_state_is_a_periodic_image(warm_kernels):
+    one, _ = make_simulation(4000, control="volume", start="lammps")
+    four, _ = make_simulation(16000, control="volume", start="lammps")
+    a, b = one.sample(), four.sample()
+    # same solid fraction, same contacts per grain, same stresses: the replica (2 x 1 x 2
+    # along flow and vorticity) is the same periodic system
+    for key in ("Phi", "z_c", "sigma_22", "sigma_12"):
+        assert b[key] == pytest.approx(a[key], rel=1e-9)
