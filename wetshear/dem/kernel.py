@@ -136,9 +136,17 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
         acc = 0.0
         hmax = 0.0
         for i in range(lo, hi):
+            # grain i's data in registers (the compiler cannot prove the pair-array stores
+            # do not alias them, so it would reload them for every pair)
             sxi = s[i, 0]
             syi = s[i, 1]
             szi = s[i, 2]
+            vxi = L1 * sd[i, 0]
+            vyi = L2 * sd[i, 1]
+            vzi = L3 * sd[i, 2]
+            wxi = w[i, 0]
+            wyi = w[i, 1]
+            wzi = w[i, 2]
             ufx = 0.0
             ufy = 0.0
             ufz = 0.0
@@ -173,16 +181,16 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
                 g = r - a
                 h = -g
                 # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-                vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * ximg
-                vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d_over_L2 * dy
-                vz = L3 * (sd[j, 2] - sd[i, 2])
+                vx = L1 * sd[j, 0] - vxi + nimg * ximg
+                vy = L2 * sd[j, 1] - vyi + L2d_over_L2 * dy
+                vz = L3 * sd[j, 2] - vzi
                 # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
                 # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
                 # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
                 lever = 0.5 * r
-                wsx = w[i, 0] + w[j, 0]
-                wsy = w[i, 1] + w[j, 1]
-                wsz = w[i, 2] + w[j, 2]
+                wsx = wxi + w[j, 0]
+                wsy = wyi + w[j, 1]
+                wsz = wzi + w[j, 2]
                 ox = lever * wsx
                 oy = lever * wsy
                 oz = lever * wsz
