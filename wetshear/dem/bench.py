@@ -144,6 +144,10 @@ def _compile(Pstar: float, control: str, integrator: str, dt: float, threads: in
 
 
 def _select_threading_layer() -> None:
+    # Measured on the shared 2-core machine under load (load average 3-5), N = 4000, dry,
+    # 2 threads: OpenMP with GNU's default wait policy 0.2 - 0.35e6 particle-steps/s (threads
+    # spin at every barrier while the other core is busy), OMP_WAIT_POLICY=PASSIVE 1.7 - 2.4e6,
+    # workqueue 2.45 - 2.5e6, 1 thread 1.9 - 2.7e6: set OMP_WAIT_POLICY=PASSIVE when sharing.
     # TBB costs ~0.7 ms per parallel launch with 2 threads, OpenMP ~2.5 us (issue 3): use
     # OpenMP unless the user chose a layer (the Makefile exports omp as well).
     import numba
@@ -217,6 +221,7 @@ def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.in
         "rebuilds": rebuilds,
         "steps_per_rebuild": steps / rebuilds if rebuilds else None,
         "threading_layer": layer,
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
         "Phi": sample["Phi"],
         "mu": sample["mu"],
         "sigma22_over_P": sample["sigma22_over_P"],
