@@ -141,6 +141,9 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=0.1, help="measured strain window")
     ap.add_argument("--workdir", default=None)
     ap.add_argument("--skip-lfdem", action="store_true", help="only run ours on LF-DEM's packing")
+    ap.add_argument("--g-min", type=float, default=5e-5,
+                    help="our regularisation gap / mean diameter (5e-5: same delta as LF-DEM's "
+                         "1/(xi + 1e-4); 1e-4: same resistance at contact)")
     ap.add_argument("--config", default=None, help="an existing LF-DEM configuration (skips generation)")
     a = ap.parse_args(argv)
     work = Path(a.workdir or f"/tmp/lfdem_vs_wetshear_{a.N}_{a.phi}")
@@ -155,7 +158,7 @@ def main(argv=None) -> int:
     pos, diam, box = read_lfdem_config(conf)
     print(f"configuration {conf.name}: N = {pos.shape[0]}, Phi = {np.pi * np.sum(diam**3) / 6 / np.prod(box):.4f}, "
           f"strain window {a.skip}..{a.skip + a.window}", flush=True)
-    ours = run_ours(pos, diam, box, a.skip, a.window)
+    ours = run_ours(pos, diam, box, a.skip, a.window, g_min=a.g_min)
     lf = None if a.skip_lfdem else run_lfdem(binary, work, conf, Path(a.lfdem_params), a.skip, a.window)
     rows = [("wetshear", ours)] + ([("LF-DEM", lf)] if lf else [])
     print(f"{'code':10s} {'ms/step':>9s} {'cpu ms/step':>12s} {'steps/strain':>13s} {'s/strain':>9s} {'eta_r':>14s}")
