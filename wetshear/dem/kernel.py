@@ -439,7 +439,10 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
             cellv[K_L2DD] = L2ddp + da
             cellv[K_L2DDD] = L2ddd + cb / dt * da
         cellv[K_DELTA] = delta
-        if not (hmax <= bound) or not (abs(cellv[K_L2]) < 1e300) or not (dmax2 < 1e300):
+        # NaN anywhere propagates into the virial or kinetic sums (comparisons with NaN
+        # are false, so every test is written to fail on NaN)
+        if (not (hmax <= bound) or not (abs(cellv[K_L2]) < 1e300) or not (dmax2 < 1e300)
+                or not (abs(vir) < 1e300) or not (abs(kin) < 1e300)):
             return k + 1, STATUS_FAILED, hmax
         # --- neighbour-list criterion on non-affine motion (see neighbours.py)
         dgamma = abs((step0 + k + 1 - nlref[R_STEP]) * dt * gd)
