@@ -50,6 +50,12 @@ class Simulation(abc.ABC):
 
     name: ClassVar[str]
 
+    #: Sample columns that must be finite; a non-finite value fails the run. ``None`` means
+    #: every column. Engines list their state-health columns here so that measurements that
+    #: are legitimately undefined at an instant (e.g. the fabric of distant bridges when no
+    #: bridge exists) can be NaN; the statistics drop NaN samples column by column.
+    finite_columns: ClassVar[tuple[str, ...] | None] = None
+
     def __init__(self, params: Any, *, threads: int = 1, deterministic: bool = True):
         self.params = params
         self.threads = int(threads)

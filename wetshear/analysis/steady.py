@@ -32,6 +32,7 @@ column or else from the ``velocity_profile`` microstructure samples; ``localized
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -212,7 +213,9 @@ def _summarize_microstructure(micro: dict[str, np.ndarray], transient_strain):
         x = a[sel].astype(float)
         shape = x.shape[1:]
         flat = x.reshape(len(x), -1)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            # all-NaN elements (e.g. the distant-bridge histograms of a dry run) stay NaN
+            warnings.simplefilter("ignore", category=RuntimeWarning)
             mean = np.nanmean(flat, axis=0) if len(flat) else np.full(flat.shape[1], np.nan)
         err = None
         if len(flat) >= 2:

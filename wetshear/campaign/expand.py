@@ -503,7 +503,7 @@ def load_campaign(path: str | Path) -> Campaign:
     name = cf.name or path.stem
     output = Path(cf.output) if cf.output else Path("runs") / name
     if not output.is_absolute():
-        output = path.resolve().parent / output
+        output = (path.resolve().parent / output).resolve()
     executor = ExecutorSpec(kind=cf.executor.kind, jobs=cf.executor.jobs,
                             scheduler=cf.executor.scheduler, cluster=cf.executor.cluster,
                             options=dict(cf.executor.options))

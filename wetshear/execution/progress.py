@@ -89,9 +89,13 @@ class Progress:
                 if s is None:
                     continue
                 prev = self._rate.get(rid)
-                rate = (s - prev[1]) / (now - prev[0]) if prev and now > prev[0] else float("nan")
                 self._rate[rid] = (now, s)
-                log.info("run %s: strain %.4g/%.4g (%.3g strain/s)", rid, s, self.targets[rid], rate)
+                if prev and now > prev[0]:
+                    rate = (s - prev[1]) / (now - prev[0])
+                    log.info("run %s: strain %.4g/%.4g (%.3g strain/s)", rid, s,
+                             self.targets[rid], rate)
+                else:  # first line of this run: no rate yet
+                    log.info("run %s: strain %.4g/%.4g", rid, s, self.targets[rid])
 
     def _account(self, rid: str, strain: float) -> None:
         gain = strain - self.done_strain.get(rid, 0.0)

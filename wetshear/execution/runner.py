@@ -339,7 +339,8 @@ class _Session:
     def _sample(self) -> None:
         sim = self.sim
         row = sim.sample()
-        bad = [k for k, v in row.items() if not np.all(np.isfinite(v))]
+        required = getattr(sim, "finite_columns", None) or row
+        bad = [k for k in required if not np.all(np.isfinite(row.get(k, np.nan)))]
         if bad:
             raise RunFailure(f"non-finite {', '.join(bad)} at strain {sim.strain:.6g} "
                              f"(step {sim.steps})")

@@ -59,6 +59,7 @@ class SuspensionSimulation(Simulation):
     """One suspension run (see the module docstring)."""
 
     name = "suspension"
+    finite_columns = ("mu", "Phi", "sigma11", "sigma22", "sigma33", "sigma12", "eta_r")
 
     def __init__(self, params: SuspensionParams, *, threads: int = 1, deterministic: bool = True):
         super().__init__(params, threads=threads, deterministic=deterministic)
