@@ -93,6 +93,8 @@ def save(fig, outdir: Path, name: str) -> list[Path]:
     """Write ``<outdir>/<name>.png`` and ``.pdf``; close the figure."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    for ax in fig.axes:
+        _tidy_log_ticks(ax)
     paths = []
     for ext in ("png", "pdf"):
         p = outdir / f"{name}.{ext}"
@@ -100,6 +102,21 @@ def save(fig, outdir: Path, name: str) -> list[Path]:
         paths.append(p)
     plt.close(fig)
     return paths
+
+
+def _tidy_log_ticks(ax) -> None:
+    """Log axes spanning under ~2 decades: label 1-2-5 ticks in plain numbers instead of
+    matplotlib's overlapping minor 'a x 10^b' labels."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()),
+                             (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
+        lo, hi = sorted(lim)
+        if scale != "log" or lo <= 0 or np.log10(hi / lo) > 2.0:
+            continue
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
 
 
 def colors(n: int):
