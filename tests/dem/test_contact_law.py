@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from wetshear.dem.contact import HERTZ_DURATION_CONSTANT, tangential_stiffness_ratio
 from wetshear.dem.params import DEMParams
@@ -16,17 +17,23 @@ K_HERTZ = ET / 3.0  # N_e = k h^(3/2), a_eff = 1
 MSTAR = 0.5
 
 
-def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3, integrator="gear3"):
-    """Head-on collision at relative speed v; returns (duration, max overlap, e)."""
+def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3, integrator="gear3", normal_clamp=True,
+            max_contact_times=3.0):
+    """Head-on collision at relative speed v, run until the grains separate (gap > 0 after
+    a contact, and the engine reports no contact) or for ``max_contact_times`` undamped
+    Hertz contact times. Returns (time in overlap, max overlap, relative normal speed
+    after / v (the restitution e when separated), t_c, analytic h_max, separated)."""
     h_max = (5 * MSTAR * v**2 / (4 * K_HERTZ)) ** 0.4
     t_c = HERTZ_DURATION_CONSTANT * h_max / v
     dt = dt or t_c / 400
-    p = DEMParams(N=2, I=1e-9, zeta=zeta, mu=mu, control="volume", dt=dt, integrator=integrator)
+    p = DEMParams(N=2, I=1e-9, zeta=zeta, mu=mu, control="volume", dt=dt, integrator=integrator,
+                  normal_clamp=normal_clamp)
     gap0 = 2 * v * dt  # touch after ~2 steps
     sim = make_two_grain_sim(p, (5.5, 6, 6), (6.5 + gap0, 6, 6), (v / 2, 0, 0), (-v / 2, 0, 0))
     in_contact = 0
     hmax = 0.0
-    for _ in range(int(3 * t_c / dt) + 10):
+    separated = False
+    for _ in range(int(max_contact_times * t_c / dt) + 10):
         sim.advance_steps(1)
         x = sim.positions()
         h = 1.0 - (x[1, 0] - x[0, 0])
@@ -34,26 +41,87 @@ def collide(make_two_grain_sim, v, zeta, dt=None, mu=0.3, integrator="gear3"):
             in_contact += 1
             hmax = max(hmax, h)
         elif in_contact:
+            separated = not sim.configuration().pairs.contact.any()
             break
     vel = sim.velocities()
     e = (vel[1, 0] - vel[0, 0]) / v
-    return in_contact * dt, hmax, e, t_c, h_max
+    return in_contact * dt, hmax, e, t_c, h_max, separated
+
+
+def restitution_reference(zeta, normal_clamp=True, v=0.1, t_max=10.0):
+    """Restitution of the Hertz + zeta law (T1.7–1.10) from an accurate integration of the
+    two-body ODE m* h'' = -(N_e + N_v), N_e = (Et/3) sqrt(a_eff) h^(3/2),
+    N_v = zeta sqrt(2 m* Et) (a_eff h)^(1/4) h' (a_eff = 1), with N_e + N_v clamped at 0
+    if ``normal_clamp``. The law is scale free, so e depends on zeta only.
+    Returns (e, separated); e = speed at t_max / v when the pair never reaches h = 0."""
+    damp = zeta * math.sqrt(2.0 * MSTAR * ET)
+
+    def rhs(t, y):
+        h = max(y[0], 0.0)
+        f = K_HERTZ * h**1.5 + damp * h**0.25 * y[1]
+        return [y[1], -(max(f, 0.0) if normal_clamp else f) / MSTAR]
+
+    def separation(t, y):
+        return y[0] if t > 1e-12 else 1.0
+
+    separation.terminal = True
+    separation.direction = -1
+    sol = solve_ivp(rhs, (0.0, t_max), [0.0, v], events=separation, method="DOP853",
+                    rtol=1e-12, atol=1e-16)
+    return -sol.y[1, -1] / v, len(sol.t_events[0]) > 0
 
 
 @pytest.mark.parametrize("integrator", ["gear3", "verlet"])
 @pytest.mark.parametrize("v", [0.03, 0.3])
 def test_elastic_hertz_collision_matches_analytic_duration_and_overlap(make_two_grain_sim, v, integrator):
-    duration, hmax, e, t_c, h_max = collide(make_two_grain_sim, v, zeta=0.0, integrator=integrator)
+    duration, hmax, e, t_c, h_max, separated = collide(make_two_grain_sim, v, zeta=0.0,
+                                                       integrator=integrator)
+    assert separated
     assert duration == pytest.approx(t_c, rel=0.01)
     assert hmax == pytest.approx(h_max, rel=1e-3)
     # zeta = 0: kinetic energy is conserved to integrator order
     assert e == pytest.approx(1.0, abs=1e-4)
 
 
+# one time step for every impact speed (t_c(0.2)/400): the speeds see 400 to 630 steps per
+# contact, so agreement across the decade is physics (a scale-free law), not a rescaled
+# copy of one discrete trajectory
+DT_RESTITUTION = 5.75e-5
+LAMMPS_RESTITUTION = 0.123  # shared/bench/lammps/tests/check_contact.sh (limit_damping)
+
+
 def test_restitution_is_velocity_independent(make_two_grain_sim):
-    es = [collide(make_two_grain_sim, v, zeta=0.98)[2] for v in (0.02, 0.06, 0.2)]
-    assert 0.0 < es[0] < 0.5
-    assert max(es) - min(es) < 0.01 * np.mean(es)
+    """With the normal clamp (default) the pair separates with e = e(zeta) for any impact
+    speed, equal to the accurate ODE solution and to LAMMPS' limit_damping value."""
+    e_ref, separated_ref = restitution_reference(0.98)
+    assert separated_ref
+    es = []
+    for v in (0.02, 0.06, 0.2):
+        _, _, e, _, _, separated = collide(make_two_grain_sim, v, zeta=0.98, dt=DT_RESTITUTION)
+        assert separated
+        es.append(e)
+    # measured 0.12308 / 0.12312 / 0.12318 vs the reference 0.122954 (first-order error of
+    # the clamp kink, ~dt/t_c; halves with dt)
+    assert max(es) - min(es) < 0.005 * e_ref
+    assert es == pytest.approx([e_ref] * 3, rel=0.005)
+    assert e_ref == pytest.approx(LAMMPS_RESTITUTION, rel=0.03)
+
+
+def test_unclamped_viscous_tension_never_lets_the_pair_separate(make_two_grain_sim):
+    """Without the clamp (normal_clamp = false, bare T1.9) the tensile N_v ~ h^(1/4) dh/dt
+    outlasts N_e ~ h^(3/2) on unloading: at zeta = 0.98 the pair creeps towards h = 0
+    (overdamped: dh/dt ~ -h^(5/4), h ~ t^-4) and stays in contact, e = 0."""
+    creep_ref, separated_ref = restitution_reference(0.98, normal_clamp=False, t_max=1.0)
+    assert not separated_ref and 0.0 < creep_ref < 1e-5
+    for v in (0.02, 0.2):
+        duration, _, speed, t_c, _, separated = collide(
+            make_two_grain_sim, v, zeta=0.98, dt=DT_RESTITUTION, normal_clamp=False,
+            max_contact_times=20.0)
+        assert not separated
+        assert duration > 19.0 * t_c  # in overlap the whole time
+        # still separating, but at a creep speed far below the clamped rebound (measured
+        # 4.4e-6 at 20 t_c; the reference ODE gives 2.2e-7 at 1 time unit ~ 30-45 t_c)
+        assert 0.0 < speed < 1e-4
 
 
 def test_zeta_damping_shortens_nothing_but_dissipates(make_two_grain_sim):

@@ -184,3 +184,25 @@ def test_microstructure_has_fixed_shapes_and_sample_carries_measure_scalars(shea
     row = sheared_wet.sample()
     for key in ("z_plus", "z_minus", "rattlers", "F12_c", "S_w"):
         assert key in row
+
+
+def test_normal_clamp_keeps_contact_normal_force_non_tensile(sheared_wet):
+    """With the default normal clamp every contact's N_e + N_v >= 0 (N_v = -N_e where the
+    bare law would be tensile), in the snapshot and hence in the stress parts; the same
+    state evaluated without the clamp shows the tensile viscous forces that were clipped."""
+    pairs = sheared_wet.configuration().pairs
+    c = pairs.contact
+    assert c.any()
+    normal = pairs.force_normal_elastic[c] + pairs.force_normal_viscous[c]
+    assert np.all(normal >= 0.0)
+    bare = DEMSimulation(DEMParams(**{**sheared_wet.params.model_dump(), "normal_clamp": False}))
+    bare.load_state(sheared_wet.state())
+    bp = bare.configuration().pairs
+    np.testing.assert_array_equal(bp.force_normal_elastic, pairs.force_normal_elastic)
+    clipped = (bp.force_normal_elastic + bp.force_normal_viscous)[c] < 0.0
+    assert clipped.any()  # separating contacts exist in a sheared packing
+    np.testing.assert_array_equal(normal[clipped], 0.0)
+    np.testing.assert_array_equal(bp.force_normal_viscous[c][~clipped],
+                                  pairs.force_normal_viscous[c][~clipped])
+    st, st_bare = sheared_wet.stress(), bare.stress()
+    assert st["normal_viscous"][1, 1] > st_bare["normal_viscous"][1, 1]

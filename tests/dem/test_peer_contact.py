@@ -9,10 +9,12 @@ vanishes) the tests demand agreement. Where they differ by documented choice the
 quantify the difference exactly:
 
 * Coulomb cone: wetshear |T| <= mu N_e (SPEC), LAMMPS |T| <= mu |N_e + N_v|;
-* tension: LAMMPS' ``limit_damping`` zeroes a contact whose N_e + N_v < 0; wetshear keeps
-  the (tensile) viscous force. In a head-on collision this changes only the last part of
-  the unloading, hence the restitution (computed here by an accurate ODE integration of
-  both variants).
+* tension: both clamp N_e + N_v at 0 (LAMMPS' ``limit_damping``, wetshear's default
+  ``normal_clamp = true``), but LAMMPS zeroes the whole contact force then, wetshear only
+  the normal part (the tangential force stays on its cone mu N_e). With
+  ``normal_clamp = false`` wetshear keeps the tensile viscous force; in a head-on
+  collision this changes only the last part of the unloading, hence the restitution
+  (computed here by an accurate ODE integration of both variants).
 """
 
 from __future__ import annotations
@@ -178,11 +180,11 @@ NSTEPS = 600
 GAP0 = 5e-4
 
 
-def _engine_collision(make_two_grain_sim, v):
+def _engine_collision(make_two_grain_sim, v, normal_clamp=True):
     """The check_contact.sh collision in the engine: gap 5e-4 a, speeds +-v/2, dt = 5e-4,
     600 steps. Returns (steps with repulsive normal force, peak force, final relative
     separation speed / v, steps in overlap, final overlap)."""
-    sim = make_two_grain_sim(_params(), (5.5, 6, 6), (6.5 + GAP0, 6, 6), (v / 2, 0, 0),
+    sim = make_two_grain_sim(_params(normal_clamp=normal_clamp), (5.5, 6, 6), (6.5 + GAP0, 6, 6), (v / 2, 0, 0),
                              (-v / 2, 0, 0))
     n_force = 0
     peak = 0.0
@@ -204,7 +206,7 @@ def _engine_collision(make_two_grain_sim, v):
 @pytest.mark.parametrize("v", [0.02, 0.2])
 def test_collision_repulsive_phase_matches_the_hertz_zeta_solution(make_two_grain_sim, v):
     n_force, peak, _, _, _ = _engine_collision(make_two_grain_sim, v)
-    t_f, peak_ref, _, _ = _collision_reference(v, clamp=False)
+    t_f, peak_ref, _, _ = _collision_reference(v, clamp=True)
     assert n_force == pytest.approx(t_f / DT, abs=1.5)
     # the steep onset of N_v ~ h^(1/4) makes the sampled peak overshoot at first order in
     # dt / t_f (measured: 1.0 dt/t_f, i.e. 1.9% at 51 steps per contact, 3.0% at 32; 0.2% at
@@ -213,8 +215,19 @@ def test_collision_repulsive_phase_matches_the_hertz_zeta_solution(make_two_grai
 
 
 @pytest.mark.parametrize("v", [0.02, 0.2])
+def test_clamped_collision_rebounds_with_the_clamped_law_restitution(make_two_grain_sim, v):
+    """With the normal clamp (default) the pair separates within the 600 steps with the
+    restitution of the accurate clamped solution (velocity independent, 0.123 at
+    zeta = 0.98), up to the first-order error of the force kink at the clamp."""
+    t_f, _, e_ref, _ = _collision_reference(v, clamp=True)
+    _, _, speed, n_overlap, h = _engine_collision(make_two_grain_sim, v)
+    assert h < 0.0 and n_overlap < NSTEPS / 2  # separated, free flight since
+    assert speed == pytest.approx(e_ref, rel=DT / t_f)
+
+
+@pytest.mark.parametrize("v", [0.02, 0.2])
 def test_unclamped_viscous_tension_keeps_the_pair_together(make_two_grain_sim, v):
-    """SPEC §1.2 without a tension clamp: once N_e + N_v < 0 the viscous force
+    """SPEC §1.2 without the normal clamp (``normal_clamp = false``): once N_e + N_v < 0 the viscous force
     (~ h^(1/4) dh/dt) outlasts the elastic one (~ h^(3/2)) and, at zeta = 0.98, stops the
     separation before h = 0: the pair creeps towards h = 0 and never separates, i.e. the
     restitution coefficient is 0 (LAMMPS, which clamps, gives 0.123). The engine follows
@@ -224,7 +237,7 @@ def test_unclamped_viscous_tension_keeps_the_pair_together(make_two_grain_sim, v
     _, _, e_ref, sol = _collision_reference(v, clamp=False, t_max=t_end)
     assert e_ref is None  # the reference pair has not separated either
     h_ref, hd_ref = sol.sol(t_end)
-    _, _, speed, n_overlap, h = _engine_collision(make_two_grain_sim, v)
+    _, _, speed, n_overlap, h = _engine_collision(make_two_grain_sim, v, normal_clamp=False)
     assert n_overlap == pytest.approx(t_end / DT, abs=1.5)  # in overlap to the end
     assert h == pytest.approx(h_ref, rel=0.05)
     assert speed == pytest.approx(-hd_ref / v, rel=0.1)
@@ -233,9 +246,9 @@ def test_unclamped_viscous_tension_keeps_the_pair_together(make_two_grain_sim, v
 
 def test_collision_against_lammps(make_two_grain_sim, lammps):
     """Same collision in both codes: identical until N_e + N_v first vanishes (duration of
-    repulsion, peak force). LAMMPS then clamps the force at 0 and the grains fly apart
+    repulsion, peak force). Both then clamp the normal force at 0 and the grains fly apart
     with the clamped law's restitution, which is velocity independent (the law is
-    scale-free); without the clamp (wetshear, SPEC) they stay together (see above)."""
+    scale-free); without the clamp (``normal_clamp = false``) they stay together."""
     e_lmp = []
     for v in (0.02, 0.2):
         rows = lammps[f"collision{v}"]  # step, fx on atom 1, vx of atom 1
@@ -252,7 +265,11 @@ def test_collision_against_lammps(make_two_grain_sim, lammps):
         _, _, e_clamped, _ = _collision_reference(v, clamp=True)
         # LAMMPS = the clamped law, up to its first-order time discretization
         assert e_lmp[-1] == pytest.approx(e_clamped, rel=DT / t_f)
-        assert speed < 0.01 * e_lmp[-1]
+        # wetshear (default clamp) rebounds like LAMMPS, both within their first-order
+        # time-discretization errors of the clamped solution
+        assert speed == pytest.approx(e_lmp[-1], rel=2 * DT / t_f)
+        _, _, speed_unclamped, _, _ = _engine_collision(make_two_grain_sim, v, normal_clamp=False)
+        assert speed_unclamped < 0.01 * e_lmp[-1]
     assert e_lmp[0] == pytest.approx(e_lmp[1], rel=0.02)
 
 
@@ -279,9 +296,15 @@ def test_coulomb_and_tension_differences_from_lammps_are_the_documented_ones(pai
     f = _probe_force(pair_probe, (-0.01, 1.0, 0), 20)
     assert f[0] == pytest.approx(Ne + Nv, rel=1e-9)
     assert abs(f[1]) / abs(fy) == pytest.approx(Ne / (Ne + Nv), rel=1e-5)
-    # separating faster than N_v = N_e: LAMMPS clamps to zero, we keep the tension and the cone
+    # separating faster than N_v = N_e: LAMMPS zeroes the whole contact force; our clamp
+    # zeroes the normal part only (the cone stays mu N_e); unclamped we keep the tension
     _, fx, fy = lammps["slide_out"]
     assert fx == 0.0 and fy == 0.0
     f = _probe_force(pair_probe, (0.01, 1.0, 0), 20)
+    assert f[0] == 0.0
+    assert abs(f[1]) == pytest.approx(0.3 * Ne, rel=1e-9)
+    probe = pair_probe(_params(normal_clamp=False))
+    for _ in range(20):
+        f, _ = probe.step(R0, R1, v1=(0.01, 1.0, 0))
     assert f[0] == pytest.approx(Ne - Nv, rel=1e-9) and f[0] < 0
     assert abs(f[1]) == pytest.approx(0.3 * Ne, rel=1e-9)

@@ -7,12 +7,13 @@ LAMMPS (``in.shear_pc``, after strain 5, averaged over strain 5): mu* = -<P_xy>/
 wetshear starts from the peer's steady state (``steady_vc_phi0.5766.data.gz``), shears
 strain 1 to forget the volume-controlled start and the missing contact history, then
 averages over strain 5. Error bars: Flyvbjerg–Petersen blocking of the sampled series.
-Expected differences: the Coulomb cone on N_e instead of |N_e + N_v| and no tension clamp
-(see ``test_peer_contact.py``) make contacts slide a little earlier (smaller effective
-friction when approaching) — a few percent in mu* at most at I = 0.1; the run prints the
-measured difference so that it can be quoted.
+Expected differences: the Coulomb cone on N_e instead of |N_e + N_v| (and, with
+``normal_clamp = false``, no tension clamp; see ``test_peer_contact.py``) make contacts slide
+a little earlier (smaller effective friction when approaching) — a few percent in mu* at
+most at I = 0.1; the run prints the measured difference so that it can be quoted.
 
-Measured (1 thread, 14 min on the loaded shared machine): mu* = 0.4247 +- 0.0034
+Measured before the normal clamp became the default (i.e. unclamped; not rerun since; 1
+thread, 14 min on the loaded shared machine): mu* = 0.4247 +- 0.0034
 (LAMMPS 0.4205 +- 0.0025: +1.0%, within the combined error bar), Phi = 0.5754 +- 0.0004
 (LAMMPS 0.5765: -0.0011, i.e. -0.2%, about 2.5 error bars: the flow is slightly looser),
 <sigma_22> = 0.999 +- 0.005, z_c = 3.29. A plausible cause of the small Phi shift is the

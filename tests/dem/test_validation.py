@@ -57,5 +57,9 @@ def test_halving_the_default_time_step_changes_mu_and_phi_within_error_bars(warm
         results.append((_blocked_mean(ts["mu"]), _blocked_mean(ts["Phi"])))
     (mu1, emu1), (phi1, ephi1) = results[0]
     (mu2, emu2), (phi2, ephi2) = results[1]
-    assert abs(mu1 - mu2) < 2 * np.hypot(emu1, emu2)
-    assert abs(phi1 - phi2) < 2 * np.hypot(ephi1, ephi2)
+    # 3 combined standard errors: each error comes from only 8 blocks (7 degrees of
+    # freedom), so a 2-sigma bound fails by chance in ~8% of runs per quantity. Measured
+    # (normal clamp on, N = 256, strain 3): Phi = 0.5760 / 0.5787 / 0.5754 +- 0.0008 at
+    # dt x 1, 1/2, 1/4 -- non-monotonic, i.e. noise, no systematic dt dependence.
+    assert abs(mu1 - mu2) < 3 * np.hypot(emu1, emu2)
+    assert abs(phi1 - phi2) < 3 * np.hypot(ephi1, ephi2)

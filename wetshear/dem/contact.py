@@ -9,8 +9,13 @@ Units: reduced (a = m = P = 1); ``Et = E/(1-nu^2) = kappa^(3/2)``.
 Documented modelling choices
 ----------------------------
 * Coulomb cone on the **elastic** normal force N_e (SPEC §1.2): |T| <= mu N_e. LAMMPS'
-  ``pair_style granular`` caps with |N_e + N_v| and zeroes contacts whose total normal force
-  turns tensile (``limit_damping``); we do neither: the viscous force is not clipped.
+  ``pair_style granular`` caps with |N_e + N_v| instead.
+* Normal clamp (``DEMParams.normal_clamp``, default on, as LAMMPS' ``limit_damping``): when
+  N_e + N_v < 0 the viscous force is set to N_v = -N_e, so a contact never pulls through
+  its dashpot (the capillary force is separate and unaffected). Without it the tensile
+  N_v ~ h^(1/4) dh/dt outlasts N_e ~ h^(3/2) on unloading: at zeta = 0.98 two colliding
+  grains creep towards h = 0 and never separate (restitution 0). With it the restitution
+  is a function of zeta only (0.123 at zeta = 0.98), velocity independent.
 * Objectivity: the stored spring is first rotated with the contact normal (its component
   along the new normal removed, magnitude kept), then spun about the normal by the mean of
   the two grains' spin angles over the step, then rescaled on unloading (Elata–Berryman),
@@ -44,6 +49,15 @@ def zeta_damping(sqrt_h, hdot, damping_prefactor, sqrt_aeff):
     Takes sqrt(h) and sqrt(a_eff) (already known to the caller: one square root less).
     """
     return damping_prefactor * math.sqrt(sqrt_aeff * sqrt_h) * hdot
+
+
+@nb.njit(cache=True, inline="always")
+def clamp_viscous(Ne, Nv, clamp):
+    """Viscous normal force after the optional normal clamp: -N_e when ``clamp`` and
+    N_e + N_v < 0 (the contact's normal repulsive part N_e + N_v is then 0), else N_v."""
+    if clamp and Ne + Nv < 0.0:
+        return -Ne
+    return Nv
 
 
 @nb.njit(cache=True, inline="always")

@@ -134,6 +134,7 @@ class DEMSimulation(Simulation):
         flags[K.F_RULE] = RULES["hysteresis" if p.capillary.hysteresis else "no_hysteresis"]
         flags[K.F_INTEGRATOR] = 0 if p.integrator == "gear3" else 1
         flags[K.F_CONTROL] = 0 if p.control == "pressure" else 1
+        flags[K.F_CLAMP] = 1 if p.normal_clamp else 0
         # non-deterministic mode on one thread: direct scatter of pair forces (no gather)
         flags[K.F_SCATTER] = 1 if (not self.deterministic and self.threads == 1) else 0
         self.flags = flags

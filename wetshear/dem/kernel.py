@@ -39,6 +39,7 @@ import numpy as np
 from wetshear.dem.capillary import bridge_update, capillary_force
 from wetshear.dem.cell import nearest_image, wrap
 from wetshear.dem.contact import (
+    clamp_viscous,
     coulomb_projection,
     elata_berryman_factor,
     hertz_normal,
@@ -55,8 +56,8 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
  C_GAMMA_DOT, C_MASS, C_INERTIA, C_P, C_CELL_MASS, C_SKIN, C_RLIST, C_OVERLAP_BOUND, C_REACH) = range(21)
 N_CONSTS = 21
 # indices into the flag vector
-F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_SCATTER = range(5)
-N_FLAGS = 5
+F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_SCATTER, F_CLAMP = range(6)
+N_FLAGS = 6
 # indices into the cell vector
 (K_L1, K_L2, K_L3, K_L2D, K_L2DD, K_L2DDD, K_DELTA) = range(7)
 N_CELL = 7
@@ -124,6 +125,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
     # scatter: serial shortcut of the non-deterministic mode (1 thread only): the action on j
     # is added to own[j] at once, no per-pair storage and no gather (own zeroed by the caller)
     scatter = flags[F_SCATTER] != 0
+    clamp = flags[F_CLAMP] != 0  # normal clamp N_e + N_v >= 0 (loop invariant)
     wet = law != 0
     rint = a + reach
     rint2 = rint * rint
@@ -218,7 +220,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
                     if h > hmax:
                         hmax = h
                     Ne, KN, sh = hertz_normal(h, sqrt_aeff, Et)
-                    Nv = zeta_damping(sh, -vn, damp, sqrt_aeff)
+                    Nv = clamp_viscous(Ne, zeta_damping(sh, -vn, damp, sqrt_aeff), clamp)
                     fn += Ne + Nv
                     if cbirth[p] < 0.0:
                         cbirth[p] = t_now
@@ -470,6 +472,7 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
     c3 = consts[C_CAP3]
     gd = consts[C_GAMMA_DOT]
     law = flags[F_LAW]
+    clamp = flags[F_CLAMP] != 0
     M = pi.shape[0]
     branch = np.empty((M, 3))
     gap = np.empty(M)
@@ -502,7 +505,7 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
             vz = L3 * (sd[j, 2] - sd[i, 2])
             vn = vx * nx + vy * ny + vz * nz  # rotations do not change the normal rate
             Ne[p], _, sh = hertz_normal(h, sqrt_aeff, Et)
-            Nv[p] = zeta_damping(sh, -vn, damp, sqrt_aeff)
+            Nv[p] = clamp_viscous(Ne[p], zeta_damping(sh, -vn, damp, sqrt_aeff), clamp)
             T[p, 0] = spring[p, 0]
             T[p, 1] = spring[p, 1]
             T[p, 2] = spring[p, 2]

@@ -45,6 +45,15 @@ class DEMParams(BaseModel):
     kappa: float = Field(8400.0, gt=0.0, description="stiffness number (Et/P)^(2/3) (T1.36)")
     zeta: float = Field(0.98, ge=0.0, le=1.0, description="normal damping / critical damping")
     nu: float = Field(0.3, ge=0.0, lt=0.5, description="Poisson ratio in K_T/K_N (T1.12)")
+    normal_clamp: bool = Field(
+        True,
+        description=(
+            "clamp the contact's elastic + viscous normal force N_e + N_v at 0 (N_v := -N_e when "
+            "it would be tensile; capillary force unaffected, Coulomb cone stays mu N_e). "
+            "Default true: the standard choice (LAMMPS limit_damping), giving a well-defined, "
+            "velocity-independent restitution (0.12 at zeta = 0.98). false = the bare law "
+            "N_v = alpha_N(h) dh/dt (T1.9), whose viscous tension outlasts N_e on unloading: at "
+            "zeta = 0.98 colliding grains creep towards h = 0 and never separate (e = 0)"))
     V: float = Field(1.0e-3, gt=0.0, description="meniscus volume / a^3")
     capillary: CapillaryModel = Field(default_factory=CapillaryModel)
 
