@@ -116,7 +116,7 @@ def test_stress_parts_add_up_and_sample_has_the_dataset_columns(sheared_wet):
     for key in ("mu", "Phi", "L2", "sigma22_over_P", "sigma_11", "sigma_22", "sigma_33", "sigma_12",
                 "N1", "N2", "pressure", "z_c", "z_d", "sigma12_distant_share",
                 "sigma12_capillary_share", "sigma12_tangential_share", "sigma12_kin", "sigma22_cap",
-                "pressure_Ne", "Delta"):
+                "pressure_Ne", "image_shift"):
         assert key in row and np.isfinite(row[key]), key
     assert row["mu"] == pytest.approx(abs(row["sigma_12"]) / row["sigma_22"])
     assert row["z_c"] > 0 and row["z_d"] > 0

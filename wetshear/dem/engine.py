@@ -93,6 +93,8 @@ class DEMSimulation(Simulation):
     """
 
     name = "dem"
+    # state-health columns; measurement columns may be NaN when undefined (no bridges ...)
+    finite_columns = ("mu", "Phi", "L2", "sigma_11", "sigma_22", "sigma_33", "sigma_12", "pressure")
 
     def __init__(self, params: DEMParams | dict, *, threads: int = 1, deterministic: bool = True):
         if not isinstance(params, DEMParams):
@@ -404,7 +406,7 @@ class DEMSimulation(Simulation):
             "N1": tot[0, 0] - tot[1, 1], "N2": tot[1, 1] - tot[2, 2],
             "pressure": np.trace(tot) / 3.0,
             "z_c": 2.0 * nc / N, "z_d": 2.0 * nd / N,
-            "Delta": delta % L1,
+            "image_shift": delta % L1,
         }
         short = {"kinetic": "kin", "contact": "c", "distant": "d", "capillary": "cap",
                  "normal_elastic": "Ne", "normal_viscous": "Nv", "tangential": "T"}

@@ -48,7 +48,7 @@ SCALARS: dict[str, tuple[str, str]] = {
     "sigma12_normal_elastic_share": ("1", "normal elastic share of sigma_12"),
     "sigma12_normal_viscous_share": ("1", "normal viscous share of sigma_12"),
     "L2": ("a", "cell height L2"),
-    "Delta": ("a", "Lees-Edwards image shift (wrapped to [0, L1))"),
+    "image_shift": ("a", "Lees-Edwards image shift Delta (wrapped to [0, L1))"),
     "sigma_11": ("P", "stress sigma_11"),
     "sigma_22": ("P", "stress sigma_22"),
     "sigma_33": ("P", "stress sigma_33"),

@@ -535,7 +535,7 @@ def fig_delta_gamma(ctx):
         except Exception as exc:  # a run being written, a corrupt segment: just skip it
             log.info("Delta_gamma: run %s unreadable (%s)", rid, exc)
             continue
-        # "Delta_loc" is the localization index (T2.9); the engine's "Delta" is the
+        # "Delta_loc" is the localization index (T2.9); the engine's "image_shift" is the
         # Lees-Edwards image shift, not to be confused with it
         if "Delta_loc" not in ts or "strain" not in ts:
             continue
