@@ -132,7 +132,9 @@ def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--lfdem", required=True, help="LF_DEM binary (built outside this project)")
-    default_params = HERE.parent.parent / "shared" / "bench" / "lfdem" / "params_frictionless_normal_lub.txt"
+    from wetshear.peers import peer_path
+
+    default_params = peer_path("lfdem", "params_frictionless_normal_lub.txt")
     ap.add_argument("--lfdem-params", default=str(default_params))
     ap.add_argument("--N", type=int, default=500)
     ap.add_argument("--phi", type=float, default=0.55)

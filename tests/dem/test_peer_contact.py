@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,8 +29,9 @@ from scipy.integrate import solve_ivp
 
 from wetshear.dem.contact import tangential_stiffness_ratio
 from wetshear.dem.params import DEMParams
+from wetshear.peers import peer_path
 
-SHARED_TESTS = Path(__file__).resolve().parents[2].parent / "shared" / "bench" / "lammps" / "tests"
+SHARED_TESTS = peer_path("lammps", "tests")
 ET = 8400.0**1.5
 K_HERTZ = ET / 3.0  # N_e = K_HERTZ h^(3/2) for a_eff = a = 1
 MSTAR = 0.5

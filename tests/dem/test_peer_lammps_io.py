@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from wetshear.dem.lammps_io import read_lammps_data, write_lammps_data
+from wetshear.peers import peer_path
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "bench" / "lammps"
+SHARED = peer_path("lammps")
 needs_shared = pytest.mark.skipif(not SHARED.is_dir(),
                                   reason=f"peer files not present at {SHARED} (shared bench folder)")
 

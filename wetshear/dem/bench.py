@@ -44,12 +44,14 @@ PACKING_PHI = 0.59
 
 
 def peer_dir() -> Path:
-    """Folder of the LAMMPS peer set-up (``$WETSHEAR_LAMMPS_BENCH_DIR`` or ``../shared/bench/lammps``
-    next to the repository)."""
+    """Folder of the LAMMPS peer set-up (``$WETSHEAR_LAMMPS_BENCH_DIR``, else ``lammps/`` of
+    :func:`wetshear.peers.shared_bench_dir`)."""
     env = os.environ.get(PEER_DIR_ENV)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2].parent / "shared" / "bench" / "lammps"
+    from wetshear.peers import peer_path
+
+    return peer_path("lammps")
 
 
 def peer_state_path() -> Path | None:
