@@ -19,9 +19,10 @@ $(STAMP): pyproject.toml
 	-@sh scripts/install_cholmod.sh $(PY)
 	@touch $(STAMP)
 
+# A failed run does not hide the analysis of the others; the exit status still says so.
 run: setup
-	$(VENV)/bin/wetshear run campaigns/quickstart.yaml
-	$(VENV)/bin/wetshear analyse campaigns/quickstart.yaml
+	@status=0; $(VENV)/bin/wetshear run campaigns/quickstart.yaml || status=$$?; \
+	$(VENV)/bin/wetshear analyse campaigns/quickstart.yaml && exit $$status
 
 test: setup
 	$(PY) -m pytest -q
