@@ -32,6 +32,7 @@ test-slow: setup
 
 bench: setup
 	$(PY) scripts/bench.py
+	$(PY) scripts/bench_suspension.py
 
 figures: setup
 	$(PY) scripts/make_figures.py
