@@ -82,7 +82,7 @@ def test_total_peculiar_momentum_is_conserved(sheared_wet, control):
         v = sim.velocities()
         x2 = sim.positions()[:, 1]
         v[:, 0] -= sim.shear_rate * x2
-        v[:, 1] -= sim._a["cell"][3] * sim._a["s"][:, 1]  # dilation of the cell (dL2/dt s2)
+        v[:, 1] -= sim._a["cell"][3] * x2 / sim._a["cell"][1]  # cell dilation (dL2/dt s2)
         return v.sum(axis=0)
 
     p0 = momentum()
