@@ -14,7 +14,7 @@ grid:
   stokes_drag: [true, false]
   Vi: [0.1, 0.05, 0.03]
 seeds: [1]
-stop: {strain: 3}
+stop: {strain: 2}
 sample: {every_strain: 0.01, microstructure_every_strain: 0.5}
 checkpoint: {every_strain: 0.5, every_seconds: 120}
 init: {chain: Vi, from: larger}
