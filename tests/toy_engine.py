@@ -76,6 +76,7 @@ def _pcg_from_arrays(words: np.ndarray, extra: np.ndarray) -> dict:
 
 
 class ToySimulation(Simulation):
+    finite_columns = ("mu", "Phi")
     name = "toy"
 
     def initialize(self, seed, start=None):
@@ -147,7 +148,12 @@ class ToySimulation(Simulation):
 
     def sample(self):
         mu = float(_ordered_mean(self._x))
-        return {"mu": mu, "Phi": self.params.Phi_mean + 0.1 * (self.params.mean - mu)}
+        # a measurement that is undefined at some instants (like the fabric of distant
+        # bridges when no bridge exists): NaN on every other sample, which must not fail
+        # the run because it is not one of the engine's finite_columns
+        sometimes = float(self._x[0]) if self._steps % 2 == 0 else float("nan")
+        return {"mu": mu, "Phi": self.params.Phi_mean + 0.1 * (self.params.mean - mu),
+                "sometimes_undefined": sometimes}
 
     def microstructure(self):
         hist, _ = np.histogram(self._x, bins=8, range=(self.params.mean - 2, self.params.mean + 2))

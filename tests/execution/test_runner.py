@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from wetshear.execution.lock import RunLock
 from wetshear.execution.runner import execute_run, plan, run_store
 
@@ -98,6 +100,17 @@ def test_failing_run_is_marked_failed_with_reason_and_traceback(tmp_path, toy_en
 def test_non_finite_sample_fails_the_run(tmp_path, toy_env):
     out = execute_run(tmp_path, toy_run(nan_at_strain=0.2))
     assert out["outcome"] == "failed" and "non-finite mu" in out["reason"]
+
+
+def test_undefined_measurement_is_nan_not_a_failure(tmp_path, toy_env):
+    out = execute_run(tmp_path, toy_run(every=0.01))
+    assert out["outcome"] == "done"
+    ts = run_store(tmp_path, "toyrun").timeseries()
+    col = ts["sometimes_undefined"]
+    assert np.isnan(col).any() and np.isfinite(col).any()
+    value = run_store(tmp_path, "toyrun").result()["values"]["sometimes_undefined"]
+    # NaN samples are dropped column by column, not propagated into the average
+    assert np.nanmin(col) <= value["mean"] <= np.nanmax(col)
 
 
 def test_run_locked_by_a_live_process_is_not_touched(tmp_path, toy_env):
