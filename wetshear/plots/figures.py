@@ -567,17 +567,27 @@ def fig_viscosity(ctx):
     ax = axs[0, 0]
     eta, eerr = seed_mean(ds["eta_r"], ds.get("eta_r_err"))
     phi, perr = seed_mean(ds["Phi"], ds.get("Phi_err"))
-    y, x = eta.values.ravel(), phi.values.ravel()
-    ye = eerr.values.ravel() if eerr is not None else np.zeros_like(y)
-    xe = perr.values.ravel() if perr is not None else np.zeros_like(x)
-    ok = np.isfinite(x) & np.isfinite(y)
-    ax.errorbar(x[ok], y[ok], yerr=np.nan_to_num(ye[ok]), xerr=np.nan_to_num(xe[ok]), fmt="o",
-                color=colors(1)[0], ms=3.5, label="sheared, pressure imposed")
-    p = _fit_params(ctx.fits.get("divergence"), {}, ["A", "Phi_star", "alpha_eta"])
-    if p is not None and ok.any():
-        xs = np.linspace(x[ok].min() - 0.02, min(p[1] - 1e-3, x[ok].max() + 0.01), 100)
-        ax.plot(xs, p[0] * (1 - xs / p[1]) ** -p[2], "-", color=colors(1)[0],
-                label=rf"$A(1-\Phi/\Phi^*)^{{-\alpha}}$, $\Phi^*$={p[1]:.3f}")
+    # one curve per combination of the axes other than Vi (e.g. stokes_drag), each with
+    # the divergence fit of its own group
+    extra = [d for d in eta.dims if d != "Vi"]
+    groups = [dict(zip(extra, vals, strict=True))
+              for vals in itertools.product(*[eta[d].values.tolist() for d in extra])]
+    for sel, color in zip(groups, colors(len(groups)), strict=True):
+        def pick(a, sel=sel):
+            return None if a is None else a.sel(sel) if sel else a
+        y, x = pick(eta).values.ravel(), pick(phi).values.ravel()
+        ye = pick(eerr).values.ravel() if eerr is not None else np.zeros_like(y)
+        xe = pick(perr).values.ravel() if perr is not None else np.zeros_like(x)
+        ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
+        tag = ", ".join(f"{k}={v}" for k, v in sel.items())
+        ax.errorbar(x[ok], y[ok], yerr=np.nan_to_num(ye[ok]), xerr=np.nan_to_num(xe[ok]),
+                    fmt="o", color=color, ms=3.5,
+                    label="sheared, pressure imposed" + (f" ({tag})" if tag else ""))
+        p = _fit_params(ctx.fits.get("divergence"), sel, ["A", "Phi_star", "alpha_eta"])
+        if p is not None and ok.any() and p[1] > x[ok].min() - 0.02 + 1e-3:
+            xs = np.linspace(x[ok].min() - 0.02, min(p[1] - 1e-3, x[ok].max() + 0.01), 100)
+            ax.plot(xs, p[0] * (1 - xs / p[1]) ** -p[2], "-", color=color,
+                    label=rf"$A(1-\Phi/\Phi^*)^{{-\alpha}}$, $\Phi^*$={p[1]:.3f}")
     iso = ctx.isotropic
     if iso is not None and has(iso, "eta_r"):
         ie, iee = seed_mean(iso["eta_r"], iso.get("eta_r_err"))
