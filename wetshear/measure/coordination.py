@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from wetshear.measure.compute import Compute
+
 #: gaps h/a of the z(h) curve: 0 ... 0.3 a (beyond D0 = V^(1/3) for V <= 1e-2 a^3).
 Z_OF_H_GRID = np.linspace(0.0, 0.3, 121)
 
@@ -106,7 +108,7 @@ def saturation(z: float, Phi: float, V: float | None, a: float = 1.0) -> float:
     return float(3.0 * z * Phi * V / (np.pi * (1.0 - Phi) * a**3))
 
 
-class Coordination:
+class Coordination(Compute):
     """Coordination of one configuration (freud style): parameters at construction,
     :meth:`compute` returns self; results ``z_c``, ``z_d``, ``z``, ``z_plus``,
     ``z_minus``, ``rattlers``, ``z_of_h`` ((len(grid),)), ``bridged_fraction``
@@ -142,8 +144,3 @@ class Coordination:
         self._r = r
         return self
 
-    def __getattr__(self, name):
-        r = self.__dict__.get("_r")
-        if r is not None and name in r:
-            return r[name]
-        raise AttributeError(name)

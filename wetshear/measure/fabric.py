@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wetshear.measure.compute import Compute
+
 N_U = 10
 N_PHI = 20
 
@@ -143,7 +145,7 @@ def expansion(f0: float, f: np.ndarray, n: np.ndarray) -> np.ndarray:
             + 3.75 * ((f[0, 0] - f[1, 1]) * (n1**2 - n2**2) + 4 * f[0, 1] * n1 * n2))
 
 
-class Fabric:
+class Fabric(Compute):
     """Fabric and anisotropy tensors of contacts (suffix ``_c``) and distant bridges
     (``_d``) of one configuration (freud style).
 
@@ -180,8 +182,3 @@ class Fabric:
         self._r = r
         return self
 
-    def __getattr__(self, name):
-        r = self.__dict__.get("_r")
-        if r is not None and name in r:
-            return r[name]
-        raise AttributeError(name)
