@@ -206,3 +206,23 @@ def test_normal_clamp_keeps_contact_normal_force_non_tensile(sheared_wet):
                                   pairs.force_normal_viscous[c][~clipped])
     st, st_bare = sheared_wet.stress(), bare.stress()
     assert st["normal_viscous"][1, 1] > st_bare["normal_viscous"][1, 1]
+
+
+def test_version_1_state_without_grain_ids_still_loads_and_advances(sheared_wet):
+    """Checkpoints written before grains were stored in spatial order (state version 1: no
+    grain_id, storage order = identity) must resume: the run continues from the same grains."""
+    old = {k: v for k, v in sheared_wet.state().items() if k != "grain_id"}
+    old["state_version"] = np.array(1)
+    sim = DEMSimulation(sheared_wet.params)
+    sim.load_state(old)
+    assert np.array_equal(sim.state()["grain_id"], np.arange(N))
+    sim.advance_steps(300)  # includes a rebuild, hence a re-sort, in most cases
+    assert np.isfinite(sim.sample()["mu"])
+    # the identity is kept through the re-sort: each id's position moved by less than a grain
+    # size (no relabelling), modulo the periodic cell
+    box = np.array(sim._cellview()[:3])
+    before = old["s"] * box  # version 1: storage order is the identity
+    after = sim.positions()
+    d = after - before
+    d -= np.round(d / box) * box
+    assert np.abs(d[:, 1:]).max() < 0.5

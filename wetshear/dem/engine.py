@@ -290,8 +290,16 @@ class DEMSimulation(Simulation):
         return out
 
     def load_state(self, state: State, _check_params: bool = True) -> None:
-        if int(state["state_version"]) != STATE_VERSION:
-            raise RunFailure(f"dem state version {int(state['state_version'])} is not {STATE_VERSION}")
+        version = int(state["state_version"])
+        if version == 1:
+            # version 1 (before grains were kept in spatial order) had no grain_id: the
+            # storage order was the identity. Migrate, so that checkpoints of runs started
+            # with an older wetshear resume and extend (the sort starts at the next rebuild).
+            state = dict(state)
+            state["grain_id"] = np.arange(state["s"].shape[0], dtype=np.int64)
+        elif version != STATE_VERSION:
+            raise RunFailure(f"dem state version {version} is not supported (this wetshear "
+                             f"reads versions 1 and {STATE_VERSION})")
         if state["s"].shape[0] != self.params.N:
             raise RunFailure(f"state has {state['s'].shape[0]} grains, parameters say N = {self.params.N}")
         if _check_params and float(state["dt"]) != self.dt:
