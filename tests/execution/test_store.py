@@ -83,3 +83,22 @@ def test_readers_of_a_run_never_checkpointed_are_empty(tmp_path):
     store = RunStore(tmp_path / "run")
     assert store.timeseries() == {} and store.microstructure() == {}
     assert store.status()["state"] == "pending"
+
+
+def test_segments_with_changed_columns_concatenate_with_nan_fill():
+    """A run resumed by a newer wetshear may sample other columns: nothing is lost, the
+    missing samples are NaN (also for microstructure arrays with trailing shape)."""
+    import numpy as np
+
+    from wetshear.execution.store import concat_samples
+
+    old = {"strain": np.array([0.1, 0.2]), "Delta": np.array([1.0, 2.0]),
+           "hist": np.ones((2, 3))}
+    new = {"strain": np.array([0.3]), "image_shift": np.array([3.0])}
+    out = concat_samples([old, new])
+    assert list(out) == ["strain", "Delta", "hist", "image_shift"]
+    assert np.array_equal(out["strain"], [0.1, 0.2, 0.3])
+    assert np.array_equal(out["Delta"], [1.0, 2.0, np.nan], equal_nan=True)
+    assert np.array_equal(out["image_shift"], [np.nan, np.nan, 3.0], equal_nan=True)
+    assert out["hist"].shape == (3, 3) and np.isnan(out["hist"][2]).all()
+    assert concat_samples([]) == {}

@@ -38,7 +38,7 @@ import numpy as np
 from wetshear.campaign.spec import RunSpec
 from wetshear.errors import RunFailure
 from wetshear.execution.lock import LockBusy, RunLock
-from wetshear.execution.store import RunStore
+from wetshear.execution.store import RunStore, concat_samples
 
 PROGRESS_SECONDS = 1.0  # how often the worker refreshes progress.json
 
@@ -385,7 +385,7 @@ class _Session:
         ts = self.store.timeseries()
         if self.ts_rows:
             more = _columns(self.ts_rows)
-            ts = {k: np.concatenate([ts[k], more[k]]) for k in more} if ts else more
+            ts = concat_samples([ts, more])
         stop = self.run_spec.stop
         return bool(relative_error_reached(ts, column="mu", target=stop.rel_error,
                                            min_strain=stop.min_strain or 0.0))

@@ -157,9 +157,8 @@ class RunStore:
 
     def _read(self, kind: str) -> dict[str, np.ndarray]:
         parts = [npz_load(self._segment_path(kind, i)) for i in range(self._covered_segments(kind))]
-        if not parts:
-            return {}
-        return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+        return concat_samples(parts)
+
 
     def timeseries(self) -> dict[str, np.ndarray]:
         """The scalar time series covered by the newest valid checkpoint (all of it once the
@@ -187,3 +186,30 @@ class RunStore:
             ``k * sample.microstructure_every_strain``. Empty dict when there are none.
         """
         return self._read("microstructure")
+
+
+def concat_samples(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Concatenate sample segments along the leading axis.
+
+    The set of columns may change during a run's life (a run resumed or extended by a newer
+    wetshear that measures more, or renames a column): the result has the union of the
+    columns, in first-seen order, and samples of a segment that lacks a column are NaN
+    there — never a lost segment, never an exception."""
+    parts = [p for p in parts if p]
+    if not parts:
+        return {}
+    names: dict[str, None] = {}
+    for part in parts:
+        names.update(dict.fromkeys(part))
+    out = {}
+    for name in names:
+        like = next(p[name] for p in parts if name in p)
+        chunks = []
+        for part in parts:
+            if name in part:
+                chunks.append(np.asarray(part[name]))
+            else:
+                n = len(next(iter(part.values())))
+                chunks.append(np.full((n,) + like.shape[1:], np.nan))
+        out[name] = np.concatenate(chunks)
+    return out
