@@ -29,6 +29,7 @@ import numba as nb
 import numpy as np
 
 from wetshear.dem.cell import nearest_image
+from wetshear.pairs import ensure_pair_capacity
 
 
 @nb.njit(cache=True)
@@ -53,14 +54,7 @@ def build_pairs(s, L1, L2, L3, delta, r_list):
                 dx, dy, dz, _ = nearest_image(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1], s[j, 2],
                                               L1, L2, L3, delta)
                 if dx * dx + dy * dy + dz * dz < r2max:
-                    if M == cap:
-                        cap *= 2
-                        pi2 = np.empty(cap, np.int64)
-                        pj2 = np.empty(cap, np.int64)
-                        pi2[:M] = pi[:M]
-                        pj2[:M] = pj[:M]
-                        pi = pi2
-                        pj = pj2
+                    pi, pj = ensure_pair_capacity(pi, pj, M, M + 1)
                     pi[M] = i
                     pj[M] = j
                     M += 1
@@ -126,15 +120,7 @@ def build_pairs(s, L1, L2, L3, delta, r_list):
                 seg[w + 1] = seg[w]
                 w -= 1
             seg[w + 1] = v
-        if M + nseg > cap:
-            while M + nseg > cap:
-                cap *= 2
-            pi2 = np.empty(cap, np.int64)
-            pj2 = np.empty(cap, np.int64)
-            pi2[:M] = pi[:M]
-            pj2[:M] = pj[:M]
-            pi = pi2
-            pj = pj2
+        pi, pj = ensure_pair_capacity(pi, pj, M, M + nseg)
         for u in range(nseg):
             pi[M] = i
             pj[M] = seg[u]

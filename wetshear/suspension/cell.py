@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from wetshear.pairs import ensure_pair_capacity
+
 
 @njit(cache=True, inline="always")
 def nearest_image(dx, dy, dz, L1, L2, L3, shift):
@@ -66,10 +68,7 @@ def _pairs_all(pos, diam, L1, L2, L3, shift, reach):
                                        pos[j, 2] - pos[i, 2], L1, L2, L3, shift)
             lim = 0.5 * (diam[i] + diam[j]) * (1.0 + reach)
             if dx * dx + dy * dy + dz * dz < lim * lim:
-                if m == cap:
-                    cap *= 2
-                    pi = np.concatenate((pi, np.empty(cap - pi.shape[0], np.int64)))
-                    pj = np.concatenate((pj, np.empty(cap - pj.shape[0], np.int64)))
+                pi, pj = ensure_pair_capacity(pi, pj, m, m + 1)
                 pi[m] = i
                 pj[m] = j
                 m += 1
@@ -131,10 +130,7 @@ def _pairs_cells(pos, diam, L1, L2, L3, shift, reach, rc):
                                                        pos[j, 2] - pos[i, 2], L1, L2, L3, shift)
                             lim = 0.5 * (diam[i] + diam[j]) * (1.0 + reach)
                             if dx * dx + dy * dy + dz * dz < lim * lim:
-                                if m == cap:
-                                    cap *= 2
-                                    pi = np.concatenate((pi, np.empty(cap - pi.shape[0], np.int64)))
-                                    pj = np.concatenate((pj, np.empty(cap - pj.shape[0], np.int64)))
+                                pi, pj = ensure_pair_capacity(pi, pj, m, m + 1)
                                 pi[m] = i
                                 pj[m] = j
                                 m += 1
