@@ -43,6 +43,8 @@ class PairProbe:
         self.cbirth = -np.ones(1)
         self.bbirth = -np.ones(1)
         self.hprev = np.zeros(1)
+        self.seen = -np.ones(1, np.int64)
+        self.k = 0
         self.t = 0.0
         self.dt = self.sim.dt
 
@@ -56,9 +58,17 @@ class PairProbe:
         vir = np.zeros(K.NBLOCKS)
         maxh = np.zeros(K.NBLOCKS)
         self.t += self.dt
+        flags = self.sim.flags.copy()
+        flags[K.F_SCATTER] = 0  # store the action on j in pfw
         K._pair_forces(s, sd, w, self.istart, self.pj, self.spring, self.bridge, self.cbirth,
-                       self.bbirth, self.hprev, pfw, own, self.sim.consts, self.sim.flags,
-                       L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh)
+                       self.bbirth, self.hprev, self.seen, self.k, pfw, own, self.sim.consts,
+                       flags, L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh)
+        # as run_steps does on return: pairs out of range now have fresh history
+        K._reset_stale_history(self.seen, self.k, self.spring, self.bridge, self.cbirth,
+                               self.bbirth, self.hprev)
+        if self.seen[0] != self.k:
+            pfw[:] = 0.0
+        self.k += 1
         # action on j and reaction on i must balance
         np.testing.assert_array_equal(own[0, :3], -pfw[0, :3])
         return pfw[0, :3].copy(), self.spring[0].copy()

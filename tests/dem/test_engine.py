@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from wetshear.dem import kernel as K
 from wetshear.dem.cell import nearest_image
 from wetshear.dem.engine import DEMSimulation, placeholder_packing
 from wetshear.dem.params import CapillaryModel, DEMParams
@@ -164,16 +165,21 @@ def test_chaining_resets_progress_and_keeps_the_packing(sheared_wet):
     nxt.advance_steps(50)
 
 
-def test_non_deterministic_scatter_mode_gives_the_same_physics(sheared_wet):
-    """deterministic=False on one thread scatters pair forces directly: only the rounding
-    of the per-grain sums differs from the fixed-order gather."""
-    fast = DEMSimulation(sheared_wet.params, threads=1, deterministic=False)
-    ref = DEMSimulation(sheared_wet.params, threads=1, deterministic=True)
-    for sim in (fast, ref):
+def test_one_thread_scatter_and_two_thread_gather_give_the_same_bits(sheared_wet):
+    """One thread adds each pair's action on j to j's sum at once (no per-pair storage);
+    several threads store it per pair and gather in a fixed order. The summation order is
+    the same, so the trajectories agree bit for bit (through list rebuilds)."""
+    import numba
+
+    sims = [DEMSimulation(sheared_wet.params, threads=t) for t in (1, 2)]
+    assert sims[0].flags[K.F_SCATTER] == 1
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        assert sims[1].flags[K.F_SCATTER] == 0
+    for sim in sims:
         sim.load_state(sheared_wet.state())
-        sim.advance_steps(20)
-    np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-10)
-    np.testing.assert_allclose(fast.velocities(), ref.velocities(), rtol=0, atol=1e-8)
+        sim.advance_steps(600)
+    assert sims[0].rebuilds >= 1
+    _same_state(sims[0].state(), sims[1].state())
 
 
 def test_microstructure_has_fixed_shapes_and_sample_carries_measure_scalars(sheared_wet):

@@ -88,9 +88,9 @@ class DEMSimulation(Simulation):
     threads : int
         Numba threads (clamped to the number available).
     deterministic : bool
-        True (default): fixed-order reductions, bitwise identical on any thread count.
-        False with one thread: pair forces are scattered directly (faster, same physics,
-        different rounding); False with several threads behaves as True.
+        Accepted for the protocol; the reductions are always fixed-order, bitwise
+        identical on any thread count (one thread scatters pair forces directly in the
+        same summation order as the multi-thread gather, at no extra cost).
     """
 
     name = "dem"
@@ -138,8 +138,9 @@ class DEMSimulation(Simulation):
         flags[K.F_INTEGRATOR] = 0 if p.integrator == "gear3" else 1
         flags[K.F_CONTROL] = 0 if p.control == "pressure" else 1
         flags[K.F_CLAMP] = 1 if p.normal_clamp else 0
-        # non-deterministic mode on one thread: direct scatter of pair forces (no gather)
-        flags[K.F_SCATTER] = 1 if (not self.deterministic and self.threads == 1) else 0
+        # one thread: direct scatter of pair forces (no per-pair storage, no gather), in the
+        # order of the fixed-order gather, so the bits do not depend on the thread count
+        flags[K.F_SCATTER] = 1 if self.threads == 1 else 0
         self.flags = flags
         self._a: dict[str, np.ndarray] = {}
         self._steps = 0

@@ -4,14 +4,19 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 :func:`run_steps` advances many steps in one call and returns when the requested number is
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
-Deterministic reductions (the default; with ``deterministic=False`` on one thread the
-action on j is scattered directly, see ``F_SCATTER``): the pair loop runs over grains i and their (i, j > i)
-list segment; the reaction on i is summed in segment order in registers, the action on j
-is stored per pair and every grain then adds the pairs where it is j in the fixed order of
-a CSR list (:func:`neighbours.grain_pair_csr`);
-scalar reductions (virial, kinetic sum, max overlap, max displacement) use a fixed number of
-blocks independent of the thread count, summed serially. Results are bitwise identical on
-1, 2 or N threads.
+Deterministic reductions (always): the pair loop runs over grains i and their (i, j > i)
+list segment; the reaction on i is summed in segment order in registers. On several
+threads the action on j is stored per pair and every grain then adds the pairs where it
+is j in the fixed order of a CSR list (:func:`neighbours.grain_pair_csr`), then its own
+segment's reaction; on one thread the action on j is added to j's sum at once
+(``F_SCATTER``), which is the same sum in the same order (blocks run in order), without
+the per-pair storage and the gather. Scalar reductions (virial, kinetic sum, max overlap,
+max displacement) use a fixed number of blocks independent of the thread count, summed
+serially. Results are bitwise identical on 1, 2 or N threads.
+
+Only pairs within interaction range are touched at a step; the history of a pair that
+left the range is reset when it comes back or when :func:`run_steps` returns (see
+:func:`_reset_stale_history`), so outside the step loop it is always canonical.
 
 Integrators share one predictor–corrector form with unscaled derivatives
 (x, v, a = x'', b = x'''):
@@ -37,7 +42,7 @@ import numba as nb
 import numpy as np
 
 from wetshear.dem.capillary import bridge_update, capillary_force
-from wetshear.dem.cell import nearest_image, wrap
+from wetshear.dem.cell import nearest_image, nearest_image_wrapped, wrap
 from wetshear.dem.contact import (
     clamp_viscous,
     coulomb_projection,
@@ -50,6 +55,8 @@ from wetshear.dem.contact import (
 
 # fastmath without nnan/ninf: the failure test relies on NaN comparisons.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# the per-grain force sums must keep their written order (scatter and gather give the same bits)
+FASTMATH_ORDERED = FASTMATH - {"reassoc"}
 
 # indices into the constant vector
 (C_A, C_SQRT_AEFF, C_ET, C_DAMP, C_KT_RATIO, C_MU, C_F0, C_D0, C_CAP1, C_CAP2, C_CAP3, C_DT,
@@ -66,7 +73,44 @@ N_CELL = 7
 
 NBLOCKS = 64  # fixed reduction blocks (thread-count independent)
 
+# Gear derivatives of a free grain (a rattler: no force) decay geometrically through the
+# subnormal range, b <- b (1 - dt/dt) ~ 1e-16 b per step, where every floating-point
+# operation on them costs ~100 cycles: with ~7 % rattlers this made the predictor and
+# corrector 5x slower (measured, N = 4000 at I = 0.1). Derivatives below TINY (150 orders of
+# magnitude below any physical value in reduced units) are set to exactly zero.
+TINY = 1.0e-150
+
 STATUS_DONE, STATUS_REBUILD, STATUS_FAILED = 0, 1, 2
+
+
+@nb.njit(cache=True, inline="always")
+def _fresh(p, spring, bridge, cbirth, bbirth, hprev):
+    """Pair p's history as for a pair that has never interacted."""
+    spring[p, 0] = 0.0
+    spring[p, 1] = 0.0
+    spring[p, 2] = 0.0
+    bridge[p] = False
+    cbirth[p] = -1.0
+    bbirth[p] = -1.0
+    hprev[p] = 0.0
+
+
+@nb.njit(cache=True)
+def _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev):
+    """Reset the history of every pair not within range at step ``k`` (the last step taken).
+
+    Called before :func:`run_steps` returns, so that outside the step loop the history is
+    canonical (a pair out of range has zero spring, no bridge, no birth times), exactly as
+    if it had been reset at the step it left the range."""
+    for p in range(seen.shape[0]):
+        if seen[p] != k:
+            _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+
+
+@nb.njit(cache=True, inline="always")
+def _flush(x):
+    """x, or 0 when |x| < TINY (keeps derivatives out of the slow subnormal range)."""
+    return 0.0 if abs(x) < TINY else x
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -94,7 +138,7 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2, L2d, L3, kin22):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pfw, own,
+def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
@@ -104,6 +148,14 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
     ``pfw`` (M, 6) = (force exerted by i on j, (r/2) n x T) for the fixed-order gather.
     The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
     vir22 (NBLOCKS,) partial sums of F_2 r_2; maxh (NBLOCKS,) largest overlap per block.
+
+    History is reset lazily (see :func:`_reset_stale_history`): ``seen[p]`` is the step
+    ``k`` at which pair p was last within interaction range; a pair found in range whose
+    ``seen[p]`` is not ``k - 1`` left the range in between and starts fresh. Pairs out of
+    range are neither read nor written (most of the list: 65 % of the pairs when dry).
+    With ``scatter`` the action on j is added to ``own[j]`` at once (one thread only, blocks
+    in order): ``own`` then holds, for every grain, its pairs as j in pair order, then its
+    own segment — the order of the fixed-order gather, so both give the same bits.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
@@ -122,14 +174,15 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
     reach = consts[C_REACH]
     law = flags[F_LAW]
     rule = flags[F_RULE]
-    # scatter: serial shortcut of the non-deterministic mode (1 thread only): the action on j
-    # is added to own[j] at once, no per-pair storage and no gather (own zeroed by the caller)
+    # scatter (1 thread only): the action on j is added to own[j] at once, no per-pair
+    # storage and no gather (own zeroed by the caller)
     scatter = flags[F_SCATTER] != 0
     clamp = flags[F_CLAMP] != 0  # normal clamp N_e + N_v >= 0 (loop invariant)
     wet = law != 0
     rint = a + reach
     rint2 = rint * rint
     ximg = gd * L2
+    shift = delta / L1
     L2d_over_L2 = L2d / L2
     N = s.shape[0]
     for b in nb.prange(NBLOCKS):
@@ -157,24 +210,16 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
             uwz = 0.0
             for p in range(istart[i], istart[i + 1]):
                 j = pj[p]
-                dx, dy, dz, nimg = nearest_image(sxi, syi, szi, s[j, 0], s[j, 1], s[j, 2],
-                                                 L1, L2, L3, delta)
+                dx, dy, dz, nimg = nearest_image_wrapped(sxi, syi, szi, s[j, 0], s[j, 1], s[j, 2],
+                                                         L1, L2, L3, shift)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 > rint2:
-                    # out of range: no contact, no bridge, history reset (SPEC §1.2–1.3); a
-                    # non-zero spring (or pfw row) implies a live contact birth time or bridge, so
-                    # test before writing: rows of idle pairs stay zero
-                    if cbirth[p] >= 0.0 or bridge[p]:
-                        spring[p, 0] = 0.0
-                        spring[p, 1] = 0.0
-                        spring[p, 2] = 0.0
-                        bridge[p] = False
-                        cbirth[p] = -1.0
-                        bbirth[p] = -1.0
-                        hprev[p] = 0.0
-                        for k in range(6):
-                            pfw[p, k] = 0.0
+                    # out of range: no contact, no bridge; its history is reset when it next
+                    # comes into range or when run_steps returns (SPEC §1.2–1.3)
                     continue
+                if seen[p] != k - 1:
+                    _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+                seen[p] = k
                 r = math.sqrt(r2)
                 inv = 1.0 / r
                 nx = dx * inv
@@ -287,11 +332,16 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pf
         maxh[b] = hmax
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED)
 def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffsets, jentries,
-                    inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
-                    scatter, maxd2):
-    """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping."""
+                    seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta,
+                    gd, scatter, maxd2):
+    """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping.
+
+    Grain g's force is the sum, in pair order, of the pairs in range at step ``k`` where g
+    is the second member (``pfw``), then its own segment's reaction (``own``): the order in
+    which the scatter mode accumulates ``own[g]`` on one thread (compiled without
+    reassociation, so that both modes give the same bits)."""
     N = s.shape[0]
     inv_dt = 1.0 / dt
     dt2 = dt * dt
@@ -300,21 +350,28 @@ def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffset
         hi = (b + 1) * N // NBLOCKS
         dmax = 0.0
         for i in range(lo, hi):
-            fx = own[i, 0]
-            fy = own[i, 1]
-            fz = own[i, 2]
-            tx = own[i, 3]
-            ty = own[i, 4]
-            tz = own[i, 5]
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
             jend = joffsets[i] if scatter else joffsets[i + 1]
             for e in range(joffsets[i], jend):
                 q = jentries[e]
-                fx += pfw[q, 0]
-                fy += pfw[q, 1]
-                fz += pfw[q, 2]
-                tx += pfw[q, 3]
-                ty += pfw[q, 4]
-                tz += pfw[q, 5]
+                if seen[q] == k:
+                    fx += pfw[q, 0]
+                    fy += pfw[q, 1]
+                    fz += pfw[q, 2]
+                    tx += pfw[q, 3]
+                    ty += pfw[q, 4]
+                    tz += pfw[q, 5]
+            fx += own[i, 0]
+            fy += own[i, 1]
+            fz += own[i, 2]
+            tx += own[i, 3]
+            ty += own[i, 4]
+            tz += own[i, 5]
             # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -sum (r/2) n x T
             da0 = fx * inv_mL1 - sdd[i, 0]
             da1 = fy * inv_mL2 - sdd[i, 1]
@@ -329,20 +386,32 @@ def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffset
             sd[i, 1] += cv * dt * da1
             sd[i, 2] += cv * dt * da2
             sdd[i, 0] += da0
+            sdd[i, 0] = _flush(sdd[i, 0])
             sdd[i, 1] += da1
+            sdd[i, 1] = _flush(sdd[i, 1])
             sdd[i, 2] += da2
+            sdd[i, 2] = _flush(sdd[i, 2])
             sddd[i, 0] += cb * inv_dt * da0
+            sddd[i, 0] = _flush(sddd[i, 0])
             sddd[i, 1] += cb * inv_dt * da1
+            sddd[i, 1] = _flush(sddd[i, 1])
             sddd[i, 2] += cb * inv_dt * da2
+            sddd[i, 2] = _flush(sddd[i, 2])
             w[i, 0] += cv * dt * dw0
             w[i, 1] += cv * dt * dw1
             w[i, 2] += cv * dt * dw2
             wd[i, 0] += dw0
+            wd[i, 0] = _flush(wd[i, 0])
             wd[i, 1] += dw1
+            wd[i, 1] = _flush(wd[i, 1])
             wd[i, 2] += dw2
+            wd[i, 2] = _flush(wd[i, 2])
             wdd[i, 0] += cb * inv_dt * dw0
+            wdd[i, 0] = _flush(wdd[i, 0])
             wdd[i, 1] += cb * inv_dt * dw1
+            wdd[i, 1] = _flush(wdd[i, 1])
             wdd[i, 2] += cb * inv_dt * dw2
+            wdd[i, 2] = _flush(wdd[i, 2])
             # non-affine displacement over the step (streaming advance removed)
             ymid = 0.5 * (s[i, 1] + s_old[i, 1]) * L2
             d0 = disp[i, 0] + L1 * (s[i, 0] - s_old[i, 0]) - gd * ymid * dt
@@ -384,9 +453,10 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
     s_old = np.empty_like(s)
-    pfw = np.zeros((M, 6))  # rows of idle pairs stay zero (see _pair_forces)
-    own = np.zeros((N, 6))
     scatter = flags[F_SCATTER] != 0
+    pfw = np.empty((0 if scatter else M, 6))  # rows of pairs in range at the current step
+    own = np.zeros((N, 6))
+    seen = np.full(M, -1, np.int64)  # step (of this call) each pair was last in range
     kin22 = np.zeros(NBLOCKS)
     vir22 = np.zeros(NBLOCKS)
     maxh = np.zeros(NBLOCKS)
@@ -414,12 +484,12 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         # --- forces
         if scatter:
             own[:] = 0.0
-        _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, pfw, own,
-                     consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
+        _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw,
+                     own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
         # --- corrector
         _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffsets, jentries,
-                        1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3), 1.0 / inertia,
-                        cx, cv, cb, dt, L1, L2p, L3, delta, gd, scatter, maxd2)
+                        seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3),
+                        1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd, scatter, maxd2)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
@@ -445,12 +515,15 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         # are false, so every test is written to fail on NaN)
         if (not (hmax <= bound) or not (abs(cellv[K_L2]) < 1e300) or not (dmax2 < 1e300)
                 or not (abs(vir) < 1e300) or not (abs(kin) < 1e300)):
+            _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev)
             return k + 1, STATUS_FAILED, hmax
         # --- neighbour-list criterion on non-affine motion (see neighbours.py)
         dgamma = abs((step0 + k + 1 - nlref[R_STEP]) * dt * gd)
         dl2 = abs(cellv[K_L2] / nlref[R_L2] - 1.0)
         if 2.0 * math.sqrt(dmax2) + (dgamma + dl2) * r_list >= skin:
+            _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev)
             return k + 1, STATUS_REBUILD, hmax
+    _reset_stale_history(seen, nsteps - 1, spring, bridge, cbirth, bbirth, hprev)
     return nsteps, STATUS_DONE, hmax
 
 
