@@ -113,9 +113,21 @@ def _flush(x):
     return 0.0 if abs(x) < TINY else x
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2, L2d, L3, kin22):
-    """Taylor predictor for all grains; kinetic sum of m v_y^2 per block (mass factored out)."""
+@nb.njit(cache=True, inline="always")
+def _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh):
+    """Taylor predictor of grain i from its corrected state into (ps, psd, pw); the
+    predicted derivatives are recomputed by the corrector (:func:`_correct_predict`)."""
+    for k in range(3):
+        ps[i, k] = s[i, k] + dt * sd[i, k] + h2 * sdd[i, k] + h3 * sddd[i, k]
+        psd[i, k] = sd[i, k] + dt * sdd[i, k] + hh * dt * sddd[i, k]
+        pw[i, k] = w[i, k] + dt * wd[i, k] + h2 * wdd[i, k]
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED)
+def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, L2d, kin22):
+    """Predictor of the first step of a :func:`run_steps` call (later steps are predicted
+    by :func:`_correct_predict`, with the same expressions and the same bits); kinetic sum
+    of m v_y^2 per block (mass factored out) at the predicted state."""
     N = s.shape[0]
     h2 = 0.5 * dt * dt
     h3 = dt * dt * dt / 6.0
@@ -125,14 +137,8 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2, L2d, L3, kin22):
         hi = (b + 1) * N // NBLOCKS
         acc = 0.0
         for i in range(lo, hi):
-            for k in range(3):
-                s_old[i, k] = s[i, k]
-                s[i, k] += dt * sd[i, k] + h2 * sdd[i, k] + h3 * sddd[i, k]
-                sd[i, k] += dt * sdd[i, k] + hh * dt * sddd[i, k]
-                sdd[i, k] += dt * sddd[i, k]
-                w[i, k] += dt * wd[i, k] + h2 * wdd[i, k]
-                wd[i, k] += dt * wdd[i, k]
-            vy = L2 * sd[i, 1] + L2d * s[i, 1]
+            _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
+            vy = L2 * psd[i, 1] + L2d * ps[i, 1]
             acc += vy * vy
         kin22[b] = acc
 
@@ -333,22 +339,33 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED)
-def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffsets, jentries,
-                    seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta,
-                    gd, scatter, maxd2):
-    """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping.
+def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
+                     jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
+                     L3, delta, gd, scatter, L2n, L2dn, maxd2, kin22):
+    """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping of
+    step k, then the predictor of step k + 1, in one pass over the grains.
+
+    (s, ..., wdd) hold the corrected state of step k - 1 and receive that of step k;
+    (ps, psd, pw) hold the predicted positions, velocities and spins of step k and receive
+    those of step k + 1 (the other predicted derivatives are recomputed here). So the
+    state arrays are the corrected state whenever :func:`run_steps` returns.
 
     Grain g's force is the sum, in pair order, of the pairs in range at step ``k`` where g
     is the second member (``pfw``), then its own segment's reaction (``own``): the order in
     which the scatter mode accumulates ``own[g]`` on one thread (compiled without
-    reassociation, so that both modes give the same bits)."""
+    reassociation, so that both modes give the same bits). L2 is the predicted cell edge of
+    step k, (L2n, L2dn) the predicted edge and rate of step k + 1 (kinetic sum ``kin22``)."""
     N = s.shape[0]
     inv_dt = 1.0 / dt
     dt2 = dt * dt
+    h2 = 0.5 * dt * dt
+    h3 = dt * dt * dt / 6.0
+    hh = 0.5 * dt
     for b in nb.prange(NBLOCKS):
         lo = b * N // NBLOCKS
         hi = (b + 1) * N // NBLOCKS
         dmax = 0.0
+        acc = 0.0
         for i in range(lo, hi):
             fx = 0.0
             fy = 0.0
@@ -372,59 +389,77 @@ def _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffset
             tx += own[i, 3]
             ty += own[i, 4]
             tz += own[i, 5]
+            # predicted derivatives of step k
+            a0 = sdd[i, 0] + dt * sddd[i, 0]
+            a1 = sdd[i, 1] + dt * sddd[i, 1]
+            a2 = sdd[i, 2] + dt * sddd[i, 2]
+            e0 = wd[i, 0] + dt * wdd[i, 0]
+            e1 = wd[i, 1] + dt * wdd[i, 1]
+            e2 = wd[i, 2] + dt * wdd[i, 2]
             # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -sum (r/2) n x T
-            da0 = fx * inv_mL1 - sdd[i, 0]
-            da1 = fy * inv_mL2 - sdd[i, 1]
-            da2 = fz * inv_mL3 - sdd[i, 2]
-            dw0 = -inv_I * tx - wd[i, 0]
-            dw1 = -inv_I * ty - wd[i, 1]
-            dw2 = -inv_I * tz - wd[i, 2]
-            s[i, 0] += cx * dt2 * da0
-            s[i, 1] += cx * dt2 * da1
-            s[i, 2] += cx * dt2 * da2
-            sd[i, 0] += cv * dt * da0
-            sd[i, 1] += cv * dt * da1
-            sd[i, 2] += cv * dt * da2
-            sdd[i, 0] += da0
-            sdd[i, 0] = _flush(sdd[i, 0])
-            sdd[i, 1] += da1
-            sdd[i, 1] = _flush(sdd[i, 1])
-            sdd[i, 2] += da2
-            sdd[i, 2] = _flush(sdd[i, 2])
-            sddd[i, 0] += cb * inv_dt * da0
-            sddd[i, 0] = _flush(sddd[i, 0])
-            sddd[i, 1] += cb * inv_dt * da1
-            sddd[i, 1] = _flush(sddd[i, 1])
-            sddd[i, 2] += cb * inv_dt * da2
-            sddd[i, 2] = _flush(sddd[i, 2])
-            w[i, 0] += cv * dt * dw0
-            w[i, 1] += cv * dt * dw1
-            w[i, 2] += cv * dt * dw2
-            wd[i, 0] += dw0
-            wd[i, 0] = _flush(wd[i, 0])
-            wd[i, 1] += dw1
-            wd[i, 1] = _flush(wd[i, 1])
-            wd[i, 2] += dw2
-            wd[i, 2] = _flush(wd[i, 2])
-            wdd[i, 0] += cb * inv_dt * dw0
-            wdd[i, 0] = _flush(wdd[i, 0])
-            wdd[i, 1] += cb * inv_dt * dw1
-            wdd[i, 1] = _flush(wdd[i, 1])
-            wdd[i, 2] += cb * inv_dt * dw2
-            wdd[i, 2] = _flush(wdd[i, 2])
-            # non-affine displacement over the step (streaming advance removed)
-            ymid = 0.5 * (s[i, 1] + s_old[i, 1]) * L2
-            d0 = disp[i, 0] + L1 * (s[i, 0] - s_old[i, 0]) - gd * ymid * dt
-            d1 = disp[i, 1] + L2 * (s[i, 1] - s_old[i, 1])
-            d2 = disp[i, 2] + L3 * (s[i, 2] - s_old[i, 2])
+            da0 = fx * inv_mL1 - a0
+            da1 = fy * inv_mL2 - a1
+            da2 = fz * inv_mL3 - a2
+            dw0 = -inv_I * tx - e0
+            dw1 = -inv_I * ty - e1
+            dw2 = -inv_I * tz - e2
+            # non-affine displacement over the step (streaming advance removed), from the
+            # corrected positions before wrapping
+            x0 = ps[i, 0] + cx * dt2 * da0
+            x1 = ps[i, 1] + cx * dt2 * da1
+            x2 = ps[i, 2] + cx * dt2 * da2
+            ymid = 0.5 * (x1 + s[i, 1]) * L2
+            d0 = disp[i, 0] + L1 * (x0 - s[i, 0]) - gd * ymid * dt
+            d1 = disp[i, 1] + L2 * (x1 - s[i, 1])
+            d2 = disp[i, 2] + L3 * (x2 - s[i, 2])
             disp[i, 0] = d0
             disp[i, 1] = d1
             disp[i, 2] = d2
             dd = d0 * d0 + d1 * d1 + d2 * d2
             if dd > dmax:
                 dmax = dd
+            s[i, 0] = x0
+            s[i, 1] = x1
+            s[i, 2] = x2
+            sd[i, 0] = psd[i, 0] + cv * dt * da0
+            sd[i, 1] = psd[i, 1] + cv * dt * da1
+            sd[i, 2] = psd[i, 2] + cv * dt * da2
+            sdd[i, 0] = _flush(a0 + da0)
+            sdd[i, 1] = _flush(a1 + da1)
+            sdd[i, 2] = _flush(a2 + da2)
+            sddd[i, 0] = _flush(sddd[i, 0] + cb * inv_dt * da0)
+            sddd[i, 1] = _flush(sddd[i, 1] + cb * inv_dt * da1)
+            sddd[i, 2] = _flush(sddd[i, 2] + cb * inv_dt * da2)
+            w[i, 0] = pw[i, 0] + cv * dt * dw0
+            w[i, 1] = pw[i, 1] + cv * dt * dw1
+            w[i, 2] = pw[i, 2] + cv * dt * dw2
+            wd[i, 0] = _flush(e0 + dw0)
+            wd[i, 1] = _flush(e1 + dw1)
+            wd[i, 2] = _flush(e2 + dw2)
+            wdd[i, 0] = _flush(wdd[i, 0] + cb * inv_dt * dw0)
+            wdd[i, 1] = _flush(wdd[i, 1] + cb * inv_dt * dw1)
+            wdd[i, 2] = _flush(wdd[i, 2] + cb * inv_dt * dw2)
             wrap(s, sd, i, L1, L2, delta, gd)
+            # predictor of step k + 1
+            _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
+            vy = L2n * psd[i, 1] + L2dn * ps[i, 1]
+            acc += vy * vy
         maxd2[b] = dmax
+        kin22[b] = acc
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_predict(cellv, dt, pressure_control):
+    """Predicted (L2, dL2/dt, d2L2/dt2) of the next step (fixed L2 under volume control)."""
+    L2 = cellv[K_L2]
+    if not pressure_control:
+        return L2, 0.0, 0.0
+    L2d = cellv[K_L2D]
+    L2dd = cellv[K_L2DD]
+    L2ddd = cellv[K_L2DDD]
+    return (L2 + dt * L2d + 0.5 * dt * dt * L2dd + dt * dt * dt / 6.0 * L2ddd,
+            L2d + dt * L2dd + 0.5 * dt * dt * L2ddd,
+            L2dd + dt * L2ddd)
 
 
 @nb.njit(cache=True)
@@ -452,11 +487,13 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         cx, cv, cb = 1.0 / 12.0, 5.0 / 12.0, 1.0
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
-    s_old = np.empty_like(s)
     scatter = flags[F_SCATTER] != 0
     pfw = np.empty((0 if scatter else M, 6))  # rows of pairs in range at the current step
     own = np.zeros((N, 6))
     seen = np.full(M, -1, np.int64)  # step (of this call) each pair was last in range
+    ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
+    psd = np.empty_like(sd)
+    pw = np.empty_like(w)
     kin22 = np.zeros(NBLOCKS)
     vir22 = np.zeros(NBLOCKS)
     maxh = np.zeros(NBLOCKS)
@@ -464,57 +501,53 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     L1 = cellv[K_L1]
     L3 = cellv[K_L3]
     hmax = 0.0
+    L2p, L2dp, L2ddp = _cell_predict(cellv, dt, pressure_control)
+    _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2p, L2dp, kin22)
     for k in range(nsteps):
         t_now = (step0 + k + 1) * dt
-        # --- predictor (grains, cell, image shift)
-        L2 = cellv[K_L2]
-        L2d = cellv[K_L2D]
-        L2dd = cellv[K_L2DD]
-        L2ddd = cellv[K_L2DDD]
-        delta = cellv[K_DELTA] + gd * L2 * dt  # dDelta/dt = gamma_dot L2 (T3.3)
-        if pressure_control:
-            L2p = L2 + dt * L2d + 0.5 * dt * dt * L2dd + dt * dt * dt / 6.0 * L2ddd
-            L2dp = L2d + dt * L2dd + 0.5 * dt * dt * L2ddd
-            L2ddp = L2dd + dt * L2ddd
-        else:
-            L2p = L2
-            L2dp = 0.0
-            L2ddp = 0.0
-        _predict(s, sd, sdd, sddd, w, wd, wdd, s_old, dt, L1, L2p, L2dp, L3, kin22)
-        # --- forces
+        delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
+        # --- forces at the predicted state
         if scatter:
             own[:] = 0.0
-        _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw,
-                     own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
-        # --- corrector
-        _gather_correct(s, sd, sdd, sddd, w, wd, wdd, s_old, disp, pfw, own, joffsets, jentries,
-                        seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p), 1.0 / (mass * L3),
-                        1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd, scatter, maxd2)
+        _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
+                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
-        dmax2 = 0.0
         for b in range(NBLOCKS):
             kin += kin22[b]
             vir += vir22[b]
             if maxh[b] > hmax:
                 hmax = maxh[b]
-            if maxd2[b] > dmax2:
-                dmax2 = maxd2[b]
+        # --- cell corrector, then the cell predictor of the next step
         if pressure_control:
             volume = L1 * L2p * L3
             sigma22 = (mass * kin + vir) / volume
             # M d2L2/dt2 = (Omega/L2)(sigma_22 - P) (SPEC §1.4)
             da = L1 * L3 * (sigma22 - P) / cell_mass - L2ddp
+            L2ddd = cellv[K_L2DDD]
             cellv[K_L2] = L2p + cx * dt * dt * da
             cellv[K_L2D] = L2dp + cv * dt * da
             cellv[K_L2DD] = L2ddp + da
             cellv[K_L2DDD] = L2ddd + cb / dt * da
         cellv[K_DELTA] = delta
+        L2n, L2dn, L2ddn = _cell_predict(cellv, dt, pressure_control)
+        # --- grain corrector and the grain predictor of the next step
+        _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
+                         jentries, seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p),
+                         1.0 / (mass * L3), 1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd,
+                         scatter, L2n, L2dn, maxd2, kin22)
+        L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
+        dmax2 = 0.0
+        kin_next = 0.0
+        for b in range(NBLOCKS):
+            kin_next += kin22[b]
+            if maxd2[b] > dmax2:
+                dmax2 = maxd2[b]
         # NaN anywhere propagates into the virial or kinetic sums (comparisons with NaN
         # are false, so every test is written to fail on NaN)
         if (not (hmax <= bound) or not (abs(cellv[K_L2]) < 1e300) or not (dmax2 < 1e300)
-                or not (abs(vir) < 1e300) or not (abs(kin) < 1e300)):
+                or not (abs(vir) < 1e300) or not (abs(kin_next) < 1e300)):
             _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev)
             return k + 1, STATUS_FAILED, hmax
         # --- neighbour-list criterion on non-affine motion (see neighbours.py)
