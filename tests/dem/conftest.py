@@ -58,20 +58,20 @@ class PairProbe:
         vir = np.zeros(K.NBLOCKS)
         maxh = np.zeros(K.NBLOCKS)
         self.t += self.dt
-        flags = self.sim.flags.copy()
-        flags[K.F_SCATTER] = 0  # store the action on j in pfw
         K._pair_forces(s, sd, w, self.istart, self.pj, self.spring, self.bridge, self.cbirth,
                        self.bbirth, self.hprev, self.seen, self.k, pfw, own, self.sim.consts,
-                       flags, L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh)
+                       self.sim.flags, L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh)
         # as run_steps does on return: pairs out of range now have fresh history
         K._reset_stale_history(self.seen, self.k, self.spring, self.bridge, self.cbirth,
                                self.bbirth, self.hprev)
-        if self.seen[0] != self.k:
-            pfw[:] = 0.0
         self.k += 1
+        # the action on j: summed into own[j] at once (near pair) or stored in pfw for the
+        # corrector's gather (far pair; with 2 grains in 64 blocks this pair is far)
+        far = K.far_pairs(np.zeros(1, np.int64), self.pj, 2)[0]
+        on_j = pfw[0, :3] if far else own[1, :3]
         # action on j and reaction on i must balance
-        np.testing.assert_array_equal(own[0, :3], -pfw[0, :3])
-        return pfw[0, :3].copy(), self.spring[0].copy()
+        np.testing.assert_array_equal(own[0, :3], -on_j)
+        return on_j.copy(), self.spring[0].copy()
 
 
 @pytest.fixture

@@ -165,18 +165,17 @@ def test_chaining_resets_progress_and_keeps_the_packing(sheared_wet):
     nxt.advance_steps(50)
 
 
-def test_one_thread_scatter_and_two_thread_gather_give_the_same_bits(sheared_wet):
-    """One thread adds each pair's action on j to j's sum at once (no per-pair storage);
-    several threads store it per pair and gather in a fixed order. The summation order is
-    the same, so the trajectories agree bit for bit (through list rebuilds)."""
-    import numba
-
+def test_one_and_two_threads_give_the_same_bits_with_near_and_far_pairs(sheared_wet):
+    """Pair forces are summed into grains in a schedule fixed by the block structure (near
+    pairs in phased sweeps, far pairs gathered in list order), never in thread order: one
+    and two threads agree bit for bit, through list rebuilds, and both kinds of pairs
+    occur."""
     sims = [DEMSimulation(sheared_wet.params, threads=t) for t in (1, 2)]
-    assert sims[0].flags[K.F_SCATTER] == 1
-    if numba.config.NUMBA_NUM_THREADS >= 2:
-        assert sims[1].flags[K.F_SCATTER] == 0
     for sim in sims:
         sim.load_state(sheared_wet.state())
+        a = sim._a
+        far = K.far_pairs(a["pair_i"], a["pair_j"], sim.params.N)
+        assert 0 < far.sum() < far.size
         sim.advance_steps(600)
     assert sims[0].rebuilds >= 1
     _same_state(sims[0].state(), sims[1].state())

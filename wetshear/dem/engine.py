@@ -89,8 +89,8 @@ class DEMSimulation(Simulation):
         Numba threads (clamped to the number available).
     deterministic : bool
         Accepted for the protocol; the reductions are always fixed-order, bitwise
-        identical on any thread count (one thread scatters pair forces directly in the
-        same summation order as the multi-thread gather, at no extra cost).
+        identical on any thread count, at no measurable cost (see
+        :func:`wetshear.dem.kernel._pair_forces`).
     """
 
     name = "dem"
@@ -138,9 +138,6 @@ class DEMSimulation(Simulation):
         flags[K.F_INTEGRATOR] = 0 if p.integrator == "gear3" else 1
         flags[K.F_CONTROL] = 0 if p.control == "pressure" else 1
         flags[K.F_CLAMP] = 1 if p.normal_clamp else 0
-        # one thread: direct scatter of pair forces (no per-pair storage, no gather), in the
-        # order of the fixed-order gather, so the bits do not depend on the thread count
-        flags[K.F_SCATTER] = 1 if self.threads == 1 else 0
         self.flags = flags
         self._a: dict[str, np.ndarray] = {}
         self._steps = 0
@@ -278,8 +275,9 @@ class DEMSimulation(Simulation):
         return out
 
     def _csr(self) -> None:
+        pi, pj, N = self._a["pair_i"], self._a["pair_j"], self.params.N
         self._istart, self._joffsets, self._jentries = grain_pair_csr(
-            self._a["pair_i"], self._a["pair_j"], self.params.N)
+            pi, pj, N, K.far_pairs(pi, pj, N))
 
     # -- state ----------------------------------------------------------------------------
     def state(self) -> State:

@@ -4,15 +4,18 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 :func:`run_steps` advances many steps in one call and returns when the requested number is
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
-Deterministic reductions (always): the pair loop runs over grains i and their (i, j > i)
-list segment; the reaction on i is summed in segment order in registers. On several
-threads the action on j is stored per pair and every grain then adds the pairs where it
-is j in the fixed order of a CSR list (:func:`neighbours.grain_pair_csr`), then its own
-segment's reaction; on one thread the action on j is added to j's sum at once
-(``F_SCATTER``), which is the same sum in the same order (blocks run in order), without
-the per-pair storage and the gather. Scalar reductions (virial, kinetic sum, max overlap,
-max displacement) use a fixed number of blocks independent of the thread count, summed
-serially. Results are bitwise identical on 1, 2 or N threads.
+Deterministic reductions (always; no atomics, nothing summed in thread order): grains are
+split into NBLOCKS fixed blocks of consecutive indices (grains are stored in spatial cell
+order, see ``DEMSimulation._sort_grains``). The pair loop runs over grains i and their
+(i, j > i) list segment; the reaction on i is summed in segment order in registers. The
+action on j is added to j's sum at once when j lies less than PHASES blocks after i's
+block; the loop runs in PHASES parallel sweeps over blocks b = c (mod PHASES), so blocks
+running at the same time never touch the same grain (see :func:`_pair_forces`). The few
+remaining (far) pairs store their action per pair and the corrector adds them in the
+fixed order of a CSR list (:func:`neighbours.grain_pair_csr`). Scalar reductions (virial,
+kinetic sum, max overlap, max displacement) use the fixed blocks, summed serially.
+Every sum therefore has an order fixed by the schedule: results are bitwise identical on
+1, 2 or N threads.
 
 Only pairs within interaction range are touched at a step; the history of a pair that
 left the range is reset when it comes back or when :func:`run_steps` returns (see
@@ -55,7 +58,7 @@ from wetshear.dem.contact import (
 
 # fastmath without nnan/ninf: the failure test relies on NaN comparisons.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-# the per-grain force sums must keep their written order (scatter and gather give the same bits)
+# the per-grain force sums must keep their written (schedule) order
 FASTMATH_ORDERED = FASTMATH - {"reassoc"}
 
 # indices into the constant vector
@@ -63,8 +66,8 @@ FASTMATH_ORDERED = FASTMATH - {"reassoc"}
  C_GAMMA_DOT, C_MASS, C_INERTIA, C_P, C_CELL_MASS, C_SKIN, C_RLIST, C_OVERLAP_BOUND, C_REACH) = range(21)
 N_CONSTS = 21
 # indices into the flag vector
-F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_SCATTER, F_CLAMP = range(6)
-N_FLAGS = 6
+F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_CLAMP = range(5)
+N_FLAGS = 5
 # indices into the cell vector
 (K_L1, K_L2, K_L3, K_L2D, K_L2DD, K_L2DDD, K_DELTA) = range(7)
 N_CELL = 7
@@ -72,6 +75,7 @@ N_CELL = 7
 (R_STEP, R_L2) = range(2)
 
 NBLOCKS = 64  # fixed reduction blocks (thread-count independent)
+PHASES = 8  # sweeps of the pair loop (see _pair_forces); divides NBLOCKS
 
 # Gear derivatives of a free grain (a rattler: no force) decay geometrically through the
 # subnormal range, b <- b (1 - dt/dt) ~ 1e-16 b per step, where every floating-point
@@ -150,8 +154,10 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
 
     Loops over grains i (fixed blocks) and their list segment ``istart[i]:istart[i+1]``
     (pairs (i, pj[p]), j > i). The reaction on i is summed in registers in segment order
-    into ``own`` (N, 6) = (force on i, -torque on i); the action on j goes to
-    ``pfw`` (M, 6) = (force exerted by i on j, (r/2) n x T) for the fixed-order gather.
+    into ``own`` (N, 6) = (force on i, -torque on i); the action on j (force exerted by i
+    on j, (r/2) n x T) is added to ``own[j]`` at once when j's block is less than
+    ``PHASES`` blocks after i's (near pair), else stored in ``pfw`` (M, 6) for the
+    fixed-order gather of the corrector (far pair: the periodic wrap along 2, mostly).
     The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
     vir22 (NBLOCKS,) partial sums of F_2 r_2; maxh (NBLOCKS,) largest overlap per block.
 
@@ -159,9 +165,11 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     ``k`` at which pair p was last within interaction range; a pair found in range whose
     ``seen[p]`` is not ``k - 1`` left the range in between and starts fresh. Pairs out of
     range are neither read nor written (most of the list: 65 % of the pairs when dry).
-    With ``scatter`` the action on j is added to ``own[j]`` at once (one thread only, blocks
-    in order): ``own`` then holds, for every grain, its pairs as j in pair order, then its
-    own segment — the order of the fixed-order gather, so both give the same bits.
+
+    Schedule: ``PHASES`` parallel sweeps; sweep c runs the blocks b = c (mod PHASES), whose
+    near targets (blocks b .. b + PHASES - 1) are disjoint, so no two threads ever add to
+    the same grain and every grain's sum is accumulated in an order fixed by the schedule,
+    not by the thread count.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
@@ -180,9 +188,6 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     reach = consts[C_REACH]
     law = flags[F_LAW]
     rule = flags[F_RULE]
-    # scatter (1 thread only): the action on j is added to own[j] at once, no per-pair
-    # storage and no gather (own zeroed by the caller)
-    scatter = flags[F_SCATTER] != 0
     clamp = flags[F_CLAMP] != 0  # normal clamp N_e + N_v >= 0 (loop invariant)
     wet = law != 0
     rint = a + reach
@@ -191,157 +196,152 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     shift = delta / L1
     L2d_over_L2 = L2d / L2
     N = s.shape[0]
-    for b in nb.prange(NBLOCKS):
-        lo = b * N // NBLOCKS
-        hi = (b + 1) * N // NBLOCKS
-        acc = 0.0
-        hmax = 0.0
-        for i in range(lo, hi):
-            # grain i's data in registers (the compiler cannot prove the pair-array stores
-            # do not alias them, so it would reload them for every pair)
-            sxi = s[i, 0]
-            syi = s[i, 1]
-            szi = s[i, 2]
-            vxi = L1 * sd[i, 0]
-            vyi = L2 * sd[i, 1]
-            vzi = L3 * sd[i, 2]
-            wxi = w[i, 0]
-            wyi = w[i, 1]
-            wzi = w[i, 2]
-            ufx = 0.0
-            ufy = 0.0
-            ufz = 0.0
-            uwx = 0.0
-            uwy = 0.0
-            uwz = 0.0
-            for p in range(istart[i], istart[i + 1]):
-                j = pj[p]
-                dx, dy, dz, nimg = nearest_image_wrapped(sxi, syi, szi, s[j, 0], s[j, 1], s[j, 2],
-                                                         L1, L2, L3, shift)
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 > rint2:
-                    # out of range: no contact, no bridge; its history is reset when it next
-                    # comes into range or when run_steps returns (SPEC §1.2–1.3)
-                    continue
-                if seen[p] != k - 1:
-                    _fresh(p, spring, bridge, cbirth, bbirth, hprev)
-                seen[p] = k
-                r = math.sqrt(r2)
-                inv = 1.0 / r
-                nx = dx * inv
-                ny = dy * inv
-                nz = dz * inv
-                g = r - a
-                h = -g
-                # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-                vx = L1 * sd[j, 0] - vxi + nimg * ximg
-                vy = L2 * sd[j, 1] - vyi + L2d_over_L2 * dy
-                vz = L3 * sd[j, 2] - vzi
-                # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
-                # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
-                # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
-                lever = 0.5 * r
-                wsx = wxi + w[j, 0]
-                wsy = wyi + w[j, 1]
-                wsz = wzi + w[j, 2]
-                ox = lever * wsx
-                oy = lever * wsy
-                oz = lever * wsz
-                vx -= oy * nz - oz * ny
-                vy -= oz * nx - ox * nz
-                vz -= ox * ny - oy * nx
-                vn = vx * nx + vy * ny + vz * nz
-                # capillary bridge (state update then force)
-                fcap = 0.0
-                if wet:
-                    alive_old = bridge[p]
-                    alive = bridge_update(rule, alive_old, g, D0)
-                    if alive and not alive_old:
-                        bbirth[p] = t_now
-                    elif not alive:
-                        bbirth[p] = -1.0
-                    bridge[p] = alive
-                    if alive:
-                        fcap = capillary_force(law, g, F0, c1, c2, c3)
-                fn = fcap
-                tx = 0.0
-                ty = 0.0
-                tz = 0.0
-                if h > 0.0:
-                    if h > hmax:
-                        hmax = h
-                    Ne, KN, sh = hertz_normal(h, sqrt_aeff, Et)
-                    Nv = clamp_viscous(Ne, zeta_damping(sh, -vn, damp, sqrt_aeff), clamp)
-                    fn += Ne + Nv
-                    if cbirth[p] < 0.0:
-                        cbirth[p] = t_now
-                    # objectivity: rotate with the normal, spin with the mean spin about it
-                    spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
-                    tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
-                                                    nx, ny, nz, spin)
-                    f = elata_berryman_factor(sh, hprev[p])
-                    tx *= f
-                    ty *= f
-                    tz *= f
-                    tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN,
-                                                   vx - vn * nx, vy - vn * ny, vz - vn * nz, dt)
-                    tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
-                    hprev[p] = sh
-                else:
-                    cbirth[p] = -1.0
-                    hprev[p] = 0.0
-                spring[p, 0] = tx
-                spring[p, 1] = ty
-                spring[p, 2] = tz
-                fx = fn * nx + tx
-                fy = fn * ny + ty
-                fz = fn * nz + tz
-                wx = lever * (ny * tz - nz * ty)
-                wy = lever * (nz * tx - nx * tz)
-                wz = lever * (nx * ty - ny * tx)
-                if scatter:
-                    own[j, 0] += fx
-                    own[j, 1] += fy
-                    own[j, 2] += fz
-                    own[j, 3] += wx
-                    own[j, 4] += wy
-                    own[j, 5] += wz
-                else:
-                    pfw[p, 0] = fx
-                    pfw[p, 1] = fy
-                    pfw[p, 2] = fz
-                    pfw[p, 3] = wx
-                    pfw[p, 4] = wy
-                    pfw[p, 5] = wz
-                ufx -= fx
-                ufy -= fy
-                ufz -= fz
-                uwx += wx
-                uwy += wy
-                uwz += wz
-                acc += fy * dy
-            if scatter:
+    for c in range(PHASES):
+        for m in nb.prange(NBLOCKS // PHASES):
+            b = m * PHASES + c
+            lo = b * N // NBLOCKS
+            hi = (b + 1) * N // NBLOCKS
+            near = (b + PHASES) * N // NBLOCKS  # j < near: j's block is a near target of b
+            acc = 0.0
+            hmax = 0.0
+            for i in range(lo, hi):
+                # grain i's data in registers (the compiler cannot prove the pair-array stores
+                # do not alias them, so it would reload them for every pair)
+                sxi = s[i, 0]
+                syi = s[i, 1]
+                szi = s[i, 2]
+                vxi = L1 * sd[i, 0]
+                vyi = L2 * sd[i, 1]
+                vzi = L3 * sd[i, 2]
+                wxi = w[i, 0]
+                wyi = w[i, 1]
+                wzi = w[i, 2]
+                ufx = 0.0
+                ufy = 0.0
+                ufz = 0.0
+                uwx = 0.0
+                uwy = 0.0
+                uwz = 0.0
+                for p in range(istart[i], istart[i + 1]):
+                    j = pj[p]
+                    dx, dy, dz, nimg = nearest_image_wrapped(sxi, syi, szi, s[j, 0], s[j, 1], s[j, 2],
+                                                             L1, L2, L3, shift)
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 > rint2:
+                        # out of range: no contact, no bridge; its history is reset when it next
+                        # comes into range or when run_steps returns (SPEC §1.2–1.3)
+                        continue
+                    if seen[p] != k - 1:
+                        _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+                    seen[p] = k
+                    r = math.sqrt(r2)
+                    inv = 1.0 / r
+                    nx = dx * inv
+                    ny = dy * inv
+                    nz = dz * inv
+                    g = r - a
+                    h = -g
+                    # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
+                    vx = L1 * sd[j, 0] - vxi + nimg * ximg
+                    vy = L2 * sd[j, 1] - vyi + L2d_over_L2 * dy
+                    vz = L3 * sd[j, 2] - vzi
+                    # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
+                    # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
+                    # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
+                    lever = 0.5 * r
+                    wsx = wxi + w[j, 0]
+                    wsy = wyi + w[j, 1]
+                    wsz = wzi + w[j, 2]
+                    ox = lever * wsx
+                    oy = lever * wsy
+                    oz = lever * wsz
+                    vx -= oy * nz - oz * ny
+                    vy -= oz * nx - ox * nz
+                    vz -= ox * ny - oy * nx
+                    vn = vx * nx + vy * ny + vz * nz
+                    # capillary bridge (state update then force)
+                    fcap = 0.0
+                    if wet:
+                        alive_old = bridge[p]
+                        alive = bridge_update(rule, alive_old, g, D0)
+                        if alive and not alive_old:
+                            bbirth[p] = t_now
+                        elif not alive:
+                            bbirth[p] = -1.0
+                        bridge[p] = alive
+                        if alive:
+                            fcap = capillary_force(law, g, F0, c1, c2, c3)
+                    fn = fcap
+                    tx = 0.0
+                    ty = 0.0
+                    tz = 0.0
+                    if h > 0.0:
+                        if h > hmax:
+                            hmax = h
+                        Ne, KN, sh = hertz_normal(h, sqrt_aeff, Et)
+                        Nv = clamp_viscous(Ne, zeta_damping(sh, -vn, damp, sqrt_aeff), clamp)
+                        fn += Ne + Nv
+                        if cbirth[p] < 0.0:
+                            cbirth[p] = t_now
+                        # objectivity: rotate with the normal, spin with the mean spin about it
+                        spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
+                        tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
+                                                        nx, ny, nz, spin)
+                        f = elata_berryman_factor(sh, hprev[p])
+                        tx *= f
+                        ty *= f
+                        tz *= f
+                        tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN,
+                                                       vx - vn * nx, vy - vn * ny, vz - vn * nz, dt)
+                        tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
+                        hprev[p] = sh
+                    else:
+                        cbirth[p] = -1.0
+                        hprev[p] = 0.0
+                    spring[p, 0] = tx
+                    spring[p, 1] = ty
+                    spring[p, 2] = tz
+                    fx = fn * nx + tx
+                    fy = fn * ny + ty
+                    fz = fn * nz + tz
+                    wx = lever * (ny * tz - nz * ty)
+                    wy = lever * (nz * tx - nx * tz)
+                    wz = lever * (nx * ty - ny * tx)
+                    if j < near:
+                        own[j, 0] += fx
+                        own[j, 1] += fy
+                        own[j, 2] += fz
+                        own[j, 3] += wx
+                        own[j, 4] += wy
+                        own[j, 5] += wz
+                    else:
+                        pfw[p, 0] = fx
+                        pfw[p, 1] = fy
+                        pfw[p, 2] = fz
+                        pfw[p, 3] = wx
+                        pfw[p, 4] = wy
+                        pfw[p, 5] = wz
+                    ufx -= fx
+                    ufy -= fy
+                    ufz -= fz
+                    uwx += wx
+                    uwy += wy
+                    uwz += wz
+                    acc += fy * dy
                 own[i, 0] += ufx
                 own[i, 1] += ufy
                 own[i, 2] += ufz
                 own[i, 3] += uwx
                 own[i, 4] += uwy
                 own[i, 5] += uwz
-            else:
-                own[i, 0] = ufx
-                own[i, 1] = ufy
-                own[i, 2] = ufz
-                own[i, 3] = uwx
-                own[i, 4] = uwy
-                own[i, 5] = uwz
-        vir22[b] = acc
-        maxh[b] = hmax
+            vir22[b] = acc
+            maxh[b] = hmax
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED)
 def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                      jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
-                     L3, delta, gd, scatter, L2n, L2dn, maxd2, kin22):
+                     L3, delta, gd, L2n, L2dn, maxd2, kin22):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping of
     step k, then the predictor of step k + 1, in one pass over the grains.
 
@@ -350,10 +350,11 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
     those of step k + 1 (the other predicted derivatives are recomputed here). So the
     state arrays are the corrected state whenever :func:`run_steps` returns.
 
-    Grain g's force is the sum, in pair order, of the pairs in range at step ``k`` where g
-    is the second member (``pfw``), then its own segment's reaction (``own``): the order in
-    which the scatter mode accumulates ``own[g]`` on one thread (compiled without
-    reassociation, so that both modes give the same bits). L2 is the predicted cell edge of
+    Grain g's force is the sum, in pair order, of the far pairs in range at step ``k``
+    where g is the second member (``pfw``, CSR ``joffsets``/``jentries``), then ``own[g]``
+    (its near pairs and its own segment, accumulated by :func:`_pair_forces`), which is
+    then zeroed for the next step. Compiled without reassociation: the written order is
+    the order of the sums. L2 is the predicted cell edge of
     step k, (L2n, L2dn) the predicted edge and rate of step k + 1 (kinetic sum ``kin22``)."""
     N = s.shape[0]
     inv_dt = 1.0 / dt
@@ -373,8 +374,7 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
             tx = 0.0
             ty = 0.0
             tz = 0.0
-            jend = joffsets[i] if scatter else joffsets[i + 1]
-            for e in range(joffsets[i], jend):
+            for e in range(joffsets[i], joffsets[i + 1]):
                 q = jentries[e]
                 if seen[q] == k:
                     fx += pfw[q, 0]
@@ -389,6 +389,8 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
             tx += own[i, 3]
             ty += own[i, 4]
             tz += own[i, 5]
+            for c in range(6):
+                own[i, c] = 0.0
             # predicted derivatives of step k
             a0 = sdd[i, 0] + dt * sddd[i, 0]
             a1 = sdd[i, 1] + dt * sddd[i, 1]
@@ -448,6 +450,23 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
         kin22[b] = acc
 
 
+@nb.njit(cache=True)
+def far_pairs(pi, pj, N):
+    """Mask of the pairs whose action on j is gathered by the corrector: j's block (of the
+    NBLOCKS fixed grain blocks) is PHASES or more blocks after i's (see :func:`_pair_forces`).
+    With grains in spatial cell order these are mostly the pairs across the periodic
+    boundary along 2 (a few per cent of the list)."""
+    block = np.empty(N, np.int64)
+    for b in range(NBLOCKS):
+        for g in range(b * N // NBLOCKS, (b + 1) * N // NBLOCKS):
+            block[g] = b
+    M = pi.shape[0]
+    far = np.empty(M, np.bool_)
+    for p in range(M):
+        far[p] = pj[p] >= (block[pi[p]] + PHASES) * N // NBLOCKS
+    return far
+
+
 @nb.njit(cache=True, inline="always")
 def _cell_predict(cellv, dt, pressure_control):
     """Predicted (L2, dL2/dt, d2L2/dt2) of the next step (fixed L2 under volume control)."""
@@ -487,9 +506,8 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         cx, cv, cb = 1.0 / 12.0, 5.0 / 12.0, 1.0
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
-    scatter = flags[F_SCATTER] != 0
-    pfw = np.empty((0 if scatter else M, 6))  # rows of pairs in range at the current step
-    own = np.zeros((N, 6))
+    pfw = np.empty((M, 6))  # rows of the far pairs in range at the current step
+    own = np.zeros((N, 6))  # per-grain sums of the pair loop (zeroed by the corrector)
     seen = np.full(M, -1, np.int64)  # step (of this call) each pair was last in range
     ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
     psd = np.empty_like(sd)
@@ -507,8 +525,6 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         t_now = (step0 + k + 1) * dt
         delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
         # --- forces at the predicted state
-        if scatter:
-            own[:] = 0.0
         _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
                      pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
         hmax = 0.0
@@ -536,7 +552,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                          jentries, seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p),
                          1.0 / (mass * L3), 1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd,
-                         scatter, L2n, L2dn, maxd2, kin22)
+                         L2n, L2dn, maxd2, kin22)
         L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
         dmax2 = 0.0
         kin_next = 0.0

@@ -165,25 +165,27 @@ def transfer_history(old_i, old_j, new_i, new_j, N, spring, bridge, cbirth, bbir
 
 
 @nb.njit(cache=True)
-def grain_pair_csr(pi, pj, N):
+def grain_pair_csr(pi, pj, N, include):
     """Index structures of the (i, j)-sorted list for the deterministic force sums.
 
-    Returns (istart (N+1,), joffsets (N+1,), jentries (M,)): pairs of grain i as first
-    member are ``istart[i]:istart[i+1]``; pairs where grain g is the second member are
-    ``jentries[joffsets[g]:joffsets[g+1]]`` in increasing pair order."""
+    Returns (istart (N+1,), joffsets (N+1,), jentries): pairs of grain i as first member are
+    ``istart[i]:istart[i+1]``; the pairs p with ``include[p]`` where grain g is the second
+    member are ``jentries[joffsets[g]:joffsets[g+1]]`` in increasing pair order."""
     M = pi.shape[0]
     istart = np.zeros(N + 1, np.int64)
     count = np.zeros(N + 1, np.int64)
     for p in range(M):
         istart[pi[p] + 1] += 1
-        count[pj[p] + 1] += 1
+        if include[p]:
+            count[pj[p] + 1] += 1
     for k in range(N):
         istart[k + 1] += istart[k]
         count[k + 1] += count[k]
     fill = count[:N].copy()
-    jentries = np.empty(M, np.int64)
+    jentries = np.empty(count[N], np.int64)
     for p in range(M):
-        j = pj[p]
-        jentries[fill[j]] = p
-        fill[j] += 1
+        if include[p]:
+            j = pj[p]
+            jentries[fill[j]] = p
+            fill[j] += 1
     return istart, count, jentries
