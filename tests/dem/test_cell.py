@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 import numba as nb
+import numpy as np
 
 from wetshear.dem.cell import nearest_image, nearest_image_wrapped
 from wetshear.dem.params import DEMParams
