@@ -149,11 +149,13 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, L2d, kin22):
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
-                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh):
+                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, geo, r2s):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
     Loops over grains i (fixed blocks) and their list segment ``istart[i]:istart[i+1]``
-    (pairs (i, pj[p]), j > i). The reaction on i is summed in registers in segment order
+    (pairs (i, pj[p]), j > i), in two passes per block: the branch vectors of all the
+    block's pairs into the work arrays ``geo`` (M, 4) = (dx, dy, dz, image row) and ``r2s``
+    (M,) (``pi`` (M,): first member of each pair), then the forces of the pairs in range. The reaction on i is summed in registers in segment order
     into ``own`` (N, 6) = (force on i, -torque on i); the action on j (force exerted by i
     on j, (r/2) n x T) is added to ``own[j]`` at once when j's block is less than
     ``PHASES`` blocks after i's (near pair), else stored in ``pfw`` (M, 6) for the
@@ -202,14 +204,27 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
             lo = b * N // NBLOCKS
             hi = (b + 1) * N // NBLOCKS
             near = (b + PHASES) * N // NBLOCKS  # j < near: j's block is a near target of b
+            unear = np.uint64(min(near, N))
+            # pass 1: branch vectors of all the block's list pairs in one flat loop (no
+            # branches, long trip count; measured 1.07-1.10x dry, 1.24x wet on the step)
             acc = 0.0
             hmax = 0.0
+            for p_ in range(istart[lo], istart[hi]):
+                p = np.uint64(p_)
+                i = np.uint64(pi[p])
+                j = np.uint64(pj[p])
+                dx, dy, dz, nimg = nearest_image_wrapped(s[i, 0], s[i, 1], s[i, 2],
+                                                         s[j, 0], s[j, 1], s[j, 2], L1, L2, L3,
+                                                         shift)
+                geo[p, 0] = dx
+                geo[p, 1] = dy
+                geo[p, 2] = dz
+                geo[p, 3] = nimg
+                r2s[p] = dx * dx + dy * dy + dz * dz
+            # pass 2: forces of the pairs within interaction range
             for i in range(lo, hi):
                 # grain i's data in registers (the compiler cannot prove the pair-array stores
                 # do not alias them, so it would reload them for every pair)
-                sxi = s[i, 0]
-                syi = s[i, 1]
-                szi = s[i, 2]
                 vxi = L1 * sd[i, 0]
                 vyi = L2 * sd[i, 1]
                 vzi = L3 * sd[i, 2]
@@ -222,11 +237,12 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 uwx = 0.0
                 uwy = 0.0
                 uwz = 0.0
-                for p in range(istart[i], istart[i + 1]):
-                    j = pj[p]
-                    dx, dy, dz, nimg = nearest_image_wrapped(sxi, syi, szi, s[j, 0], s[j, 1], s[j, 2],
-                                                             L1, L2, L3, shift)
-                    r2 = dx * dx + dy * dy + dz * dz
+                for p_ in range(istart[i], istart[i + 1]):
+                    # unsigned indices: no negative-index wraparound code on every access
+                    # (measured 1.04x on the step)
+                    p = np.uint64(p_)
+                    j = np.uint64(pj[p])
+                    r2 = r2s[p]
                     if r2 > rint2:
                         # out of range: no contact, no bridge; its history is reset when it next
                         # comes into range or when run_steps returns (SPEC §1.2–1.3)
@@ -234,6 +250,10 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                     if seen[p] != k - 1:
                         _fresh(p, spring, bridge, cbirth, bbirth, hprev)
                     seen[p] = k
+                    dx = geo[p, 0]
+                    dy = geo[p, 1]
+                    dz = geo[p, 2]
+                    nimg = geo[p, 3]
                     r = math.sqrt(r2)
                     inv = 1.0 / r
                     nx = dx * inv
@@ -307,7 +327,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                     wx = lever * (ny * tz - nz * ty)
                     wy = lever * (nz * tx - nx * tz)
                     wz = lever * (nx * ty - ny * tx)
-                    if j < near:
+                    if j < unear:
                         own[j, 0] += fx
                         own[j, 1] += fy
                         own[j, 2] += fz
@@ -507,6 +527,14 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
     pfw = np.empty((M, 6))  # rows of the far pairs in range at the current step
+    # pair-loop work arrays: first member of each pair, branch vector and image row
+    # (dx, dy, dz, n_2), squared distance
+    pi = np.empty(M, np.int64)
+    for g in range(N):
+        for p in range(istart[g], istart[g + 1]):
+            pi[p] = g
+    geo = np.empty((M, 4))
+    r2s = np.empty(M)
     own = np.zeros((N, 6))  # per-grain sums of the pair loop (zeroed by the corrector)
     seen = np.full(M, -1, np.int64)  # step (of this call) each pair was last in range
     ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
@@ -526,7 +554,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
         # --- forces at the predicted state
         _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
-                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh)
+                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, geo, r2s)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
