@@ -74,8 +74,13 @@ N_CELL = 7
 # indices into the list reference vector
 (R_STEP, R_L2) = range(2)
 
-NBLOCKS = 64  # fixed reduction blocks (thread-count independent)
-PHASES = 8  # sweeps of the pair loop (see _pair_forces); divides NBLOCKS
+NBLOCKS = 32  # fixed reduction blocks (thread-count independent)
+# sweeps of the pair loop (see _pair_forces); divides NBLOCKS. A near pair's partner must lie
+# within PHASES - 1 blocks: with grains in cell order most partners sit one slab (N^(2/3)
+# grains) ahead, so 32 blocks in 4 sweeps leave ~4 % far pairs at N = 4000 - 16000. Measured
+# 2 threads / 1 thread: 1.63-1.76 (dry) against 1.57-1.68 with 64 blocks in 8 sweeps
+# (fewer parallel launches per step); at most NBLOCKS / PHASES = 8 threads are kept busy.
+PHASES = 4
 
 # Gear derivatives of a free grain (a rattler: no force) decay geometrically through the
 # subnormal range, b <- b (1 - dt/dt) ~ 1e-16 b per step, where every floating-point
