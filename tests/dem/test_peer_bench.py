@@ -8,7 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from wetshear.dem.bench import bench_command, bench_state, make_simulation, peer_state_path
+from wetshear.dem.bench import (
+    bench_command,
+    bench_state,
+    make_simulation,
+    peer_state_path,
+    run_interleaved,
+)
 
 needs_peer = pytest.mark.skipif(peer_state_path() is None,
                                 reason="peer start state (shared/bench/lammps) missing")
@@ -23,6 +29,17 @@ def test_bench_json_has_the_documented_fields(capsys, warm_kernels):
     assert out["engine"] == "dem" and out["N"] == 64 and out["steps"] == 5
     assert out["Pstar"] == "inf" and out["start"] == "packing"
     assert out["particle_steps_per_s"] == pytest.approx(64 * 5 / out["seconds"])
+
+
+def test_interleaved_benchmark_times_every_case_each_round(warm_kernels):
+    rows = run_interleaved([dict(N=64, threads=1), dict(N=64, threads=2)], rounds=2,
+                           particle_steps=64 * 20, progress=lambda m: None, warmup=10)
+    assert [r["threads"] for r in rows][0] == 1 and len(rows) == 2
+    for r in rows:
+        assert len(r["round_seconds"]) == 2 and r["steps"] == 50
+        assert r["particle_steps_per_s"] == pytest.approx(64 * 50 / r["seconds"])
+    # same physics on 1 and 2 threads (deterministic sums): the same sample
+    assert rows[0]["mu"] == rows[1]["mu"] and rows[0]["Phi"] == rows[1]["Phi"]
 
 
 def test_packing_start_state_is_dilated_to_the_benchmark_solid_fraction():

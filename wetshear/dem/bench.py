@@ -251,3 +251,73 @@ def bench_command(N: int | None = None, threads: int = 1, Pstar: float = math.in
               f"Phi = {r['Phi']:.4f}, mu = {r['mu']:.3f}, sigma22/P = {r['sigma22_over_P']:.3f}, "
               f"z_c = {r['z_c']:.2f}")
     return result
+
+
+def run_interleaved(cases: list[dict], rounds: int = 10, particle_steps: float = 2e6,
+                    progress=print, warmup: int | None = None) -> list[dict]:
+    """Time several benchmark cases in one process, alternating their segments.
+
+    ``cases``: dicts with ``N``, ``threads`` and ``Pstar`` (and optionally ``control``,
+    ``integrator``, ``start``). Every case is compiled, built and warmed up as in
+    :func:`run_benchmark` (``warmup`` overrides the warm-up steps); then ``rounds`` rounds each advance every case by one segment of
+    about ``particle_steps`` particle-steps, in turn. On a machine whose speed drifts (a
+    shared VM: +-30 % from minute to minute here) the cases of one round see the same
+    conditions, so ratios between cases are taken per round (``round_seconds``) and their
+    median is robust where ratios of separate runs are not.
+
+    Returns one dict per case: the fields of :func:`run_benchmark` (``seconds`` = median
+    segment) plus ``round_seconds`` (seconds per step in each round).
+    """
+    _select_threading_layer()
+    import numba
+
+    from wetshear.dem import kernel as K
+
+    sims = []
+    for kw in cases:
+        kw = dict(kw)
+        N = int(kw.pop("N"))
+        threads = max(1, min(int(kw.pop("threads", 1)), numba.config.NUMBA_NUM_THREADS))
+        Pstar = kw.pop("Pstar", math.inf)
+        t0 = time.perf_counter()
+        _compile(Pstar, kw.get("control", "pressure"), kw.get("integrator", "gear3"), BENCH_DT,
+                 threads)
+        compile_seconds = time.perf_counter() - t0
+        cache_hits = int(sum(K.run_steps.stats.cache_hits.values()))
+        sim, origin = make_simulation(N, threads, Pstar, **kw)
+        nwarm = warmup if warmup is not None else (
+            2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * BENCH_DT))))
+        sim.advance_steps(nwarm)
+        steps = max(50, int(particle_steps // N))
+        sims.append(dict(sim=sim, N=N, threads=threads, Pstar=Pstar, origin=origin, steps=steps,
+                         warmup=nwarm, compile_seconds=compile_seconds, cache_hits=cache_hits,
+                         rebuilds0=sim.rebuilds, times=[], opts=kw))
+        progress(f"  prepared N = {N}, {threads} thread(s), P* = {Pstar} ({origin} start, "
+                 f"{nwarm} warm-up steps)")
+    for r in range(rounds):
+        for c in sims:
+            t0 = time.perf_counter()
+            c["sim"].advance_steps(c["steps"])
+            c["times"].append(time.perf_counter() - t0)
+        progress(f"  round {r + 1}/{rounds}")
+    out = []
+    for c in sims:
+        sim = c["sim"]
+        seconds = float(np.median(c["times"]))
+        rebuilds = (sim.rebuilds - c["rebuilds0"]) / rounds
+        sample = sim.sample()
+        out.append({
+            "engine": "dem", "N": c["N"], "threads": c["threads"], "steps": c["steps"],
+            "seconds": seconds, "particle_steps_per_s": c["N"] * c["steps"] / seconds,
+            "segment_particle_steps_per_s": [c["N"] * c["steps"] / t for t in c["times"]],
+            "round_seconds": [t / c["steps"] for t in c["times"]],
+            "compile_seconds": c["compile_seconds"], "numba_cache_hits": c["cache_hits"],
+            "Pstar": c["Pstar"] if math.isfinite(c["Pstar"]) else "inf",
+            "integrator": c["opts"].get("integrator", "gear3"),
+            "control": c["opts"].get("control", "pressure"), "dt": BENCH_DT, "I": BENCH_I,
+            "skin": BENCH_SKIN, "start": c["origin"], "warmup_steps": c["warmup"],
+            "rebuilds": rebuilds, "steps_per_rebuild": c["steps"] / rebuilds if rebuilds else None,
+            "interleaved_rounds": rounds, "Phi": sample["Phi"], "mu": sample["mu"],
+            "sigma22_over_P": sample["sigma22_over_P"], "z_c": sample["z_c"],
+        })
+    return out
