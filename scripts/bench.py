@@ -55,12 +55,12 @@ def run_cases(cases: list[dict], rounds: int) -> list[dict]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="dem engine throughput table (issue 3)")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--rounds", type=int, default=None, help="interleaved rounds (default 10, quick 3)")
+    ap.add_argument("--rounds", type=int, default=None, help="interleaved rounds (default 20, quick 3)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     cases = [dict(N=4000, threads=t, Pstar=p) for p in (math.inf, 1.0) for t in (1, 2)]
     cases += [dict(N=n, threads=1, Pstar=math.inf) for n in ((16000,) if args.quick else (1000, 16000))]
-    rounds = args.rounds or (3 if args.quick else 10)
+    rounds = args.rounds or (3 if args.quick else 20)
     print(f"dem benchmark: {len(cases)} cases in one process, {rounds} interleaved rounds "
           f"(ratios are medians of per-round ratios)", flush=True)
     rows = run_cases(cases, rounds)
