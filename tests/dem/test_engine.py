@@ -231,3 +231,12 @@ def test_version_1_state_without_grain_ids_still_loads_and_advances(sheared_wet)
     d = after - before
     d -= np.round(d / box) * box
     assert np.abs(d[:, 1:]).max() < 0.5
+
+
+def test_coincident_grains_fail_the_run_cleanly(warm_kernels):
+    """Two grains at one point (r = 0: the normal is 0/0) give NaN, which the step loop
+    reports as a RunFailure, not a Python exception from inside the parallel kernel."""
+    sim = DEMSimulation(DEMParams(N=2, I=0.1, control="volume"))
+    sim.set_configuration(np.full((2, 3), 5.0), np.full(3, 10.0))
+    with pytest.raises(RunFailure, match="failed at step 1"):
+        sim.advance_steps(5)

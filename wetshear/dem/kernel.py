@@ -60,6 +60,10 @@ from wetshear.dem.contact import (
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 # the per-grain force sums must keep their written (schedule) order
 FASTMATH_ORDERED = FASTMATH - {"reassoc"}
+# Every step kernel uses error_model="numpy": a division by zero gives inf/NaN (no Python
+# exception from inside a parallel region), which the failure test of run_steps turns into
+# STATUS_FAILED, and no zero-divisor check is compiled into the pair loop (measured
+# 1.00-1.05x on the step: within the noise; adopted for the failure semantics).
 
 # indices into the constant vector
 (C_A, C_SQRT_AEFF, C_ET, C_DAMP, C_KT_RATIO, C_MU, C_F0, C_D0, C_CAP1, C_CAP2, C_CAP3, C_DT,
@@ -132,7 +136,7 @@ def _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
         pw[i, k] = w[i, k] + dt * wd[i, k] + h2 * wdd[i, k]
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED)
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
 def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, L2d, kin22):
     """Predictor of the first step of a :func:`run_steps` call (later steps are predicted
     by :func:`_correct_predict`, with the same expressions and the same bits); kinetic sum
@@ -152,7 +156,7 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, L2d, kin22):
         kin22[b] = acc
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, geo, r2s):
     """Pair forces at the predicted state; updates the per-pair history in place.
@@ -363,7 +367,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
             maxh[b] = hmax
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED)
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
 def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                      jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
                      L3, delta, gd, L2n, L2dn, maxd2, kin22):
@@ -506,7 +510,7 @@ def _cell_predict(cellv, dt, pressure_control):
             L2dd + dt * L2ddd)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
               istart, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags):
     """Advance up to ``nsteps`` steps from step index ``step0``.
