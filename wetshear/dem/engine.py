@@ -361,7 +361,7 @@ class DEMSimulation(Simulation):
             taken, status, hmax = K.run_steps(
                 target - self._steps, self._steps, a["s"], a["s_dot"], a["s_ddot"], a["s_dddot"],
                 a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
-                self._istart, a["pair_j"], a["tangential_spring"], a["bridge_alive"],
+                self._istart, a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
                 a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
                 self._jentries, self.consts, self.flags)
             self._steps += int(taken)

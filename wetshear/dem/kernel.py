@@ -512,7 +512,7 @@ def _cell_predict(cellv, dt, pressure_control):
 
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
-              istart, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags):
+              istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags):
     """Advance up to ``nsteps`` steps from step index ``step0``.
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
@@ -536,12 +536,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
     pfw = np.empty((M, 6))  # rows of the far pairs in range at the current step
-    # pair-loop work arrays: first member of each pair, branch vector and image row
-    # (dx, dy, dz, n_2), squared distance
-    pi = np.empty(M, np.int64)
-    for g in range(N):
-        for p in range(istart[g], istart[g + 1]):
-            pi[p] = g
+    # pair-loop work arrays: branch vector and image row (dx, dy, dz, n_2), squared distance
     geo = np.empty((M, 4))
     r2s = np.empty(M)
     own = np.zeros((N, 6))  # per-grain sums of the pair loop (zeroed by the corrector)
