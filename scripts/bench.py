@@ -21,35 +21,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-def run_cases(cases: list[dict], rounds: int) -> list[dict]:
-    """All cases in one fresh subprocess, their timed segments interleaved round by round
-    (:func:`wetshear.dem.bench.run_interleaved`)."""
-    code = ("import json, sys; from wetshear.dem.bench import run_interleaved; "
-            "a = json.loads(sys.argv[1]); "
-            "r = run_interleaved(a['cases'], a['rounds'], progress=lambda m: print(m, flush=True)); "
-            "print('RESULT ' + json.dumps(r))")
-    env = dict(os.environ)
-    env.setdefault("NUMBA_THREADING_LAYER", "omp")
-    proc = subprocess.Popen([sys.executable, "-c", code, json.dumps({"cases": cases, "rounds": rounds})],
-                            env=env, stdout=subprocess.PIPE, text=True,
-                            cwd=Path(__file__).resolve().parents[1])
-    result = None
-    for line in proc.stdout:
-        if line.startswith("RESULT "):
-            result = json.loads(line[len("RESULT "):])
-        else:
-            print(line, end="", flush=True)
-    if proc.wait() != 0 or result is None:
-        raise RuntimeError(f"benchmark failed (exit {proc.returncode})")
-    return result
+from wetshear.dem.bench import run_interleaved_subprocess  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -63,7 +42,7 @@ def main(argv=None) -> int:
     rounds = args.rounds or (3 if args.quick else 20)
     print(f"dem benchmark: {len(cases)} cases in one process, {rounds} interleaved rounds "
           f"(ratios are medians of per-round ratios)", flush=True)
-    rows = run_cases(cases, rounds)
+    rows = run_interleaved_subprocess(cases, rounds, echo=True)
     print(f"{'N':>6} {'case':>5} {'thr':>3} {'start':>8} {'steps':>6} {'part-steps/s':>13} "
           f"{'us/part-step':>12} {'compile s':>9} {'steps/rebuild':>13} {'Phi':>7} {'mu':>6}")
     for r in rows:

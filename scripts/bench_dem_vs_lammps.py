@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from wetshear.dem.bench import peer_dir  # noqa: E402
+from wetshear.dem.bench import peer_dir, run_interleaved_subprocess  # noqa: E402
 
 
 def run_lammps(nwarm: int, nbench: int, nrep: int) -> dict | None:
@@ -52,24 +52,6 @@ def run_lammps(nwarm: int, nbench: int, nrep: int) -> dict | None:
     m = re.search(r"lammps_particle_steps_per_s=(\d+)", out.stdout)
     segs = [float(x) for x in re.findall(r"-> ([0-9.eE+]+) particle-steps/s", out.stdout)]
     return {"particle_steps_per_s": float(m.group(1)), "segments": segs}
-
-
-def run_wetshear(cases: list[dict], rounds: int, nbench: int, nwarm: int) -> list[dict]:
-    """The wetshear cases in one fresh process, segments of ``nbench`` steps interleaved
-    (:func:`wetshear.dem.bench.run_interleaved`)."""
-    code = ("import json, sys; from wetshear.dem.bench import run_interleaved; "
-            "a = json.loads(sys.argv[1]); "
-            "print('RESULT ' + json.dumps(run_interleaved(a['cases'], a['rounds'], "
-            "4000 * a['nbench'], progress=lambda m: None, warmup=a['nwarm'])))")
-    env = dict(os.environ)
-    env.setdefault("NUMBA_THREADING_LAYER", "omp")
-    arg = json.dumps({"cases": cases, "rounds": rounds, "nbench": nbench, "nwarm": nwarm})
-    out = subprocess.run([sys.executable, "-c", code, arg], env=env, capture_output=True,
-                         text=True, timeout=3600)
-    if out.returncode != 0:
-        raise RuntimeError(f"wetshear bench failed:\n{out.stderr[-3000:]}")
-    line = [x for x in out.stdout.splitlines() if x.startswith("RESULT ")][-1]
-    return json.loads(line[len("RESULT "):])
 
 
 def main(argv=None) -> int:
@@ -94,7 +76,7 @@ def main(argv=None) -> int:
         print(f"LAMMPS (1 rank)           : {lmp['particle_steps_per_s']:.4g} particle-steps/s")
     ratios: dict[tuple, list[float]] = {}
     for blk in range(blocks):
-        rows = run_wetshear(cases, nrep, nbench, nwarm)
+        rows = run_interleaved_subprocess(cases, nrep, 4000 * nbench, warmup=nwarm)
         for r in rows:
             r["block"] = blk
             print(f"wetshear gear3 {r['control']:8s} {r['threads']} thread(s): "

@@ -194,8 +194,20 @@ def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.in
         t0 = time.perf_counter()
         sim.advance_steps(steps)
         segments.append(time.perf_counter() - t0)
+    return _result(sim, N=N, threads=threads, steps=steps, segments=segments,
+                   rebuilds=(sim.rebuilds - rebuilds0) / len(segments),
+                   compile_seconds=compile_seconds, cache_hits=cache_hits, Pstar=Pstar,
+                   integrator=integrator, control=control, dt=dt, origin=origin, warmup=warmup,
+                   setup_seconds=setup_seconds)
+
+
+def _result(sim, *, N, threads, steps, segments, rebuilds, compile_seconds, cache_hits, Pstar,
+            integrator, control, dt, origin, warmup, **extra) -> dict:
+    """The result dict of one benchmark case (``seconds`` = median timed segment); ``extra``
+    fields are appended."""
+    import numba
+
     seconds = float(np.median(segments))
-    rebuilds = (sim.rebuilds - rebuilds0) / len(segments)
     sample = sim.sample()
     try:
         layer = numba.threading_layer()
@@ -219,7 +231,6 @@ def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.in
         "skin": BENCH_SKIN,
         "start": origin,
         "warmup_steps": warmup,
-        "setup_seconds": setup_seconds,
         "rebuilds": rebuilds,
         "steps_per_rebuild": steps / rebuilds if rebuilds else None,
         "threading_layer": layer,
@@ -228,6 +239,7 @@ def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.in
         "mu": sample["mu"],
         "sigma22_over_P": sample["sigma22_over_P"],
         "z_c": sample["z_c"],
+        **extra,
     }
 
 
@@ -302,22 +314,41 @@ def run_interleaved(cases: list[dict], rounds: int = 10, particle_steps: float =
         progress(f"  round {r + 1}/{rounds}")
     out = []
     for c in sims:
-        sim = c["sim"]
-        seconds = float(np.median(c["times"]))
-        rebuilds = (sim.rebuilds - c["rebuilds0"]) / rounds
-        sample = sim.sample()
-        out.append({
-            "engine": "dem", "N": c["N"], "threads": c["threads"], "steps": c["steps"],
-            "seconds": seconds, "particle_steps_per_s": c["N"] * c["steps"] / seconds,
-            "segment_particle_steps_per_s": [c["N"] * c["steps"] / t for t in c["times"]],
-            "round_seconds": [t / c["steps"] for t in c["times"]],
-            "compile_seconds": c["compile_seconds"], "numba_cache_hits": c["cache_hits"],
-            "Pstar": c["Pstar"] if math.isfinite(c["Pstar"]) else "inf",
-            "integrator": c["opts"].get("integrator", "gear3"),
-            "control": c["opts"].get("control", "pressure"), "dt": BENCH_DT, "I": BENCH_I,
-            "skin": BENCH_SKIN, "start": c["origin"], "warmup_steps": c["warmup"],
-            "rebuilds": rebuilds, "steps_per_rebuild": c["steps"] / rebuilds if rebuilds else None,
-            "interleaved_rounds": rounds, "Phi": sample["Phi"], "mu": sample["mu"],
-            "sigma22_over_P": sample["sigma22_over_P"], "z_c": sample["z_c"],
-        })
+        opts = c["opts"]
+        out.append(_result(
+            c["sim"], N=c["N"], threads=c["threads"], steps=c["steps"], segments=c["times"],
+            rebuilds=(c["sim"].rebuilds - c["rebuilds0"]) / rounds,
+            compile_seconds=c["compile_seconds"], cache_hits=c["cache_hits"], Pstar=c["Pstar"],
+            integrator=opts.get("integrator", "gear3"), control=opts.get("control", "pressure"),
+            dt=BENCH_DT, origin=c["origin"], warmup=c["warmup"],
+            round_seconds=[t / c["steps"] for t in c["times"]], interleaved_rounds=rounds))
     return out
+
+
+def run_interleaved_subprocess(cases: list[dict], rounds: int, particle_steps: float = 2e6,
+                               warmup: int | None = None, echo: bool = False) -> list[dict]:
+    """:func:`run_interleaved` in a fresh Python process (clean numba thread pool, OpenMP
+    layer unless ``NUMBA_THREADING_LAYER`` is set); ``echo`` prints its progress lines."""
+    import subprocess
+    import sys
+
+    code = ("import json, sys; from wetshear.dem.bench import run_interleaved; "
+            "a = json.loads(sys.argv[1]); "
+            "r = run_interleaved(a['cases'], a['rounds'], a['particle_steps'], "
+            "progress=lambda m: print(m, flush=True), warmup=a['warmup']); "
+            "print('RESULT ' + json.dumps(r))")
+    env = dict(os.environ)
+    env.setdefault("NUMBA_THREADING_LAYER", "omp")
+    arg = json.dumps({"cases": cases, "rounds": rounds, "particle_steps": particle_steps,
+                      "warmup": warmup})
+    proc = subprocess.Popen([sys.executable, "-c", code, arg], env=env, stdout=subprocess.PIPE,
+                            text=True, cwd=Path(__file__).resolve().parents[2])
+    result = None
+    for line in proc.stdout:
+        if line.startswith("RESULT "):
+            result = json.loads(line[len("RESULT "):])
+        elif echo:
+            print(line, end="", flush=True)
+    if proc.wait() != 0 or result is None:
+        raise RuntimeError(f"dem benchmark process failed (exit {proc.returncode})")
+    return result
