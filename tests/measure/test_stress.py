@@ -44,6 +44,7 @@ def test_stress_equals_sum_of_force_times_branch_over_volume():
     st = Stress().compute(cfg)
     omega = 4.0 * 5.0 * 6.0
     expected_pairs = sum(np.outer(force[k], br[k]) for k in range(2)) / omega
+    dv = dv - dv.mean(axis=0)  # centre-of-mass frame (T1.15), equal masses
     expected_kin = sum(2.0 * np.outer(dv[i], dv[i]) for i in range(3)) / omega
     np.testing.assert_allclose(st.kinetic, expected_kin, atol=1e-15)
     np.testing.assert_allclose(st.contact + st.distant, expected_pairs, atol=1e-15)
@@ -78,3 +79,18 @@ def test_saved_configuration_gives_the_same_stress(tmp_path):
     np.savez(tmp_path / "c.npz", **cfg.to_arrays())
     back = Configuration.from_arrays(dict(np.load(tmp_path / "c.npz")))
     np.testing.assert_array_equal(Stress().compute(back).total, Stress().compute(cfg).total)
+
+
+def test_kinetic_stress_is_measured_in_the_centre_of_mass_frame():
+    """A uniform drift of the grains (what pressure control leaves along 1) and the affine
+    dilation of the cell along 2 do not enter the kinetic stress; the peculiar field has
+    zero mean (T1.15)."""
+    cfg, dv, _, _ = three_grains()
+    base = Stress().compute(cfg).kinetic
+    drifted = Configuration(**{**cfg.__dict__, "velocities": cfg.velocities + [0.37, -0.05, 0.02]})
+    np.testing.assert_allclose(Stress().compute(drifted).kinetic, base, atol=1e-15)
+    dilating = Configuration(**{**cfg.__dict__, "dilation_rate": 0.03,
+                                "velocities": cfg.velocities + np.outer(0.03 * cfg.positions[:, 1], [0, 1, 0])})
+    np.testing.assert_allclose(Stress().compute(dilating).kinetic, base, atol=1e-15)
+    np.testing.assert_allclose(drifted.peculiar_velocities().mean(axis=0), 0.0, atol=1e-15)
+    assert not np.allclose(base, 2.0 * dv.T @ dv / cfg.volume)  # the hand-made dv has a mean

@@ -44,6 +44,24 @@ MASS = 1.0
 DIAMETER = 1.0
 INERTIA = MASS * DIAMETER**2 / 10.0
 
+# Bounds of the solid fraction outside which a run fails as a runaway cell (see
+# DEMSimulation._check_cell): far below any dense flow the study sheared (Phi >= 0.45 at
+# I = 0.562) and above any packing with overlaps up to the max_overlap bound.
+MIN_PHI = 0.05
+MAX_PHI = 1.0
+
+
+def max_pairs(N: int, r_list: float, max_overlap: float) -> int:
+    """Largest possible number of pairs closer than ``r_list`` among N spheres whose
+    overlaps are below ``max_overlap``: a grain's neighbours within r_list have their
+    centres in a shell whose volume, at the densest packing of spheres of the smallest
+    possible centre distance d = a - max_overlap, holds at most
+    0.7405 ((2 r_list + d)^3 - d^3) / d^3 of them (half of each pair counted)."""
+    d = DIAMETER - max_overlap
+    per_grain = 0.7405 * ((2.0 * r_list + d) ** 3 - d**3) / d**3
+    return int(math.ceil(0.5 * N * per_grain)) + 16
+
+
 _GRAIN_KEYS = ("s", "s_dot", "s_ddot", "s_dddot", "omega", "omega_dot", "omega_ddot", "nl_disp",
                "grain_id")
 _PAIR_KEYS = ("pair_i", "pair_j", "tangential_spring", "bridge_alive", "contact_birth",
@@ -213,12 +231,42 @@ class DEMSimulation(Simulation):
         self._rebuild()
 
     # -- neighbour list -------------------------------------------------------------------
+    def _check_cell(self) -> None:
+        """Fail cleanly (RunFailure with the reason) when the cell left the range where a
+        dense sheared packing can be, before any allocation sized by it: the neighbour
+        search allocates cells ~ Omega / r_list^3 and pairs ~ N Phi r_list^3, so a cell that
+        ran away (dilated without bound, collapsed, NaN) would otherwise end as a
+        MemoryError deep inside a compiled kernel. Bounds: Phi <= MAX_PHI always and, under
+        pressure control (where L2 moves), Phi >= MIN_PHI; a fixed cell may be as dilute as
+        a test wants (two grains in a large box)."""
+        c = self._a["cell"]
+        L1, L2, L3 = c[K.K_L1], c[K.K_L2], c[K.K_L3]
+        phi = self.params.N * math.pi * DIAMETER**3 / 6.0 / (L1 * L2 * L3)
+        low = MIN_PHI if self.params.control == "pressure" else 0.0
+        if not (low <= phi <= MAX_PHI):
+            raise RunFailure(
+                f"dem cell ran away at step {self._steps} (strain {self.strain:.4g}): L2 = "
+                f"{L2:.4g} a, solid fraction {phi:.4g} outside [{MIN_PHI}, {MAX_PHI}] "
+                f"(pressure control lost: the packing dilated or collapsed without bound)")
+
+    def _check_pairs(self, M: int) -> None:
+        """Fail cleanly when the neighbour list is larger than any packing of hard spheres
+        with overlaps below ``max_overlap`` allows (:func:`max_pairs`)."""
+        N = self.params.N
+        bound = max_pairs(N, self.r_list, self.params.max_overlap)
+        if M > bound:
+            raise RunFailure(
+                f"dem neighbour list too large at step {self._steps} (strain {self.strain:.4g}): "
+                f"{M} pairs for N = {N} (bound {bound} for list reach {self.r_list:.3g} a)")
+
     def _rebuild(self) -> None:
         a = self._a
         cell = a["cell"]
+        self._check_cell()
         self._sort_grains()
         pi, pj = build_pairs(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3], cell[K.K_DELTA],
                              self.r_list)
+        self._check_pairs(pi.shape[0])
         (a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
          a["sqrt_overlap_prev"]) = transfer_history(
             a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
@@ -399,49 +447,31 @@ class DEMSimulation(Simulation):
         L1, L2, L3, _, _ = self._cellview()
         return self._in_id_order(self._a["s"] * np.array([L1, L2, L3]))
 
-    def stress(self) -> dict[str, np.ndarray]:
-        """Stress tensor and its parts (SPEC §1.7, T1.15, 2.14–2.15), each (3, 3).
+    def stress(self, config=None) -> dict[str, np.ndarray]:
+        """Stress tensor and its parts (SPEC §1.7, T1.15, 2.14–2.15), each (3, 3), computed
+        by :class:`wetshear.measure.stress.Stress` on the snapshot ``config`` (default
+        :meth:`configuration` ``(full=False)``, which holds every interacting pair).
 
         ``total = kinetic + contact + distant = kinetic + capillary + normal_elastic +
         normal_viscous + tangential``; soil-mechanics signs (compression positive),
-        ``sigma_ab = (1/Omega)[sum m dv_a dv_b + sum F_a r_b]`` (not symmetrized)."""
-        a = self._a
-        L1, L2, L3, _, _ = self._cellview()
-        volume = L1 * L2 * L3
-        v = self._velocities_internal()
-        v[:, 0] -= self.shear_rate * L2 * a["s"][:, 1]
-        kin = MASS * v.T @ v / volume
-        branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(
-            a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"])
-        r = np.linalg.norm(branch, axis=1)
-        n = branch / r[:, None]
+        ``sigma_ab = (1/Omega)[sum m dv_a dv_b + sum F_a r_b]`` (not symmetrized), dv the
+        velocity relative to the mean flow in the centre-of-mass frame."""
+        from wetshear.measure.stress import PARTS, Stress
 
-        def tensor(force, mask=None):
-            if mask is not None:
-                force = force[mask]
-                rb = branch[mask]
-            else:
-                rb = branch
-            return force.T @ rb / volume
-
-        normal = (Ne + Nv + Fcap)[:, None] * n
-        total_pair = normal + T
-        distant = bridge & ~contact
-        parts = {
-            "kinetic": kin,
-            "contact": tensor(total_pair, contact),
-            "distant": tensor(total_pair, distant),
-            "capillary": tensor(Fcap[:, None] * n),
-            "normal_elastic": tensor(Ne[:, None] * n),
-            "normal_viscous": tensor(Nv[:, None] * n),
-            "tangential": tensor(T),
-        }
-        parts["total"] = kin + parts["contact"] + parts["distant"]
-        parts["_counts"] = np.array([contact.sum(), distant.sum()])
+        if config is None:
+            config = self.configuration(full=False)
+        st = Stress().compute(config)
+        parts = {k: getattr(st, k) for k in PARTS if k != "other"}
+        parts["total"] = st.total
         return parts
 
     def sample(self) -> dict[str, float]:
-        st = self.stress()
+        from wetshear.measure.sampling import scalar_measures
+
+        # one snapshot for the stress and the microstructure scalars; interacting pairs are
+        # all in the engine's list
+        config = self.configuration(full=False)
+        st = self.stress(config)
         tot = st["total"]
         L1, L2, L3, _, delta = self._cellview()
 
@@ -451,7 +481,6 @@ class DEMSimulation(Simulation):
         sig12 = s12(tot)
         sig22 = tot[1, 1]
         N = self.params.N
-        nc, nd = st["_counts"]
         out = {
             "mu": abs(sig12) / sig22 if sig22 != 0 else math.nan,
             "Phi": N * math.pi * DIAMETER**3 / 6.0 / (L1 * L2 * L3),
@@ -462,7 +491,6 @@ class DEMSimulation(Simulation):
             "sigma_23": 0.5 * (tot[1, 2] + tot[2, 1]),
             "N1": tot[0, 0] - tot[1, 1], "N2": tot[1, 1] - tot[2, 2],
             "pressure": np.trace(tot) / 3.0,
-            "z_c": 2.0 * nc / N, "z_d": 2.0 * nd / N,
             "image_shift": delta % L1,
         }
         short = {"kinetic": "kin", "contact": "c", "distant": "d", "capillary": "cap",
@@ -474,11 +502,9 @@ class DEMSimulation(Simulation):
             out[f"pressure_{tag}"] = np.trace(m) / 3.0
         for name, tag in (("distant", "d"), ("capillary", "cap"), ("tangential", "T"), ("contact", "c")):
             out[f"sigma12_{name}_share"] = out[f"sigma12_{tag}"] / sig12 if sig12 != 0 else math.nan
-        # per-sample microstructure scalars (z_plus, rattlers, fabric, S_w, Delta_loc, ...)
-        # from the measurements module; interacting pairs are all in the engine's list
-        from wetshear.measure.sampling import scalar_measures
-
-        row = scalar_measures(self.configuration(full=False))
+        # per-sample microstructure scalars (z_c, z_d, z_plus, rattlers, fabric, S_w,
+        # Delta_loc, ...) from the measurements module
+        row = scalar_measures(config)
         row.update(out)
         return {k: float(v) for k, v in row.items()}
 
@@ -492,7 +518,7 @@ class DEMSimulation(Simulation):
         from wetshear.measure.configuration import Configuration, PairData
 
         a = self._a
-        L1, L2, L3, _, delta = self._cellview()
+        L1, L2, L3, L2d, delta = self._cellview()
         reach = max(self.D0, 0.1) + 0.02
         if full:
             pi, pj = build_pairs(a["s"], L1, L2, L3, delta, DIAMETER + reach)
@@ -524,7 +550,7 @@ class DEMSimulation(Simulation):
             positions=self.positions(), velocities=self.velocities(),
             diameters=np.full(N, DIAMETER), masses=np.full(N, MASS),
             box=np.array([L1, L2, L3]), shear_rate=self.shear_rate, image_shift=float(delta % L1),
-            strain=self.strain, time=t, pairs=pairs,
+            strain=self.strain, time=t, pairs=pairs, dilation_rate=L2d / L2,
             parameters={"F0": p.F0, "D0": self.D0, "Pstar": p.Pstar, "P": 1.0, "V": p.V,
                         "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt})
 

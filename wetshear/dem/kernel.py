@@ -127,6 +127,16 @@ def _flush(x):
 
 
 @nb.njit(cache=True, inline="always")
+def _kinetic_vy(L2, sdy):
+    """Peculiar velocity along 2 entering the kinetic part of sigma_22 that drives L2
+    (SPEC §1.4, T1.44): L2 ds_2/dt only. The cell's own rate dL2/dt s_2 is the affine
+    dilation of the mean flow, not agitation: counted as kinetic pressure (~ n m L2_dot^2/3)
+    it fed the dilation back into its own driving stress and ran the cell away at large I
+    (N = 500, I = 0.562, dry: L2 x2 and a failed allocation by strain 0.6)."""
+    return L2 * sdy
+
+
+@nb.njit(cache=True, inline="always")
 def _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh):
     """Taylor predictor of grain i from its corrected state into (ps, psd, pw); the
     predicted derivatives are recomputed by the corrector (:func:`_correct_predict`)."""
@@ -137,10 +147,11 @@ def _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
-def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, L2d, kin22):
+def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
     """Predictor of the first step of a :func:`run_steps` call (later steps are predicted
     by :func:`_correct_predict`, with the same expressions and the same bits); kinetic sum
-    of m v_y^2 per block (mass factored out) at the predicted state."""
+    of m v_2^2 per block (mass factored out) at the predicted state, with the peculiar
+    velocity v_2 = L2 ds_2/dt (see :func:`_kinetic_vy`)."""
     N = s.shape[0]
     h2 = 0.5 * dt * dt
     h3 = dt * dt * dt / 6.0
@@ -151,7 +162,7 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, L2d, kin22):
         acc = 0.0
         for i in range(lo, hi):
             _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
-            vy = L2 * psd[i, 1] + L2d * ps[i, 1]
+            vy = _kinetic_vy(L2, psd[i, 1])
             acc += vy * vy
         kin22[b] = acc
 
@@ -370,7 +381,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
 def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                      jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
-                     L3, delta, gd, L2n, L2dn, maxd2, kin22):
+                     L3, delta, gd, L2n, maxd2, kin22):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping of
     step k, then the predictor of step k + 1, in one pass over the grains.
 
@@ -384,7 +395,7 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
     (its near pairs and its own segment, accumulated by :func:`_pair_forces`), which is
     then zeroed for the next step. Compiled without reassociation: the written order is
     the order of the sums. L2 is the predicted cell edge of
-    step k, (L2n, L2dn) the predicted edge and rate of step k + 1 (kinetic sum ``kin22``)."""
+    step k, L2n the predicted edge of step k + 1 (kinetic sum ``kin22``)."""
     N = s.shape[0]
     inv_dt = 1.0 / dt
     dt2 = dt * dt
@@ -473,7 +484,7 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
             wrap(s, sd, i, L1, L2, delta, gd)
             # predictor of step k + 1
             _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
-            vy = L2n * psd[i, 1] + L2dn * ps[i, 1]
+            vy = _kinetic_vy(L2n, psd[i, 1])
             acc += vy * vy
         maxd2[b] = dmax
         kin22[b] = acc
@@ -552,7 +563,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     L3 = cellv[K_L3]
     hmax = 0.0
     L2p, L2dp, L2ddp = _cell_predict(cellv, dt, pressure_control)
-    _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2p, L2dp, kin22)
+    _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2p, kin22)
     for k in range(nsteps):
         t_now = (step0 + k + 1) * dt
         delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
@@ -584,7 +595,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                          jentries, seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p),
                          1.0 / (mass * L3), 1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd,
-                         L2n, L2dn, maxd2, kin22)
+                         L2n, maxd2, kin22)
         L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
         dmax2 = 0.0
         kin_next = 0.0

@@ -11,7 +11,7 @@ Conventions (SPEC): soil-mechanics signs (compression positive); direction 1 = f
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 
 import numpy as np
 
@@ -95,6 +95,9 @@ class Configuration:
     pairs : PairData
     parameters : dict
         Physical parameters measurements may need (e.g. ``F0``, ``D0``, ``Pstar``, ``P``).
+    dilation_rate : float
+        Relative rate of the cell edge along 2, dL2/dt / L2 (0 at fixed volume): the mean
+        flow is ``gamma_dot x_2 e_1 + (dL2/dt / L2) x_2 e_2``.
     """
 
     positions: np.ndarray
@@ -108,6 +111,7 @@ class Configuration:
     time: float
     pairs: PairData
     parameters: dict
+    dilation_rate: float = 0.0
 
     @property
     def volume(self) -> float:
@@ -117,6 +121,26 @@ class Configuration:
     def solid_fraction(self) -> float:
         """Phi = sum pi a_i^3 / 6 / Omega."""
         return float(np.pi * np.sum(self.diameters**3) / 6.0 / self.volume)
+
+    def peculiar_velocities(self) -> np.ndarray:
+        """(N, 3) velocities relative to the mean flow, in the centre-of-mass frame (T1.15).
+
+        ``dv_i = v_i - gamma_dot x2_i e1 - (dL2/dt / L2) x2_i e2 - <.>_m``, the last term
+        the mass-weighted mean of the first three. Under pressure control the grains' mean
+        velocity along 1 drifts by about -gamma_dot (L2 - L2_start)/2 (the streaming
+        velocity of a grain does not follow the cell's dilation, and pair forces and
+        Lees–Edwards wraps conserve the momentum); chained runs inherit the drift. It is a
+        uniform translation, physically immaterial, and removed here so that kinetic
+        stresses and profiles are measured in the centre-of-mass frame. Subtracting the
+        mean also makes ``dv`` independent of the (arbitrary) origin of x2."""
+        x2 = np.asarray(self.positions, float)[:, 1]
+        dv = np.array(self.velocities, float)
+        dv[:, 0] -= self.shear_rate * x2
+        dv[:, 1] -= self.dilation_rate * x2
+        m = np.asarray(self.masses, float)
+        if len(m):
+            dv -= (m[:, None] * dv).sum(axis=0) / m.sum()
+        return dv
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Flat dict for ``np.savez``."""
@@ -142,6 +166,8 @@ class Configuration:
         for f in fields(cls):
             if f.name in ("pairs", "parameters"):
                 continue
+            if f.name not in arrays and f.default is not MISSING:
+                continue  # saved before the field existed: its default
             a = np.asarray(arrays[f.name])
             kw[f.name] = a.item() if a.ndim == 0 else a
         return cls(pairs=pairs, parameters=params, **kw)

@@ -8,7 +8,9 @@ proportion to the volume of the sphere inside each slice (T2.3); grains crossing
 +-gamma_dot L2.
 
 Reduced profile: ``u(s) = v1 / (gamma_dot L2)`` against ``s = x2 / L2`` (both
-dimensionless), so that an affine flow is ``u = s + const``.
+dimensionless), in the centre-of-mass frame of the grains (T1.15: the mass-weighted mean
+of v1 - gamma_dot x2 is removed, see :meth:`Configuration.peculiar_velocities`), so that
+an affine flow is ``u = s`` whatever the drift of the grains' mean velocity.
 
 Localization index (T2.9): ``Delta = 12/(L2^3 gamma_dot^2) ∫_0^L2 (v1 - gamma_dot x2 - c)^2 dx2
 = 12 ∫_0^1 (u - s - c)^2 ds``, where the constant ``c`` is the mean of ``u - s``. The
@@ -88,7 +90,12 @@ def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarra
     radius = 0.5 * np.asarray(diameters, float)
     vol, sl, image = slice_weights(np.asarray(positions)[:, 1], radius, L2, n_slices)
     density = np.asarray(masses, float) / (4.0 / 3.0 * np.pi * radius**3)
-    v1 = np.asarray(velocities)[:, 0]
+    v1 = np.array(velocities, float)[:, 0]
+    m = np.asarray(masses, float)
+    if len(m):
+        # centre-of-mass frame (T1.15): mean of v1 - gamma_dot x2 removed
+        x2 = np.asarray(positions, float)[:, 1]
+        v1 -= np.sum(m * (v1 - shear_rate * x2)) / m.sum()
     # The image displaced by image*L2 moves image*gamma_dot*L2 faster along 1 (Lees–Edwards).
     v_img = v1[:, None] + image * shear_rate * L2
     mass_w = density[:, None] * vol

@@ -1,7 +1,8 @@
 """Stress tensor and its decompositions (SPEC §1.7: T1.15, 2.14, 2.15).
 
 ``sigma = (1/Omega) [ sum_i m_i dv_i ⊗ dv_i + sum_pairs F_ij ⊗ r_ij ]`` with
-``dv_i = v_i - gamma_dot x2_i e1`` (velocity relative to the mean shear flow), ``F_ij``
+``dv_i`` the velocity relative to the mean flow in the centre-of-mass frame
+(:meth:`Configuration.peculiar_velocities`, T1.15), ``F_ij``
 the force exerted by i on j and ``r_ij`` the branch vector from i to j (nearest image).
 Soil-mechanics signs: compression (repulsion, F_ij along +r_ij) is positive.
 
@@ -40,11 +41,9 @@ def pair_stress(force: np.ndarray, branch: np.ndarray, volume: float) -> np.ndar
     return force.T @ branch / volume
 
 
-def kinetic_stress(velocities: np.ndarray, positions: np.ndarray, masses: np.ndarray,
-                   shear_rate: float, volume: float) -> np.ndarray:
-    """(1/Omega) sum_i m_i dv_i ⊗ dv_i with dv_i = v_i - gamma_dot x2_i e1; (3, 3)."""
-    dv = np.array(velocities, float)
-    dv[:, 0] -= shear_rate * np.asarray(positions)[:, 1]
+def kinetic_stress(peculiar: np.ndarray, masses: np.ndarray, volume: float) -> np.ndarray:
+    """(1/Omega) sum_i m_i dv_i ⊗ dv_i of peculiar velocities dv (N, 3); (3, 3)."""
+    dv = np.asarray(peculiar, float)
     return (np.asarray(masses)[:, None] * dv).T @ dv / volume
 
 
@@ -63,8 +62,7 @@ class Stress:
         p = config.pairs
         V = config.volume
         n = p.normal if len(p.i) else np.zeros((0, 3))
-        parts = {"kinetic": kinetic_stress(config.velocities, config.positions,
-                                           config.masses, config.shear_rate, V)}
+        parts = {"kinetic": kinetic_stress(config.peculiar_velocities(), config.masses, V)}
         contact = np.asarray(p.contact, bool)
         parts["contact"] = pair_stress(p.force[contact], p.branch[contact], V)
         parts["distant"] = pair_stress(p.force[~contact], p.branch[~contact], V)
