@@ -88,3 +88,19 @@ def test_distant_bridge_acts_normally_only(pair_probe):
     r0 = np.array([9.5, 10.0, 10.0])
     f, spring = probe.step(r0, r0 + np.array([1.05, 0, 0]), v1=(0, 0.3, 0), w1=(1.0, 2.0, 0))
     assert f[1] == 0.0 and f[2] == 0.0 and np.all(spring == 0.0)
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.3, 0.8])
+def test_soulie_law_with_a_contact_angle_uses_the_surface_tension_of_F0(theta):
+    """Soulie et al. (T1.26-1.27) with F0 = pi Gamma a cos(theta), the contact force P*
+    refers to: F = -pi Gamma R (C + exp(A g/R + B)), evaluated from Gamma directly."""
+    V, F0, a = 1e-3, 0.7, 1.0
+    R = a / 2
+    gamma = F0 / (math.pi * a * math.cos(theta))
+    vs = V / R**3
+    A = -1.1 * vs ** (-0.53)
+    B = (-0.148 * math.log(vs) - 0.96) * theta**2 - 0.0082 * math.log(vs) + 0.48
+    C = 0.0018 * math.log(vs) + 0.078
+    for g in (0.0, 0.01, 0.05):
+        expected = -math.pi * gamma * R * (C + math.exp(A * g / R + B))
+        assert capillary_force_py("soulie", g, F0, V, theta) == pytest.approx(expected, rel=1e-12)

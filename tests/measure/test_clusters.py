@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wetshear.measure.ages import AGE_EDGES, bond_age, fit_exponential_tail
-from wetshear.measure.clusters import Clusters, mass_averaged_size
+from wetshear.measure.clusters import LOG_SIZE_EDGES, Clusters, mass_averaged_size, size_histogram
 
 # chain 0-1-2 (strain ages 1 and 3), pair 3-4 (age 0.3), grain 5 alone, chain 6-7 (6.0)
 I = np.array([0, 1, 3, 6])
@@ -31,9 +31,17 @@ def test_size_histogram_uses_quarter_decades():
     cl = Clusters(tau_cl=(0.25,)).compute_graph(8, I, J, AGE)
     h = cl.size_histogram[0]
     assert h.shape == (20,)
-    assert h[0] == 1  # size 1: log10 = 0
-    assert h[1] == 3  # sizes 2, 2, 3: log10 in [0.25, 0.5)
+    assert h[0] == 1  # size 1: log10 S = 0 in (-1/4, 0]
+    assert h[2] == 3  # sizes 2, 2, 3: log10 S in (1/4, 1/2]
     assert h.sum() == 4
+
+
+def test_size_bins_are_closed_on_the_right_as_the_study_bins_them():
+    # bin n holds n/4 < log10 S <= (n + 1)/4: S = 10, 100, 1000 close their bins
+    edges = LOG_SIZE_EDGES
+    h = size_histogram(np.array([10, 11, 100, 101, 1000, 1001]))
+    where = {float(edges[k + 1]): int(v) for k, v in enumerate(h) if v}
+    assert where == {1.0: 1, 1.25: 1, 2.0: 1, 2.25: 1, 3.0: 1, 3.25: 1}
 
 
 def test_mass_averaged_size_of_one_giant_cluster_is_its_size():

@@ -38,18 +38,20 @@ def test_neighbours_across_the_sheared_boundary_use_the_shifted_image():
 
 
 def test_coordination_counts_bond_signs_and_rattlers():
-    # 5 grains: contact 0-1 (repulsive), contact 1-2 (attractive: capillary beats elastic),
-    # distant bridge 2-3; grain 4 and grain 3 have no contact (rattlers).
+    # 5 grains: contact 0-1 (elastic beats capillary: z+), contact 1-2 (capillary beats
+    # elastic: z-, although the viscous force makes its net normal force repulsive),
+    # distant bridge 2-3 (z-); grain 3 is held by the bridge alone (not a rattler), grain 4
+    # carries no force (the only rattler). SPEC 1.8, the study's definitions.
     d = np.ones(5)
     i = np.array([0, 1, 2])
     j = np.array([1, 2, 3])
     br = np.array([[0.99, 0, 0], [0, 0.999, 0], [0, 0, 1.05]])
     p = make_pairs(i, j, br, d, F0=1.0, D0=0.1)
-    p.force_normal_viscous[:] = 0.0
+    p.force_normal_viscous[:] = [0.0, 0.8, 0.0]
     p.force_tangential[:] = 0.0
     p.force_capillary[:] = [-1.0, -1.0, -0.5]
     p.force_normal_elastic[:] = [3.0, 0.5, 0.0]
-    p.force = (p.force_normal_elastic + p.force_capillary)[:, None] * p.normal
+    p.force = (p.force_normal_elastic + p.force_normal_viscous + p.force_capillary)[:, None] * p.normal
     cfg = Configuration(positions=np.zeros((5, 3)), velocities=np.zeros((5, 3)), diameters=d,
                         masses=np.ones(5), box=np.full(3, 10.0), shear_rate=0.0,
                         image_shift=0.0, strain=0.0, time=0.0, pairs=p, parameters={})
@@ -58,7 +60,8 @@ def test_coordination_counts_bond_signs_and_rattlers():
     assert z["z_d"] == pytest.approx(2 * 1 / 5)
     assert z["z_plus"] == pytest.approx(2 * 1 / 5)
     assert z["z_minus"] == pytest.approx(2 * 2 / 5)
-    assert z["rattlers"] == pytest.approx(2 / 5)
+    assert z["z_plus"] + z["z_minus"] == pytest.approx(z["z"])
+    assert z["rattlers"] == pytest.approx(1 / 5)
 
 
 def test_saturation_formula():

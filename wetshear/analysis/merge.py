@@ -55,9 +55,9 @@ STABLE_VARIABLES: dict[str, tuple[str, str]] = {
     "N2": ("second normal stress difference sigma_22 - sigma_33", "P"),
     "z_c": ("contacts per grain", "1"),
     "z_d": ("distant bridges per grain", "1"),
-    "z_plus": ("repulsive bonds per grain", "1"),
-    "z_minus": ("attractive bonds per grain", "1"),
-    "rattlers": ("fraction of rattlers", "1"),
+    "z_plus": ("contacts whose elastic repulsion exceeds the capillary force, per grain", "1"),
+    "z_minus": ("distant bridges and capillary-dominated contacts, per grain", "1"),
+    "rattlers": ("fraction of rattlers (no contact, no bridge)", "1"),
     "F12_c": ("contact fabric component F_12", "1"),
     "F12_d": ("distant-bridge fabric component F_12", "1"),
     "Delta_mean": ("time-averaged velocity-profile deviation <Delta>_t (T2.9)", "1"),
@@ -66,7 +66,16 @@ STABLE_VARIABLES: dict[str, tuple[str, str]] = {
     "sigma12_capillary_share": ("capillary share of sigma_12", "1"),
     "sigma12_tangential_share": ("tangential-force share of sigma_12", "1"),
     "sigma12_contact_share": ("contact share of sigma_12", "1"),
-    "eta_r": ("relative viscosity eta/eta0 = mu*/Vi (T1.67)", "1"),
+    "eta_r": ("relative viscosity eta/eta0 = -sigma_12/(eta0 gamma_dot) = mu*/Vi (T1.67)", "1"),
+}
+
+#: Derived control parameters (engine ``params.derived()``, result.json ``derived``): one
+#: per-run variable each, no ``_err``.
+DERIVED_VARIABLES: dict[str, tuple[str, str]] = {
+    "kappa0": ("stiffness number at the capillary force scale kappa P*^(2/3) (T1.39); inf = dry", "1"),
+    "I_a": ("inertial number at the capillary force scale gamma_dot sqrt(m a/F0) (T1.40); 0 = dry", "1"),
+    "F0": ("maximum capillary force F0 = P a^2/P*", "P a^2"),
+    "D0": ("capillary bridge rupture gap D0", "a"),
 }
 
 #: Per-run bookkeeping variables (not averages, no ``_err``).
@@ -329,6 +338,7 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     n_samples = np.full(b.shape, np.nan)
     wall = np.full(b.shape, np.nan)
     vi = np.full(b.shape, np.nan)
+    derived: dict[str, np.ndarray] = {}
     engines = set()
     n_done = 0
     for run in campaign.runs:
@@ -348,6 +358,8 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
         if run.params.get("control", "pressure") == "pressure":
             vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
         result = info["result"]
+        for name, value in _derived_of(run, result).items():
+            derived.setdefault(name, np.full(b.shape, np.nan))[pos] = _as_float(value)
         if result is None:
             continue
         n_done += 1
@@ -409,6 +421,11 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     data["n_samples"] = xr.DataArray(n_samples, dims=dims, attrs={
         "long_name": "samples in the steady-state average", "units": "1"})
     data["wall_time"] = xr.DataArray(wall, dims=dims, attrs={"long_name": "wall time", "units": "s"})
+    for name, arr in derived.items():
+        if name in data:  # an axis or a measured variable of that name wins
+            continue
+        long_name, units = DERIVED_VARIABLES.get(name, (name.replace("_", " "), "1"))
+        data[name] = xr.DataArray(arr, dims=dims, attrs={"long_name": long_name, "units": units})
 
     coord_attrs = {
         "I": {"long_name": "inertial number I (T1.37)", "units": "1"},
@@ -438,6 +455,21 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     })
     ds.attrs.update({f"provenance_{k}": str(v) for k, v in provenance().items()})
     return ds
+
+
+def _derived_of(run: RunSpec, result: dict | None) -> dict[str, Any]:
+    """The run's derived control parameters: result.json's ``derived`` or, for results
+    written before it existed and for unfinished runs, the engine's ``params.derived()``."""
+    if result and result.get("derived"):
+        return result["derived"]
+    try:
+        from wetshear.engine import get_engine
+
+        params = get_engine(run.engine).load_params_model().model_validate(run.params)
+    except Exception:  # an unknown engine or parameters this version cannot read
+        return {}
+    derived = getattr(params, "derived", None)
+    return derived() if callable(derived) else {}
 
 
 def write_dataset(ds: xr.Dataset, path: Path) -> Path:

@@ -8,8 +8,10 @@ law constants c1..c3 prepared once in Python by :func:`law_constants`:
 * ``maugis`` (T2.1, default): F = -F0 (1 - 1/sqrt(1 + c1/g^2)), c1 = 2V/(pi a), with a the
   diameter exactly as written in the study;
 * ``maugis_classic``: same form written with the radius R = a/2, c1 = 2V/(pi R) = 4V/(pi a);
-* ``soulie`` (T1.26–1.27): F = -(F0/2)(C + exp(A g/R + B)) (pi Gamma R = F0/2),
-  c1 = A/R, c2 = B, c3 = C; in contact its g = 0 value;
+* ``soulie`` (T1.26–1.27): F = -pi Gamma R (C + exp(A g/R + B)); with F0 = pi Gamma a cos(theta)
+  (the Maugis contact force, which P* = P a^2/F0 measures) pi Gamma R = F0/(2 cos theta), so
+  F = -(F0/2)(C/cos theta + exp(A g/R + B - ln cos theta)): c1 = A/R, c2 = B - ln cos theta,
+  c3 = C/cos theta (theta = 0: c2 = B, c3 = C); in contact its g = 0 value;
 * ``none``: 0 (dry).
 
 Bridge rules ``rule(alive, g, D0) -> alive`` (per-pair persistent flag):
@@ -89,7 +91,15 @@ def bridge_update(rule, alive, g, D0):
 
 def rupture_distance(rupture, V: float, theta: float = 0.0) -> float:
     """Rupture gap D0 / a (SPEC §1.3): ``cube_root`` V^(1/3), ``lian`` (T1.28)
-    (1 + theta/2)(V^(1/3) + 0.1 V^(2/3)), or an explicit number."""
+    (1 + theta/2)(V^(1/3) + 0.1 V^(2/3)), or an explicit number.
+
+    Units of the ``lian`` rule: Lian et al. (1993) give D_rup = (1 + theta/2) V^(1/3); the
+    V^(2/3) correction is Willett et al.'s (2000), written in radius units:
+    D_rup/R = (1 + theta/2)((V/R^3)^(1/3) + 0.1 (V/R^3)^(2/3)), i.e.
+    D_rup = (1 + theta/2)(V^(1/3) + 0.1 V^(2/3)/R) = (1 + theta/2)(V^(1/3) + 0.2 V^(2/3)/a).
+    We evaluate T1.28 as SPEC writes it (0.1 V^(2/3) with lengths in units of the diameter
+    a); the radius form differs by 0.1 V^(2/3): 1 % of D0 at V = 1e-3 a^3, 2 % at 1e-2 a^3
+    (documented in docs/dem.md)."""
     if rupture == "cube_root":
         return V ** (1.0 / 3.0)
     if rupture == "lian":
@@ -109,7 +119,8 @@ def law_constants(law: str, V: float, theta: float = 0.0, a: float = 1.0) -> tup
         A = -1.1 * (V / R**3) ** (-0.53)
         B = (-0.148 * lnv - 0.96) * theta**2 - 0.0082 * lnv + 0.48
         C = 0.0018 * lnv + 0.078
-        return A / R, B, C
+        cos_t = math.cos(theta)  # F0 = pi Gamma a cos(theta): pi Gamma R = F0 / (2 cos theta)
+        return A / R, B - math.log(cos_t), C / cos_t
     return 0.0, 0.0, 0.0
 
 

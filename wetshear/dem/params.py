@@ -23,7 +23,7 @@ class CapillaryModel(BaseModel):
         "cube_root", description="rupture gap D0: cube_root = V^(1/3), lian = (1+theta/2)(V^(1/3)+0.1 V^(2/3)), or an explicit D0/a >= 0")
     hysteresis: bool = Field(
         True, description="bridges form at contact and break beyond D0 (true) or exist whenever g <= D0 (false)")
-    theta: float = Field(0.0, ge=0.0, le=math.pi / 2, description="contact angle (rad); the study uses 0")
+    theta: float = Field(0.0, ge=0.0, lt=math.pi / 2, description="contact angle (rad) < pi/2; the study uses 0. F0 = pi Gamma a cos(theta) is the contact force P* refers to")
 
     @field_validator("rupture")
     @classmethod
@@ -117,3 +117,13 @@ class DEMParams(BaseModel):
     def I_a(self) -> float:
         """I_a = gamma_dot sqrt(m a / F0) (T1.40), 0 when dry."""
         return 0.0 if self.F0 == 0.0 else self.I / math.sqrt(self.F0)
+
+    def derived(self) -> dict[str, float]:
+        """Derived control parameters reported per run (SPEC §1.1 "to be reported"):
+        ``kappa0`` = kappa P*^(2/3) (T1.39; inf when dry), ``I_a`` (T1.40; 0 when dry),
+        ``F0`` (P a^2) and the rupture gap ``D0`` (a; 0 when dry). Written to result.json
+        and, one variable each, to the merged dataset."""
+        from wetshear.dem.capillary import rupture_distance
+
+        D0 = 0.0 if self.dry else rupture_distance(self.capillary.rupture, self.V, self.capillary.theta)
+        return {"kappa0": self.kappa0, "I_a": self.I_a, "F0": self.F0, "D0": D0}

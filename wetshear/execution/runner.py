@@ -400,7 +400,8 @@ class _Session:
         run, sim, store = self.run_spec, self.sim, self.store
         if not self._checkpointed_at(sim.steps):
             self._checkpoint(self.book.get("next", {}), self.book.get("intervals", {}), stopped_by)
-        result = _result(store, run, sim.strain, self.log)
+        derived = getattr(sim.params, "derived", None)
+        result = _result(store, run, sim.strain, self.log, derived() if callable(derived) else {})
         store.write_result(result)
         store.write_status("done", strain=sim.strain, target=float(run.stop.strain),
                            wall_seconds=self._wall(), reason=None, stopped_by=stopped_by,
@@ -412,8 +413,10 @@ class _Session:
         sim.close()
 
 
-def _result(store: RunStore, run: RunSpec, strain: float, log: logging.Logger) -> dict:
-    """``result.json``: ``analysis.steady.summarize`` of the samples plus the run fields."""
+def _result(store: RunStore, run: RunSpec, strain: float, log: logging.Logger,
+            derived: dict | None = None) -> dict:
+    """``result.json``: ``analysis.steady.summarize`` of the samples plus the run fields
+    (``derived``: the engine's derived control parameters, e.g. kappa0 and I_a)."""
     from wetshear.provenance import provenance
 
     try:
@@ -428,4 +431,5 @@ def _result(store: RunStore, run: RunSpec, strain: float, log: logging.Logger) -
             summary = {"values": {}, "analysis_error": f"{type(exc).__name__}: {exc}"}
     return {**summary, "run_id": run.run_id, "engine": run.engine, "params": run.params,
             "axes": run.axes, "seed": run.seed, "strain": strain, "state": "done",
+            "derived": dict(derived or {}),
             "provenance": provenance()}

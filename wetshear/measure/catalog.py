@@ -25,9 +25,9 @@ SCALARS: dict[str, tuple[str, str]] = {
     "z_c": ("1", "contacts per grain"),
     "z_d": ("1", "distant capillary bridges per grain"),
     "z": ("1", "interacting neighbours per grain z_c + z_d"),
-    "z_plus": ("1", "bonds with repulsive normal force per grain"),
-    "z_minus": ("1", "bonds with attractive normal force per grain"),
-    "rattlers": ("1", "fraction of rattlers (grains without any contact)"),
+    "z_plus": ("1", "contacts whose elastic repulsion exceeds the capillary force, per grain"),
+    "z_minus": ("1", "distant bridges and capillary-dominated contacts, per grain"),
+    "rattlers": ("1", "fraction of rattlers (grains carrying no force: no contact, no bridge)"),
     "F12_c": ("1", "contact fabric F_12 (T1.19)"),
     "F11_c": ("1", "contact fabric F_11"),
     "F22_c": ("1", "contact fabric F_22"),
@@ -55,7 +55,9 @@ SCALARS: dict[str, tuple[str, str]] = {
     "sigma_12": ("P", "shear stress sigma_12 (symmetric part)"),
     "contact_age_mean": ("1", "mean contact age in strain units"),
     "bridge_age_mean": ("1", "mean bridge age in strain units"),
-    "eta_r": ("1", "relative viscosity sigma_12/(eta0 gamma_dot) (T1.67)"),
+    "eta_r": ("1", "relative viscosity -sigma_12/(eta0 gamma_dot) (T1.67; positive, sigma_12 < 0 in forward shear)"),
+    "kappa0": ("1", "stiffness number at the capillary force scale kappa P*^(2/3) (T1.39)"),
+    "I_a": ("1", "inertial number at the capillary force scale gamma_dot sqrt(m a/F0) (T1.40)"),
 }
 
 

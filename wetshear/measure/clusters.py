@@ -4,8 +4,10 @@ For a minimum age tau_cl (strain units), grains are joined by every bond (contac
 bridge) whose age (:func:`wetshear.measure.ages.bond_age`) is at least
 ``tau_cl / gamma_dot``; clusters are the connected components of that graph
 (``scipy.sparse.csgraph.connected_components``). Isolated grains are clusters of size 1.
-Reported: the number of clusters per bin of log10(size) of width 1/4 (edges
-:data:`LOG_SIZE_EDGES`, sizes 1 ... 1e5) and the mass-averaged size
+Reported: the number of clusters per bin of log10(size) of width 1/4, bin n holding the
+sizes with n/4 < log10 S <= (n + 1)/4 as the study bins them (edges :data:`LOG_SIZE_EDGES`
+from -1/4, so singletons S = 1 have the first bin and S = 10, 100, 1000 close the bins
+(3/4, 1], (7/4, 2], (11/4, 3]; sizes up to 10^4.75 = 56234) and the mass-averaged size
 ``<S>_m = sum S_i^2 / sum S_i`` (T2.28; singletons included, so <S>_m >= 1).
 """
 
@@ -16,7 +18,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 TAU_CL = (0.25, 0.5, 1.0, 2.0, 5.0)
-LOG_SIZE_EDGES = np.arange(0.0, 5.0 + 1e-9, 0.25)
+LOG_SIZE_EDGES = np.arange(-0.25, 4.75 + 1e-9, 0.25)
 
 
 def cluster_sizes(n_grains: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -35,9 +37,17 @@ def mass_averaged_size(sizes: np.ndarray) -> float:
 
 
 def size_histogram(sizes: np.ndarray, edges: np.ndarray = LOG_SIZE_EDGES) -> np.ndarray:
-    """(len(edges) - 1,) number of clusters per log10(size) bin; the last bin is closed."""
-    counts, _ = np.histogram(np.log10(np.asarray(sizes, float)), bins=edges)
-    return counts.astype(float)
+    """(len(edges) - 1,) number of clusters per bin edges[n] < log10 S <= edges[n + 1]
+    (right-closed bins; sizes outside (edges[0], edges[-1]] are not counted).
+
+    The comparison is made on S against 10^edge (exact at integer edges: 10^1 = 10.0), not
+    on log10 S, so that S = 10, 100, 1000 fall in the bin that they close."""
+    s = np.asarray(sizes, float)
+    thresholds = 10.0 ** np.asarray(edges, float)
+    k = np.searchsorted(thresholds, s, side="left") - 1  # edges[k] < log10 S <= edges[k + 1]
+    nbins = len(edges) - 1
+    k = k[(k >= 0) & (k < nbins)]
+    return np.bincount(k, minlength=nbins).astype(float)
 
 
 class Clusters:

@@ -3,11 +3,13 @@
 Definitions (N grains; a "bond" is a pair carrying a force: a contact or a bridge)
 * ``z_c = 2 N_contacts / N``, contacts = pairs with gap < 0 (``PairData.contact``);
 * ``z_d = 2 N_distant / N``, distant bridges = bridges that are not contacts;
-* ``z_plus`` / ``z_minus``: bonds whose net normal force ``F_ij . n_ij`` is repulsive
-  (> 0) / attractive (< 0), per grain (every distant bridge is attractive);
-* ``rattlers``: fraction of grains that have no contact at all (no force-carrying
-  contact: with cohesion a grain held by distant bridges alone is still a rattler of the
-  contact network);
+* ``z_plus`` / ``z_minus`` (as the study defines them, SPEC §1.8): ``z_plus`` counts the
+  contacts in which the repulsive elastic force exceeds the capillary attraction
+  (N_e > |F_cap|), ``z_minus`` all distant bridges and the contacts in which the capillary
+  force dominates (N_e <= |F_cap|), per grain, so that z = z_plus + z_minus; the viscous
+  normal force does not enter the classification (dry: z_plus = z_c, z_minus = 0);
+* ``rattlers``: fraction of grains carrying no force, i.e. with neither a contact nor a
+  bridge (a grain held only by distant bridges is not a rattler);
 * ``z(h)``: mean number of neighbours whose surface gap is below h, computed from the
   positions (not from the engine's pair list, whose reach is limited), so
   ``z(0) = z_c``; ``z_d / (z(D0) - z_c)`` is the fraction of the non-contacting
@@ -41,16 +43,18 @@ def coordination(config) -> dict[str, float]:
     contact = np.asarray(p.contact, bool)
     distant = np.asarray(p.bridge, bool) & ~contact
     bond = contact | distant
-    fn = bond_normal_force(p)
-    has_contact = np.zeros(N, bool)
-    has_contact[np.asarray(p.i)[contact]] = True
-    has_contact[np.asarray(p.j)[contact]] = True
+    ne = np.asarray(p.force_normal_elastic, float)
+    cap = np.asarray(p.force_capillary, float)
+    plus = contact & (ne > np.abs(cap))
+    loaded = np.zeros(N, bool)
+    loaded[np.asarray(p.i)[bond]] = True
+    loaded[np.asarray(p.j)[bond]] = True
     z_c = 2.0 * contact.sum() / N
     z_d = 2.0 * distant.sum() / N
     return {"z_c": z_c, "z_d": z_d, "z": z_c + z_d,
-            "z_plus": 2.0 * np.sum(bond & (fn > 0)) / N,
-            "z_minus": 2.0 * np.sum(bond & (fn < 0)) / N,
-            "rattlers": float(np.mean(~has_contact))}
+            "z_plus": 2.0 * np.sum(plus) / N,
+            "z_minus": 2.0 * np.sum(bond & ~plus) / N,
+            "rattlers": float(np.mean(~loaded))}
 
 
 def neighbour_gaps(config, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
