@@ -63,3 +63,42 @@ def test_halving_the_default_time_step_changes_mu_and_phi_within_error_bars(warm
     # dt x 1, 1/2, 1/4 -- non-monotonic, i.e. noise, no systematic dt dependence.
     assert abs(mu1 - mu2) < 3 * np.hypot(emu1, emu2)
     assert abs(phi1 - phi2) < 3 * np.hypot(ephi1, ephi2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("Pstar", [np.inf, 0.436])
+def test_stress_control_at_the_largest_I_from_a_fresh_packing(warm_kernels, Pstar):
+    """I = 0.562 (the first run of every chapter-2 chain), fresh dense packing, N = 500:
+    the cell reaches a steady state (issue 10 §1): sigma_22/P averages to 1 within its
+    error bar and 1 %-level accuracy, and L2 fluctuates by a few per cent only."""
+    from wetshear.analysis.blocking import blocking
+
+    sim = DEMSimulation(DEMParams(N=500, I=0.562, Pstar=Pstar))
+    sim.initialize(1)
+    sim.advance_to(4.0)
+    ts = _series(sim, 16.0, every_steps=int(0.01 / (sim.dt * sim.shear_rate)))
+    b = blocking(ts["sigma22_over_P"])
+    assert abs(b.mean - 1.0) < max(0.01, 3 * b.err)
+    assert np.std(ts["L2"]) < 0.03 * np.mean(ts["L2"])
+    assert 0.45 < np.mean(ts["Phi"]) < 0.55
+
+
+@pytest.mark.slow
+def test_halving_the_time_step_at_the_largest_I(warm_kernels):
+    """dt-halving at I = 0.562 (issue 10 §1): mu* and Phi within 3 combined errors."""
+    from wetshear.analysis.blocking import blocking
+
+    base = DEMParams(N=500, I=0.562)
+    sim = DEMSimulation(base)
+    sim.initialize(1)
+    sim.advance_to(4.0)
+    start = sim.state()
+    out = []
+    for factor in (1.0, 0.5):
+        run = DEMSimulation(base.model_copy(update={"dt": sim.dt * factor}))
+        run.initialize(0, start=start)
+        ts = _series(run, 10.0, every_steps=int(0.01 / (run.dt * run.shear_rate)))
+        out.append({k: blocking(ts[k]) for k in ("mu", "Phi")})
+    for k in ("mu", "Phi"):
+        a, b = out[0][k], out[1][k]
+        assert abs(a.mean - b.mean) < 3 * np.hypot(a.err, b.err), (k, a.mean, b.mean)
