@@ -133,3 +133,18 @@ def test_netcdf_round_trip_is_atomic_and_lossless(dem_campaign, tmp_path):
     assert [p.name for p in path.parent.iterdir() if p.name.endswith(".tmp")] == []
     # re-merging over an existing file (a campaign still running) replaces it
     write_dataset(ds, path)
+
+
+def test_derived_control_parameters_kappa0_and_I_a_are_dataset_variables(dem_campaign):
+    """SPEC 1.1 "to be reported": kappa0 = kappa P*^(2/3) (T1.39), I_a = gamma_dot
+    sqrt(m a/F0) (T1.40), from the run's parameters (result.json ``derived`` or, for results
+    written without it, the engine's ``DEMParams.derived()``)."""
+    _fill(dem_campaign)
+    ds = merge_campaign(dem_campaign)
+    wet = ds.sel(I=0.1, Pstar=1.0, seed=1)
+    assert wet.kappa0.item() == pytest.approx(8400.0)  # the default kappa, P* = 1
+    assert wet.I_a.item() == pytest.approx(0.1)
+    assert wet.D0.item() == pytest.approx(0.1)
+    dry = ds.sel(I=0.1, Pstar=math.inf, seed=1)
+    assert np.isinf(dry.kappa0.item()) and dry.I_a.item() == 0.0
+    assert ds.kappa0.attrs["long_name"].startswith("stiffness number")
