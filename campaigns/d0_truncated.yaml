@@ -9,7 +9,7 @@ base:
   kappa: 8400
   zeta: 0.98
   V: 1.0e-3
-  capillary: {law: maugis, hysteresis: true}
+  capillary: {law: maugis_classic, hysteresis: true}
 grid:
   capillary.rupture: [0.0, 0.01]
   I: [1.0e-3, 3.16228e-3, 1.0e-2, 3.16228e-2, 0.1, 0.316228]

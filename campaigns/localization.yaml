@@ -11,7 +11,7 @@ base:
   kappa: 8400
   zeta: 0.98
   V: 1.0e-3
-  capillary: {law: maugis, rupture: cube_root, hysteresis: true}
+  capillary: {law: maugis_classic, rupture: cube_root, hysteresis: true}
 grid:
   I: [1.0e-3, 1.0e-2, 0.1]
   Pstar: [0.1]

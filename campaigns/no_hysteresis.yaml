@@ -9,7 +9,7 @@ base:
   kappa: 8400
   zeta: 0.98
   V: 1.0e-3
-  capillary: {law: maugis, rupture: cube_root, hysteresis: false}
+  capillary: {law: maugis_classic, rupture: cube_root, hysteresis: false}
 grid:
   I: [1.0e-3, 3.16228e-3, 1.0e-2, 3.16228e-2, 0.1, 0.316228]
   Pstar: [0.436, 1, 2, 5, 10]

@@ -13,7 +13,7 @@ base:
   kappa: 8400
   zeta: 0.98
   V: 1.0e-3
-  capillary: {law: maugis, rupture: cube_root, hysteresis: true}
+  capillary: {law: maugis_classic, rupture: cube_root, hysteresis: true}
 grid:
   I: [0.02, 0.05, 0.1, 0.2, 0.4]
   Pstar: [1, 5, .inf]

@@ -8,7 +8,7 @@ base:
   mu: 0.3
   kappa: 8400
   zeta: 0.98
-  capillary: {law: maugis, rupture: cube_root, hysteresis: true}
+  capillary: {law: maugis_classic, rupture: cube_root, hysteresis: true}
 grid:
   V: {logspace: [-6, -2, 5]}
   I: [1.0e-3, 1.0e-2, 0.1]

@@ -5,9 +5,13 @@ Force laws share one signature ``law(g, F0, c1, c2, c3) -> F_cap`` (signed, <= 0
 attractive, acting along the centre line), with g the surface gap (g <= 0 in contact) and
 law constants c1..c3 prepared once in Python by :func:`law_constants`:
 
-* ``maugis`` (T2.1, default): F = -F0 (1 - 1/sqrt(1 + c1/g^2)), c1 = 2V/(pi a), with a the
-  diameter exactly as written in the study;
-* ``maugis_classic``: same form written with the radius R = a/2, c1 = 2V/(pi R) = 4V/(pi a);
+* ``maugis`` (T2.1 as printed): F = -F0 (1 - 1/sqrt(1 + c1/g^2)), c1 = 2V/(pi a), with a
+  the diameter exactly as written in the study;
+* ``maugis_classic`` (default): the classical Maugis form (Pitois et al.) written with the
+  radius R = a/2, c1 = 2V/(pi R) = 4V/(pi a). The default because its results agree with the
+  study's own statements where T2.1 as printed does not (SPEC §1.3 (i)-(iii); evidence in
+  docs/validation.md "Cohesive model audit"): D0 -> D0/10 lowers mu* by 9 % (study: ~10 %;
+  T2.1 as printed: 6 %), and mu* sits as close to or closer to Soulie's than T2.1's does;
 * ``soulie`` (T1.26–1.27): F = -pi Gamma R (C + exp(A g/R + B)); with F0 = pi Gamma a cos(theta)
   (the Maugis contact force, which P* = P a^2/F0 measures) pi Gamma R = F0/(2 cos theta), so
   F = -(F0/2)(C/cos theta + exp(A g/R + B - ln cos theta)): c1 = A/R, c2 = B - ln cos theta,

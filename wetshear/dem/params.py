@@ -18,7 +18,10 @@ class CapillaryModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     law: Literal["maugis", "maugis_classic", "soulie", "none"] = Field(
-        "maugis", description="force law: maugis = T2.1 (default), maugis_classic (radius form), soulie, none (dry)")
+        "maugis_classic",
+        description=("force law: maugis_classic = Maugis with the radius, 1 + 2V/(pi R g^2) (default: "
+                     "the form whose results match the study's statements, docs/validation.md), "
+                     "maugis = T2.1 as printed, with the diameter (half the volume term), soulie, none (dry)"))
     rupture: Union[Literal["cube_root", "lian"], float] = Field(
         "cube_root", description="rupture gap D0: cube_root = V^(1/3), lian = (1+theta/2)(V^(1/3)+0.1 V^(2/3)), or an explicit D0/a >= 0")
     hysteresis: bool = Field(
