@@ -18,12 +18,23 @@ def warm_kernels():
     return True
 
 
-def _pair_along_vorticity(gap, stokes_drag=False, Vi=1e-6, tangential_lubrication=True, **kw):
-    # without drag the tangential term removes the free sideways motion of grain 1
-    # (grain 0 is pinned by the gauge); it does not couple to the normal squeeze
-    p = SuspensionParams(N=2, Vi=Vi, control="rate", stokes_drag=stokes_drag,
-                         tangential_lubrication=tangential_lubrication, **kw)
-    sim = SuspensionSimulation(p)
+class _SidewaysHeldPair(SuspensionSimulation):
+    """Test engine: grain 1 of a pair along e3 is held in e1 and e2 by a (test-only) drag.
+
+    Without one-body drag the normal-only pair matrix leaves grain 1's sideways motion free
+    (grain 0 is pinned by the gauge); the hold removes that null space without touching the
+    squeeze along e3 (nothing pushes sideways, so the held velocities are zero)."""
+
+    def _system(self, pos, box, shift):
+        sysm = super()._system(pos, box, shift)
+        for k in (0, 1):
+            sysm["data"][self._diag_ptr[1, k]] += 1.0
+        return sysm
+
+
+def _pair_along_vorticity(gap, stokes_drag=False, Vi=1e-6, **kw):
+    p = SuspensionParams(N=2, Vi=Vi, control="rate", stokes_drag=stokes_drag, **kw)
+    sim = (SuspensionSimulation if stokes_drag else _SidewaysHeldPair)(p)
     pos = np.array([[1.5, 1.5, 1.0], [1.5, 1.5, 2.0 + gap]])
     sim.initialize(0, start=make_state(pos, np.ones(2), (3.0, 3.0, 3.5)))
     return sim

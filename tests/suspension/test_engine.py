@@ -30,6 +30,8 @@ def test_restart_is_bitwise_identical(warm_kernels):
     a, b = ref.state(), other.state()
     assert a.keys() == b.keys()
     for k in a:
+        if k.startswith("sample_"):  # where the last sample() was: bookkeeping of samples
+            continue
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
@@ -87,6 +89,14 @@ def test_parameters_are_explicit_and_strict():
         model(Vii=0.1)
     with pytest.raises(ValidationError):
         model(g_min=0.2, g_max=0.1)
+
+
+def test_tangential_lubrication_is_refused_until_implemented():
+    # SPEC §2.1: xi_T couples translations and rotations (6N - 2 unknowns, torque balance);
+    # the engine has translations only, so the option must not silently run a wrong model
+    assert SuspensionParams().tangential_lubrication is False
+    with pytest.raises(ValidationError, match="not implemented yet: tangential lubrication"):
+        SuspensionParams(tangential_lubrication=True)
 
 
 def test_microstructure_arrays_keep_their_shapes(warm_kernels):

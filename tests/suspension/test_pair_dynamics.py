@@ -62,7 +62,7 @@ def test_squeeze_with_stokes_drag_follows_the_series_resistance_law(vorticity_pa
     # symmetric squeeze of two free grains with one-body drag c = 3 pi:
     # (c + 2 A / g) dg/dt = -2 F  =>  c (g - g0) + 2 A ln(g / g0) = -2 F t
     F, g0, c = 1.0, 0.05, 3.0 * np.pi
-    sim = vorticity_pair(g0, stokes_drag=True, tangential_lubrication=False)
+    sim = vorticity_pair(g0, stokes_drag=True)
     t, g = _run(sim, F, pair_gap, lambda t, g: g < 2 * G_MIN)
     lhs = c * (g - g0) + 2 * A * np.log(g / g0)
     np.testing.assert_allclose(lhs, -2 * F * t, atol=2e-3 * 2 * A)

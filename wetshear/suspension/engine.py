@@ -33,6 +33,9 @@ from wetshear.suspension.solver import PreconditionedSolver, resolve_backend
 
 P_REF = 1.0  # reduced pressure unit (SPEC §2.5)
 MAX_OVERLAP = 0.05  # overlap / pair mean diameter beyond which a run fails (pass-through risk)
+#: constraints that can set dt, in the order of the ``dt_limits`` counters and the
+#: ``dt_share_*`` sample columns (the pass-through guard is a check, it never sets dt)
+LIMITERS = ("strain", "xi", "normal", "contact")
 
 
 def refactor_threshold(params: SuspensionParams) -> int:
@@ -103,10 +106,18 @@ class SuspensionSimulation(Simulation):
         self._strain = 0.0
         self._time = 0.0
         self._steps = 0
+        self._reset_counters()
         self._drag = 3.0 * np.pi * d if p.stokes_drag else np.zeros(p.N)
         wrap_positions(self._pos, *self._box, self._shift)
         self._u = np.zeros(self.ndof)
         self._rebuild_list()
+
+    def _reset_counters(self, limits=None, mark=None, window=None) -> None:
+        n = len(LIMITERS)
+        self._limits = np.zeros(n, np.int64) if limits is None else np.array(limits, np.int64)
+        # run bookkeeping at the previous sample(): steps, strain, limiter counts
+        self._mark = np.zeros(2 + n) if mark is None else np.array(mark, float)
+        self._window = np.full(1 + n, np.nan) if window is None else np.array(window, float)
 
     @property
     def ndof(self) -> int:
@@ -148,6 +159,8 @@ class SuspensionSimulation(Simulation):
             "list_displacement": self._list_disp.copy(), "list_strain": np.array(self._list_strain),
             "solution": self._u.copy(), "factor_matrix": fd.copy(),
             "needs_refactor": np.array(bool(s.needs_refactor)),
+            "dt_limits": self._limits.copy(), "sample_mark": self._mark.copy(),
+            "sample_window": self._window.copy(),
         }
 
     def load_state(self, state: State) -> None:
@@ -159,6 +172,8 @@ class SuspensionSimulation(Simulation):
         self._strain = float(state["strain"])
         self._time = float(state["time"])
         self._steps = int(state["steps"])
+        self._reset_counters(state.get("dt_limits"), state.get("sample_mark"),
+                             state.get("sample_window"))
         self._drag = 3.0 * np.pi * self._diam if p.stokes_drag else np.zeros(p.N)
         self._pi = np.array(state["pairs_i"], dtype=np.int64)
         self._pj = np.array(state["pairs_j"], dtype=np.int64)
@@ -202,8 +217,7 @@ class SuspensionSimulation(Simulation):
         p = self.params
         t0 = _time.perf_counter()
         r, gap = rs.pair_geometry(pos, self._diam, box[0], box[1], box[2], shift, self._pi, self._pj)
-        R, nrm, xin = rs.pair_resistance(r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max,
-                                         p.tangential_lubrication)
+        R, nrm, xin = rs.pair_resistance(r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max)
         f_ext = self.external_force if self.external_force is not None else np.zeros((p.N, 3))
         P_omega = P_REF * float(np.prod(box))
         data, b, fc = rs.assemble(self._indices.shape[0], p.N, self.pressure, self._pi, self._pj,
@@ -229,18 +243,23 @@ class SuspensionSimulation(Simulation):
         return vt, eps
 
     def _choose_dt(self, sysm, vt, eps):
+        """dt and the index (LIMITERS) of the constraint that set it."""
         p = self.params
         rx, rn = rs.pair_rates(self._pi, self._pj, sysm["r"], sysm["gap"], self._diam, sysm["nrm"],
                                vt, self.gamma_dot, eps, p.g_min, p.g_max)
-        rate = max(rx, rn, self.gamma_dot)  # the strain cap: at most x_obj of strain per step
+        rates = (self.gamma_dot, rx, rn)  # the strain cap: at most x_obj of strain per step
+        which = int(np.argmax(rates))
+        rate = rates[which]
         if rate <= 0.0:
             raise RunFailure("nothing moves: no time scale for the adaptive step")
         dt = p.x_obj / rate
         contact = sysm["gap"] < 0.0
         if np.any(contact):
             # explicit-predictor stability of the stiff contact modes: dt K_N / xi_N <= c
-            dt = min(dt, p.solver.contact_stability * float(np.min(sysm["xi"][contact])) / self.kn)
-        return dt
+            cap = p.solver.contact_stability * float(np.min(sysm["xi"][contact])) / self.kn
+            if cap < dt:
+                dt, which = cap, 3
+        return dt, which
 
     def step(self) -> None:
         """One trapezoidal step (SPEC §2.4)."""
@@ -250,7 +269,7 @@ class SuspensionSimulation(Simulation):
         u1 = self._solve(s1, self._u)
         vt1, e1 = self._split(u1)
         t0 = _time.perf_counter()
-        dt = self._choose_dt(s1, vt1, e1)
+        dt, which = self._choose_dt(s1, vt1, e1)
         v1 = vt1 + affine_velocity(pos0[:, 1], gd, e1)
         pos_p = pos0 + dt * v1
         box_p = box0.copy()
@@ -273,6 +292,7 @@ class SuspensionSimulation(Simulation):
         self._time += dt
         self._strain += gd * dt
         self._steps += 1
+        self._limits[which] += 1
         self.last_dt = dt
         self._cache = None
         self._list_disp += 0.5 * dt * (vt1 + vt2)
@@ -299,6 +319,33 @@ class SuspensionSimulation(Simulation):
             raise RunFailure("positions became NaN or inf")
         if box[1] <= 0.0 or not np.isfinite(box[1]):
             raise RunFailure("the cell height L2 collapsed")
+
+    # -- run information ------------------------------------------------------------------
+    def run_window(self) -> dict[str, float]:
+        """Steps per unit strain and the share of steps whose dt each constraint set, over
+        the steps since the previous call that found new steps (since the start for the
+        first one). Repeated calls at the same step return the same values."""
+        if self._steps > self._mark[0]:
+            now = np.concatenate(([self._steps, self._strain], self._limits.astype(float)))
+            d = now - self._mark
+            spu = d[0] / d[1] if d[1] > 0 else float("nan")
+            self._window = np.concatenate(([spu], d[2:] / d[0]))
+            self._mark = now
+        out = {"steps_per_strain": float(self._window[0])}
+        for k, name in enumerate(LIMITERS):
+            out["dt_share_" + name] = float(self._window[1 + k])
+        return out
+
+    def info(self) -> dict:
+        """Whole-run numerical bookkeeping (for logs and benchmarks)."""
+        c = self._solver.counts
+        tot = max(int(self._steps), 1)
+        return {"steps": int(self._steps), "strain": float(self._strain),
+                "steps_per_strain": self._steps / self._strain if self._strain > 0 else float("nan"),
+                "dt_shares": {n: int(v) / tot for n, v in zip(LIMITERS, self._limits, strict=True)},
+                "last_dt": float(self.last_dt), "pairs": int(self._pi.shape[0]),
+                "factorizations": int(c["factorizations"]),
+                "cg_iterations_per_solve": c["iterations"] / max(c["solves"], 1)}
 
     # -- measurements ---------------------------------------------------------------------
     def _measure(self):
@@ -358,6 +405,7 @@ class SuspensionSimulation(Simulation):
             "max_overlap": float(max(0.0, np.max(-gap / dmean))) if gap.size else 0.0,
             "L2": float(self._box[1]),
         }
+        out.update(self.run_window())
         for tag, sel in (("_near", near), ("_c", cont)):
             nn = nrm[sel]
             k = max(nn.shape[0], 1)

@@ -62,7 +62,9 @@ class SuspensionParams(BaseModel):
     kappa: float = Field(1.0e5, gt=0.0, description="stiffness number K_N / (a P)")
     g_min: float = Field(1.0e-4, gt=0.0, description="lubrication regularisation gap / a")
     g_max: float = Field(0.1, gt=0.0, description="lubrication cutoff gap / a")
-    tangential_lubrication: bool = Field(False, description="add the tangential log term xi_T")
+    tangential_lubrication: bool = Field(
+        False, description="tangential log term xi_T (SPEC §2.1); not implemented yet: only "
+                           "false is accepted")
     stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3)")
     x_obj: float = Field(0.01, gt=0.0, le=0.2, description="adaptive-dt target (SPEC §2.4)")
     min_gap: float = Field(0.01, ge=0.0, le=0.2, description="smallest gap of the initial packing / a")
@@ -80,6 +82,17 @@ class SuspensionParams(BaseModel):
     def _finite(cls, v):
         if not math.isfinite(v):
             raise ValueError("must be a finite number")
+        return v
+
+    @field_validator("tangential_lubrication")
+    @classmethod
+    def _no_tangential(cls, v):
+        if v:
+            raise ValueError(
+                "not implemented yet: tangential lubrication (xi_T = (pi eta0 a/2) ln(a/(2g)), "
+                "SPEC §2.1) couples translations and rotations and needs the rotational "
+                "unknowns and the torque balance (6N - 2 unknowns), which the suspension "
+                "engine does not have; use tangential_lubrication: false")
         return v
 
     @field_validator("aspect")

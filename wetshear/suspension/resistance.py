@@ -6,7 +6,7 @@ grain-major: dof 3i + k is component k of Vt_i, dof 3N is epsdot.
 The matrix comes from the dissipation function
 ``W = 1/2 sum_pairs dV^T R dV + 1/2 sum_i c_i |Vt_i|^2`` with
 ``dV = V_i - V_j = Vt_i - Vt_j - gamma_dot y e1 + epsdot y e2`` (y = r_ij^(2), nearest image),
-``R = xi_N n n + xi_T (I - n n)`` and the one-body Stokes drag ``c_i = 3 pi eta0 d_i``.
+``R = xi_N n n`` and the one-body Stokes drag ``c_i = 3 pi eta0 d_i``.
 Minimising ``W - (P Omega epsdot - sum_pairs f_c n.dV) - sum_i F_ext,i . Vt_i`` gives
 ``Xi u = b`` with Xi = d^2W/du^2, symmetric by construction:
 
@@ -29,8 +29,9 @@ monodisperse grains reproduce SPEC §2.1 with a = d):
 ``xi_N = 6 pi eta0 a_red^2 / g`` with ``a_red = d_i d_j / (2 (d_i + d_j))`` (Jeffrey–Onishi
 leading squeeze term; = 3 pi eta0 a^2 / (8 g) for equal spheres), the tangent line at
 ``g_min d`` below it, 0 beyond ``g_max d``; contacts ``f_c = K_N (-g)`` for g < 0;
-optional tangential ``xi_T = (pi eta0 d / 8) ln(d / (2 max(g, g_min d)))`` (the SPEC's
-prefactor with a^3 -> d, i.e. a force resistance in the same reduced units).
+The tangential term xi_T of SPEC §2.1 is not implemented (it needs rotational unknowns and
+a torque balance); the parameter model refuses ``tangential_lubrication: true``, so R is
+``xi_N n n`` (normal part only).
 """
 
 from __future__ import annotations
@@ -53,14 +54,6 @@ def xi_normal(g, dmean, a_red2, g_min, g_max):
     return pref * (2.0 / gmin - g / (gmin * gmin))
 
 
-@njit(cache=True, inline="always")
-def xi_tangential(g, dmean, g_min, g_max):
-    if g > g_max * dmean:
-        return 0.0
-    ge = max(g, g_min * dmean)
-    return (np.pi * dmean / 8.0) * np.log(dmean / (2.0 * ge))
-
-
 @njit(cache=True)
 def pair_geometry(pos, diam, L1, L2, L3, shift, pi, pj):
     """Branch vectors r_ij = r_j - r_i (M, 3) and gaps (M,) of the listed pairs."""
@@ -80,8 +73,8 @@ def pair_geometry(pos, diam, L1, L2, L3, shift, pi, pj):
 
 
 @njit(cache=True)
-def pair_resistance(r, gap, diam, pi, pj, g_min, g_max, tangential):
-    """Per-pair resistance tensors R (M, 3, 3), normals n (M, 3), xi_N (M,)."""
+def pair_resistance(r, gap, diam, pi, pj, g_min, g_max):
+    """Per-pair resistance tensors R = xi_N n n (M, 3, 3), normals n (M, 3), xi_N (M,)."""
     m = pi.shape[0]
     R = np.zeros((m, 3, 3))
     nrm = np.empty((m, 3))
@@ -95,12 +88,10 @@ def pair_resistance(r, gap, diam, pi, pj, g_min, g_max, tangential):
         for k in range(3):
             nrm[p, k] = r[p, k] / dist
         xn = xi_normal(gap[p], dmean, a_red * a_red, g_min, g_max)
-        xt = xi_tangential(gap[p], dmean, g_min, g_max) if tangential else 0.0
         xin[p] = xn
         for a in range(3):
             for b in range(3):
-                R[p, a, b] = (xn - xt) * nrm[p, a] * nrm[p, b]
-            R[p, a, a] += xt
+                R[p, a, b] = xn * nrm[p, a] * nrm[p, b]
     return R, nrm, xin
 
 
