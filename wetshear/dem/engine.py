@@ -97,6 +97,16 @@ def _packing(N: int, seed: int):
     return random_packing(N, seed)
 
 
+def _stress_parts(st) -> dict[str, np.ndarray]:
+    """The (3, 3) parts of a computed :class:`wetshear.measure.stress.Stress` and ``total``
+    (the model has no ``other`` part)."""
+    from wetshear.measure.stress import PARTS
+
+    parts = {k: getattr(st, k) for k in PARTS if k != "other"}
+    parts["total"] = st.total
+    return parts
+
+
 class DEMSimulation(Simulation):
     """Pressure- (or volume-) controlled simple shear of N spheres in a Lees–Edwards cell.
 
@@ -456,22 +466,21 @@ class DEMSimulation(Simulation):
         normal_viscous + tangential``; soil-mechanics signs (compression positive),
         ``sigma_ab = (1/Omega)[sum m dv_a dv_b + sum F_a r_b]`` (not symmetrized), dv the
         velocity relative to the mean flow in the centre-of-mass frame."""
-        from wetshear.measure.stress import PARTS, Stress
+        from wetshear.measure.stress import Stress
 
         if config is None:
             config = self.configuration(full=False)
-        st = Stress().compute(config)
-        parts = {k: getattr(st, k) for k in PARTS if k != "other"}
-        parts["total"] = st.total
-        return parts
+        return _stress_parts(Stress().compute(config))
 
     def sample(self) -> dict[str, float]:
         from wetshear.measure.sampling import scalar_measures
+        from wetshear.measure.stress import Stress
 
-        # one snapshot for the stress and the microstructure scalars; interacting pairs are
-        # all in the engine's list
+        # one snapshot and one stress computation for the stress columns and the
+        # microstructure scalars; interacting pairs are all in the engine's list
         config = self.configuration(full=False)
-        st = self.stress(config)
+        computed = Stress().compute(config)
+        st = _stress_parts(computed)
         tot = st["total"]
         L1, L2, L3, _, delta = self._cellview()
 
@@ -504,7 +513,7 @@ class DEMSimulation(Simulation):
             out[f"sigma12_{name}_share"] = out[f"sigma12_{tag}"] / sig12 if sig12 != 0 else math.nan
         # per-sample microstructure scalars (z_c, z_d, z_plus, rattlers, fabric, S_w,
         # Delta_loc, ...) from the measurements module
-        row = scalar_measures(config)
+        row = scalar_measures(config, computed)
         row.update(out)
         return {k: float(v) for k, v in row.items()}
 

@@ -27,14 +27,14 @@ from wetshear.measure.stress import Stress
 _AXES = ("1", "2", "3")
 
 
-def scalar_measures(config) -> dict[str, float]:
+def scalar_measures(config, stress: Stress | None = None) -> dict[str, float]:
     """Per-sample scalars (dimensionless).
 
     Keys: ``z_c, z_d, z, z_plus, z_minus, rattlers`` (coordination module), fabric
     components ``F11_c, F22_c, F33_c, F12_c`` and ``F11_d, F22_d, F33_d, F12_d``
     (NaN without bonds of that kind), ``S_w`` (T2.2), ``Delta_loc`` (T2.9 from the
     velocity profile), ``sigma12_<part>_share`` for the parts of
-    :mod:`wetshear.measure.stress`.
+    :mod:`wetshear.measure.stress` (from ``stress`` when the caller computed it already).
     """
     out = coordination(config)
     p = config.pairs
@@ -49,7 +49,7 @@ def scalar_measures(config) -> dict[str, float]:
     out["S_w"] = saturation(out["z"], config.solid_fraction, None if V is None else float(V),
                             float(np.mean(config.diameters)))
     out["Delta_loc"] = float(Localization().compute(config).delta)
-    out.update(Stress().compute(config).shares())
+    out.update((stress or Stress().compute(config)).shares())
     return {k: float(v) for k, v in out.items()}
 
 
