@@ -3,18 +3,72 @@
 Every file of a run folder is written through :func:`write_bytes` (temporary file in the
 same directory, ``fsync``, ``os.replace``, ``fsync`` of the directory), so that a SIGKILL or a
 power loss at any instant leaves either the previous version or the complete new version.
+Writers that need a path of their own (``xarray.Dataset.to_netcdf``, ``savefig``) use
+:func:`atomic_path`, the same steps around a temporary path.
+
+A write that fails (disk full, quota, read-only folder, permissions) removes its temporary
+file, leaves the previous version in place and raises :class:`WriteError`: an ``OSError``
+(same ``errno``) that is also a :class:`wetshear.errors.WetshearError`, whose message is one
+sentence naming the file, saying what happened (``the disk is full``) and that the previous
+version is intact; :attr:`WriteError.disk_full` tells ENOSPC / EDQUOT apart.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import io
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from wetshear.errors import WetshearError
+
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
+
+
+def describe_oserror(exc: OSError) -> str:
+    """A few words for what an ``OSError`` means to a user."""
+    if exc.errno in DISK_FULL:
+        return "the disk is full" if exc.errno == errno.ENOSPC else "the disk quota is exceeded"
+    if exc.errno == errno.EROFS:
+        return "the file system is read-only"
+    if exc.errno in (errno.EACCES, errno.EPERM):
+        return "permission denied"
+    if exc.errno == errno.ENOENT:
+        return "its folder does not exist (deleted meanwhile?)"
+    return exc.strerror or str(exc)
+
+
+class WriteError(WetshearError, OSError):
+    """Writing ``path`` failed; the previous version of the file (if any) is intact."""
+
+    exit_code = 1
+
+    def __init__(self, path: Path | str, cause: OSError):
+        self.path = Path(path)
+        self.cause = cause
+        self.sentence = (f"cannot write {self.path}: {describe_oserror(cause)} "
+                         f"([Errno {cause.errno}]); its previous version is intact")
+        OSError.__init__(self, cause.errno, self.sentence)
+
+    @property
+    def disk_full(self) -> bool:
+        return self.errno in DISK_FULL
+
+    def __str__(self) -> str:
+        return self.sentence
+
+
+def _as_write_error(path: Path, exc: BaseException) -> BaseException:
+    if isinstance(exc, OSError) and not isinstance(exc, WriteError):
+        return WriteError(path, exc)
+    return exc
 
 
 def fsync_dir(path: Path) -> None:
@@ -31,23 +85,65 @@ def fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def write_bytes(path: Path, data: bytes) -> None:
-    """Atomically replace ``path`` by ``data`` (tmp file, fsync, rename, fsync dir)."""
+@contextlib.contextmanager
+def atomic_path(path: Path | str, mkdir: bool = True) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; on leaving the block without an
+    exception it is fsynced and renamed over ``path`` (then the folder is fsynced). On any
+    exception the temporary file is removed, ``path`` is untouched, and an ``OSError`` is
+    raised as :class:`WriteError`. ``mkdir``: create the folder when missing."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        if mkdir:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+    except OSError as exc:
+        raise WriteError(path, exc) from exc
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        err = _as_write_error(path, exc)
+        if err is exc:
+            raise
+        raise err from exc
+    fsync_dir(path.parent)
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    """Atomically replace ``path`` by ``data`` (tmp file, fsync, rename, fsync dir); raises
+    :class:`WriteError` (previous version intact) when that fails."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise WriteError(path, exc) from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
-        raise
+        err = _as_write_error(path, exc)
+        if err is exc:
+            raise
+        raise err from exc
     fsync_dir(path.parent)
 
 
@@ -72,11 +168,28 @@ def write_json(path: Path, obj: Any) -> None:
 
 
 def read_json(path: Path, default: Any = None) -> Any:
-    """Read a JSON file; ``default`` when it does not exist."""
+    """Read a JSON file; ``default`` when it does not exist (``ValueError`` when it is not
+    JSON)."""
     try:
         return json.loads(Path(path).read_text())
     except FileNotFoundError:
         return default
+
+
+class CorruptFile(WetshearError, ValueError):
+    """A file wetshear wrote is not readable any more (disk damage, a foreign edit)."""
+
+
+def read_json_checked(path: Path, default: Any = None) -> Any:
+    """:func:`read_json`, but a file that is not valid JSON (or not UTF-8) raises
+    :class:`CorruptFile` with one sentence naming the file."""
+    try:
+        return read_json(path, default)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise CorruptFile(f"{path} is corrupt (not valid JSON: {exc}); move it away or "
+                          "restore it") from None
+    except IsADirectoryError:
+        raise CorruptFile(f"{path} is a directory, not a file wetshear writes") from None
 
 
 def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:

@@ -2,10 +2,15 @@
 
 ``status --json`` prints a list of objects
 ``{"run_id", "params", "axes", "state", "strain", "target", "wall_seconds", "mu", "mu_err",
-"Phi", "Phi_err"}``; ``state`` is ``pending`` | ``running`` | ``done`` | ``failed`` |
-``localized`` (done, but the flow localized: SPEC §1.8); ``mu``/``Phi`` come from
-``result.json`` ``values`` (``null`` until the run is done). Infinite values are written as
-``Infinity`` like ``expand --json``.
+"Phi", "Phi_err", "reason", "lock", "note"}``; ``state`` is ``pending`` | ``running`` |
+``done`` | ``failed`` | ``localized`` (done, but the flow localized: SPEC §1.8) |
+``blocked`` (its lock is in a state wetshear leaves to the user, e.g. a directory: see
+``note``); ``mu``/``Phi`` come from ``result.json`` ``values`` (``null`` until the run is
+done). ``lock`` is ``{"state": free|held|stale|blocked, "reason"}`` as
+:func:`wetshear.execution.lock.inspect_lock` judges it (the rule ``wetshear run`` follows);
+``note`` says in one sentence why a run is not simply pending or done (a lock found, a
+failure reason, a disk that was full), ``null`` otherwise. The table shows ``note`` as its
+last column. Infinite values are written as ``Infinity`` like ``expand --json``.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from typing import Any
 import click
 
 from wetshear.campaign.spec import Campaign, RunSpec
-from wetshear.execution.lock import lock_state
+from wetshear.execution.lock import inspect_lock
 from wetshear.execution.runner import run_store
 
 
@@ -72,24 +77,52 @@ def run_state(campaign_output: Path, run: RunSpec) -> dict[str, Any]:
     status = store.status()
     state = status.get("state", "pending")
     strain = float(status.get("strain", 0.0))
-    if state == "running":
-        live = lock_state(store.lock_path) == "held"
-        if live:
+    verdict = inspect_lock(store.lock_path)
+    note = None
+    if verdict.state == "held" and verdict.readable:
+        if state != "done" or _extending(status, run):
+            state = "running"
             p = store.progress()
             strain = float(p.get("strain", strain)) if p else strain
-        else:
+            note = f"lock {verdict.reason}"
+    elif verdict.state == "held":  # an unreadable record within its grace period
+        if state != "done":
+            state = "pending"
+        note = f"lock {verdict.reason}"
+    elif verdict.state == "stale":
+        if state == "running":
             state = "pending"  # its process died; the next `wetshear run` resumes it
+        if state != "done":
+            note = f"stale lock ({verdict.reason}): the next `wetshear run` takes it over"
+    elif verdict.state == "blocked":
+        if state != "done":
+            state = "blocked"
+        note = verdict.reason
+    elif state == "running":
+        state = "pending"  # its process died and its lock is gone
+    if note is None and state in ("failed", "pending") and status.get("reason"):
+        note = status["reason"] if state == "failed" or status["reason"] != "interrupted" \
+            else None
     result = store.result() if state == "done" else None
     if state == "done" and result and result.get("localized"):
         state = "localized"
-    if state == "done" and strain < run.stop.strain and status.get("stopped_by") != "rel_error":
+    if state == "done" and result is None:
+        state = "pending"
+        note = "result.json is missing or corrupt: the next `wetshear run` rewrites it"
+    if state == "done" and _extending(status, run):
         state = "pending"  # stop.strain grew: will be extended
     mu, mu_err = _value(result, "mu")
     phi, phi_err = _value(result, "Phi")
     return {"run_id": run.run_id, "params": run.params, "axes": run.axes, "state": state,
             "strain": strain, "target": run.stop.strain,
             "wall_seconds": status.get("wall_seconds"), "mu": mu, "mu_err": mu_err,
-            "Phi": phi, "Phi_err": phi_err, "reason": status.get("reason")}
+            "Phi": phi, "Phi_err": phi_err, "reason": status.get("reason"),
+            "lock": {"state": verdict.state, "reason": verdict.reason or None}, "note": note}
+
+
+def _extending(status: dict, run: RunSpec) -> bool:
+    return (float(status.get("strain", 0.0)) < run.stop.strain
+            and status.get("stopped_by") != "rel_error")
 
 
 def _pm(mean, err) -> str:
@@ -107,10 +140,13 @@ def _wall(seconds) -> str:
 
 def status_table(campaign: Campaign, records: list[dict[str, Any]]) -> str:
     varying = [a for a, values in campaign.axes.items() if len(values) > 1]
-    header = ["run_id", *varying, "state", "strain", "wall", "mu*", "Phi"]
+    notes = any(r.get("note") for r in records)
+    header = ["run_id", *varying, "state", "strain", "wall", "mu*", "Phi"] + (["note"] if notes
+                                                                           else [])
     rows = [[r["run_id"], *(_fmt(r["axes"].get(a)) for a in varying), r["state"],
              f"{r['strain']:.4g}/{r['target']:.4g}", _wall(r["wall_seconds"]),
-             _pm(r["mu"], r["mu_err"]), _pm(r["Phi"], r["Phi_err"])] for r in records]
+             _pm(r["mu"], r["mu_err"]), _pm(r["Phi"], r["Phi_err"])]
+            + ([r.get("note") or ""] if notes else []) for r in records]
     widths = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(header)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(header, widths, strict=True)).rstrip()]
     lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows]

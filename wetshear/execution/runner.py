@@ -37,7 +37,8 @@ import numpy as np
 
 from wetshear.campaign.spec import RunSpec
 from wetshear.errors import RunFailure
-from wetshear.execution.lock import LockBusy, RunLock
+from wetshear.execution.atomic import DISK_FULL, WriteError, describe_oserror
+from wetshear.execution.lock import LockBlocked, LockBusy, RunLock
 from wetshear.execution.store import RunStore, concat_samples
 
 PROGRESS_SECONDS = 1.0  # how often the worker refreshes progress.json
@@ -77,10 +78,14 @@ def params_record(run: RunSpec) -> dict[str, Any]:
 
 def plan(output: Path, run: RunSpec) -> str:
     """What ``execute_run`` would do with ``run`` now: ``start``, ``resume``, ``extend``,
-    ``retry`` (failed before) or ``done``."""
-    status = run_store(output, run.run_id).status()
+    ``retry`` (failed before) or ``done`` (a done run whose ``result.json`` is missing or
+    corrupt is resumed: its result is rewritten from the final checkpoint)."""
+    store = run_store(output, run.run_id)
+    status = store.status()
     state = status.get("state", "pending")
     if state == "done":
+        if store.result() is None:
+            return "resume"
         return "extend" if _needs_extension(status, run) else "done"
     if state == "failed":
         return "retry"
@@ -148,34 +153,68 @@ def execute_run(output: Path | str, run: RunSpec, threads: int = 1, *,
     -------
     dict
         ``run_id``, ``outcome`` (``done`` | ``skipped`` (already done) | ``interrupted`` |
-        ``failed`` | ``busy`` (locked by another live process) | ``waiting`` (predecessor
-        not done) | ``lost`` (lock taken over)), ``strain``, ``reason``, ``warnings``.
+        ``failed`` | ``busy`` (locked by another live process) | ``blocked`` (a lock or run
+        folder wetshear does not resolve by itself: see ``reason``) | ``disk_full`` (a
+        write hit ENOSPC / EDQUOT: the run stopped at its last checkpoint, resumable) |
+        ``waiting`` (predecessor not done) | ``lost`` (lock taken over)), ``strain``,
+        ``reason``, ``warnings``.
     """
     output = Path(output)
     store = run_store(output, run.run_id)
-    store.run_dir.mkdir(parents=True, exist_ok=True)
     outcome: dict[str, Any] = {"run_id": run.run_id, "outcome": None, "strain": None,
                                "reason": None, "warnings": []}
-    logger, handler = store.logger(f"{run.run_id}.{os.getpid()}.{threading.get_ident()}")
+    try:
+        store.run_dir.mkdir(parents=True, exist_ok=True)
+        logger, handler = store.logger(f"{run.run_id}.{os.getpid()}.{threading.get_ident()}")
+    except OSError as exc:
+        return _unwritable(outcome, store.run_dir, exc)
     lock = RunLock(store.lock_path, logger=logger)
     try:
         try:
             lock.acquire()
+        except LockBlocked as blocked:
+            logger.error("not started: %s", blocked)
+            outcome.update(outcome="blocked", reason=str(blocked))
+            return outcome
         except LockBusy as busy:
             outcome.update(outcome="busy", reason=str(busy))
             return outcome
+        except OSError as exc:
+            return _unwritable(outcome, store.lock_path, exc)
         try:
             _Session(output, run, store, lock, logger, threads, stop_file, outcome).run()
         except LockLost as exc:
             logger.error("stopping without writing: %s", exc)
             outcome.update(outcome="lost", reason=str(exc))
+        except OSError as exc:
+            if not isinstance(exc, WriteError):
+                exc = WriteError(getattr(exc, "filename", None) or store.run_dir, exc)
+            status = store.status()
+            if exc.disk_full:
+                # not a failure of the run: it stops at its last checkpoint and resumes
+                # once there is space again
+                reason = f"stopped: {exc}; free space and rerun to resume"
+                logger.error("%s", reason)
+                _best_effort(store.write_status, "pending",
+                             strain=status.get("strain", 0.0), target=run.stop.strain,
+                             wall_seconds=status.get("wall_seconds", 0.0), reason=reason)
+                outcome.update(outcome="disk_full", reason=reason)
+            else:
+                reason = str(exc)
+                logger.error("run failed: %s\n%s", reason, traceback.format_exc())
+                _best_effort(store.write_status, "failed",
+                             strain=outcome["strain"] or status.get("strain", 0.0),
+                             target=run.stop.strain,
+                             wall_seconds=status.get("wall_seconds", 0.0), reason=reason)
+                outcome.update(outcome="failed", reason=reason)
         except Exception as exc:
             reason = f"{type(exc).__name__}: {exc}"
             logger.error("run failed: %s\n%s", reason, traceback.format_exc())
             status = store.status()
-            store.write_status("failed", strain=outcome["strain"] or status.get("strain", 0.0),
-                               target=run.stop.strain,
-                               wall_seconds=status.get("wall_seconds", 0.0), reason=reason)
+            _best_effort(store.write_status, "failed",
+                         strain=outcome["strain"] or status.get("strain", 0.0),
+                         target=run.stop.strain,
+                         wall_seconds=status.get("wall_seconds", 0.0), reason=reason)
             outcome.update(outcome="failed", reason=reason)
         finally:
             lock.release()
@@ -183,6 +222,26 @@ def execute_run(output: Path | str, run: RunSpec, threads: int = 1, *,
     finally:
         logger.removeHandler(handler)
         handler.close()
+
+
+def _best_effort(write, *args, **kw) -> None:
+    """A status write while reporting another error: when it fails too (the disk is still
+    full), the previous status.json stays and the outcome carries the reason."""
+    try:
+        write(*args, **kw)
+    except OSError:
+        pass
+
+
+def _unwritable(outcome: dict, path: Path, exc: OSError) -> dict:
+    """The run cannot even start: its folder or lock cannot be written."""
+    what = describe_oserror(exc)
+    if exc.errno in DISK_FULL:
+        outcome.update(outcome="disk_full", reason=f"not started: cannot write {path}: {what}")
+    else:
+        outcome.update(outcome="blocked", reason=f"cannot write {path}: {what} "
+                       f"([Errno {exc.errno}])")
+    return outcome
 
 
 class _Session:
@@ -232,7 +291,16 @@ class _Session:
     def run(self) -> None:
         run, store, log = self.run_spec, self.store, self.log
         status = store.status()
-        if status.get("state") == "done" and not _needs_extension(status, run):
+        result_lost = status.get("state") == "done" and store.result() is None
+        if result_lost and store.result_path.exists():
+            aside = store.result_path.with_name("result.json.corrupt")
+            os.replace(store.result_path, aside)
+            self._warn("result.json is corrupt: kept as %s, rewritten from the final "
+                       "checkpoint", aside.name)
+        elif result_lost:
+            self._warn("result.json is missing: rewritten from the final checkpoint")
+        if (status.get("state") == "done" and not result_lost
+                and not _needs_extension(status, run)):
             self.outcome.update(outcome="skipped", strain=status.get("strain"))
             return
         ckpt = store.latest_checkpoint(
@@ -286,6 +354,12 @@ class _Session:
 
         last_ckpt = last_progress = time.monotonic()
         stopped_by = None
+        if ckpt is not None and book.get("stopped_by") and (
+                status.get("state") != "done" or result_lost):
+            # the run reached its stop rule and wrote its final checkpoint, but not its
+            # result / status (e.g. the disk was full): only finish it
+            self._finish(book["stopped_by"])
+            return
         while True:
             s = sim.strain
             if s >= stop_strain:
@@ -392,9 +466,12 @@ class _Session:
 
     def _progress(self, strain: float, target: float) -> None:
         elapsed = time.monotonic() - self.t_session
-        self.store.write_progress(strain=strain, target=target, wall_seconds=self._wall(),
-                                  session_seconds=elapsed, pid=os.getpid(),
-                                  host=socket.gethostname())
+        try:
+            self.store.write_progress(strain=strain, target=target, wall_seconds=self._wall(),
+                                      session_seconds=elapsed, pid=os.getpid(),
+                                      host=socket.gethostname())
+        except OSError:
+            pass  # progress is for display only; the next checkpoint reports a full disk
 
     def _finish(self, stopped_by: str) -> None:
         run, sim, store = self.run_spec, self.sim, self.store

@@ -5,9 +5,16 @@ Rules (the same for every executor):
 * a run that is done (and whose ``stop.strain`` did not grow) is skipped without submitting;
 * a chained run (``RunSpec.after``) is submitted only once its predecessor is done, by this
   process or by another one; if the predecessor failed, the run is marked failed;
-* a run locked by another live process (a second ``wetshear run``, possibly on another
-  machine) is left to it and re-checked every ``BUSY_POLL_SECONDS``: it counts as done
-  here once the other process finishes it, or it is taken back if that process dies;
+* the lock of every run is judged by :func:`wetshear.execution.lock.inspect_lock`, the
+  rule ``RunLock.acquire`` and ``wetshear status`` use too: a run ``held`` by another live
+  process (a second ``wetshear run``, possibly on another machine) is left to it and
+  re-checked every ``BUSY_POLL_SECONDS``: it counts as done here once the other process
+  finishes it, or it is taken back once its lock turns stale (dead holder, no heartbeat for
+  ``stale_seconds``, an unreadable record past its grace), so the loop always ends; a
+  ``blocked`` lock (a directory, an unreadable file) is reported with its reason and the
+  run is left alone;
+* a write that hits a full disk (ENOSPC / EDQUOT) stops that run at its last checkpoint
+  (resumable, nothing lost) and no further run is started; the summary says so;
 * SIGINT/SIGTERM: no new submissions; the stop file ``<output>/.stop-<host>-<pid>`` makes
   every active run checkpoint after its current chunk and return; exit status 128 + signal.
 * a run that failed in an earlier invocation is retried (from its last checkpoint); one
@@ -26,7 +33,7 @@ from pathlib import Path
 
 from wetshear.campaign.spec import Campaign, RunSpec
 from wetshear.execution.atomic import write_bytes, write_json
-from wetshear.execution.lock import lock_state
+from wetshear.execution.lock import inspect_lock, lock_state
 from wetshear.execution.runner import plan, run_store
 
 POLL_SECONDS = 0.2
@@ -102,13 +109,15 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
     active: dict[str, object] = {}
     retry_at: dict[str, float] = {}
     counts = {"done": 0, "skipped": 0, "failed": 0, "interrupted": 0, "elsewhere": 0,
-              "blocked": 0}
+              "blocked": 0, "disk_full": 0}
+    told_held: set[str] = set()
+    disk_full: list[str] = []
     started = time.time()
     log.info("%d run(s) selected; %s", len(runs), executor.describe())
     try:
         while todo or active:
             now = time.monotonic()
-            if not caught:
+            if not caught and not disk_full:
                 for rid in list(todo):
                     if len(active) >= executor.capacity:
                         break
@@ -132,9 +141,10 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
                     if run.after:
                         pred = run_store(output, run.after).status().get("state")
                         if pred == "failed" and run.after not in todo and run.after not in active:
-                            store.write_status("failed", strain=store.status().get("strain", 0.0),
-                                               target=run.stop.strain,
-                                               reason=f"predecessor run {run.after} failed")
+                            _best_effort(store.write_status, "failed",
+                                         strain=store.status().get("strain", 0.0),
+                                         target=run.stop.strain,
+                                         reason=f"predecessor run {run.after} failed")
                             log.info("run %s failed: predecessor %s failed", rid, run.after)
                             counts["failed"] += 1
                             del todo[rid]
@@ -147,12 +157,23 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
                                 counts["blocked"] += 1
                                 del todo[rid]
                             continue
-                    if lock_state(store.lock_path) == "held":
+                    verdict = inspect_lock(store.lock_path)
+                    if verdict.state == "blocked":
+                        log.info("run %s blocked: %s", rid, verdict.reason)
+                        counts["blocked"] += 1
+                        del todo[rid]
+                        continue
+                    if verdict.state == "held":
+                        if rid not in told_held:
+                            log.info("run %s: lock %s; waiting for it", rid, verdict.reason)
+                            told_held.add(rid)
                         retry_at[rid] = now + BUSY_POLL_SECONDS
                         continue
                     active[rid] = executor.submit(output, run, stop_file)
                     del todo[rid]
             elif not active:
+                break
+            if disk_full and not active:
                 break
             for rid, fut in list(active.items()):
                 if not fut.done():
@@ -166,9 +187,9 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
                                "reason": f"worker died: {type(exc).__name__}: {exc}"}
                     store = run_store(output, rid)
                     if store.status().get("state") != "done":
-                        store.write_status("failed", strain=store.status().get("strain", 0.0),
-                                           target=run.stop.strain,
-                                           reason=outcome["reason"])
+                        _best_effort(store.write_status, "failed",
+                                     strain=store.status().get("strain", 0.0),
+                                     target=run.stop.strain, reason=outcome["reason"])
                 for w in outcome.get("warnings", []):
                     log.warning("%s", w)
                 progress.finished(rid, outcome)
@@ -179,6 +200,17 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
                 elif kind == "failed":
                     counts["failed"] += 1
                     log.info("run %s failed: %s", rid, outcome.get("reason"))
+                elif kind == "blocked":
+                    counts["blocked"] += 1
+                    log.info("run %s blocked: %s", rid, outcome.get("reason"))
+                elif kind == "disk_full":
+                    counts["disk_full"] += 1
+                    if not disk_full and todo:
+                        log.info("run %s %s; starting no further run", rid,
+                                 outcome.get("reason"))
+                    else:
+                        log.info("run %s %s", rid, outcome.get("reason"))
+                    disk_full.append(rid)
                 elif kind == "interrupted":
                     counts["interrupted"] += 1
                     log.info("run %s interrupted at strain %.4g (checkpointed)", rid,
@@ -204,9 +236,20 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
     log.info("%d done, %d already done, %d done by another process, %d failed, %d blocked, "
              "%d interrupted", counts["done"], counts["skipped"], counts["elsewhere"],
              counts["failed"], counts["blocked"], counts["interrupted"])
+    if disk_full:
+        log.info("the disk is full: %d run(s) stopped at their last checkpoint and %d not "
+                 "started; nothing was lost: free space under %s, then rerun `wetshear run` "
+                 "to resume", counts["disk_full"], len(todo), output)
     log.removeHandler(handler)
     log.setLevel(saved[0])
     log.propagate = saved[1]
     if caught:
         return 128 + caught[0]
-    return 1 if counts["failed"] or counts["blocked"] else 0
+    return 1 if counts["failed"] or counts["blocked"] or disk_full else 0
+
+
+def _best_effort(write, *args, **kw) -> None:
+    try:
+        write(*args, **kw)
+    except OSError:  # the disk is full: the outcome is still logged and counted
+        pass

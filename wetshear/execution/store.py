@@ -41,6 +41,15 @@ log = logging.getLogger("wetshear.store")
 STATES = ("pending", "running", "done", "failed")
 
 
+class _QuietFileHandler(logging.FileHandler):
+    """The run's ``log.txt``: a line that cannot be written (disk full) is dropped instead
+    of printing logging's "--- Logging error ---" traceback on the user's terminal; the
+    failure itself is reported by the write that fails next (checkpoint, status)."""
+
+    def handleError(self, record):  # noqa: N802 - logging's name
+        self.dropped = getattr(self, "dropped", 0) + 1
+
+
 class RunStore:
     """Files of one run folder.
 
@@ -87,8 +96,23 @@ class RunStore:
         write_json(self.params_path, record)
 
     def status(self) -> dict:
-        """``status.json``; a run never started reads as ``{"state": "pending", "strain": 0}``."""
-        return read_json(self.status_path) or {"state": "pending", "strain": 0.0}
+        """``status.json``; a run never started reads as ``{"state": "pending", "strain": 0}``.
+
+        An unreadable ``status.json`` (disk damage, a foreign edit: wetshear writes it
+        atomically) reads as pending with the reason: the next ``wetshear run`` resumes the
+        run from its last verified checkpoint, which rewrites it."""
+        try:
+            record = read_json(self.status_path)
+        except (ValueError, UnicodeDecodeError, IsADirectoryError) as exc:
+            return {"state": "pending", "strain": 0.0,
+                    "reason": f"{self.status_path} is unreadable ({type(exc).__name__}); "
+                              "the next run resumes from the last checkpoint"}
+        if not isinstance(record, dict) or record.get("state") not in STATES:
+            return {"state": "pending", "strain": 0.0} if record is None else {
+                "state": "pending", "strain": 0.0,
+                "reason": f"{self.status_path} holds no valid state; the next run resumes "
+                          "from the last checkpoint"}
+        return record
 
     def write_status(self, state: str, **fields: Any) -> None:
         if state not in STATES:
@@ -123,7 +147,7 @@ class RunStore:
         logger = logging.getLogger(f"wetshear.run.{name}")
         logger.setLevel(logging.INFO)
         logger.propagate = False
-        handler = logging.FileHandler(self.log_path, encoding="utf-8")
+        handler = _QuietFileHandler(self.log_path, encoding="utf-8")
         handler.setFormatter(logging.Formatter(
             f"%(asctime)s %(levelname)s [{socket.gethostname()}:%(process)d] %(message)s"))
         logger.addHandler(handler)
