@@ -34,8 +34,14 @@ from wetshear.suspension.solver import PreconditionedSolver, resolve_backend
 P_REF = 1.0  # reduced pressure unit (SPEC §2.5)
 MAX_OVERLAP = 0.05  # overlap / pair mean diameter beyond which a run fails (pass-through risk)
 #: constraints that can set dt, in the order of the ``dt_limits`` counters and the
-#: ``dt_share_*`` sample columns (the pass-through guard is a check, it never sets dt)
-LIMITERS = ("strain", "xi", "normal", "contact")
+#: ``dt_share_*`` sample columns: strain per step <= x_obj; x_obj on xi_N; x_obj on n_ij;
+#: contact stability; the a priori pass-through guard (dt_rule "error": the Euler predictor
+#: closes at most GUARD of any effective gap and turns no normal by more than GUARD rad).
+#: ``dt_limits`` has one more counter: rejected (repeated) steps.
+LIMITERS = ("strain", "xi", "normal", "contact", "guard")
+GUARD = 0.5
+GROW, SHRINK, SAFETY = 2.0, 0.2, 0.9  # step-size controller of dt_rule "error"
+MAX_REJECTIONS = 30
 
 
 def refactor_threshold(params: SuspensionParams) -> int:
@@ -112,12 +118,15 @@ class SuspensionSimulation(Simulation):
         self._u = np.zeros(self.ndof)
         self._rebuild_list()
 
-    def _reset_counters(self, limits=None, mark=None, window=None) -> None:
-        n = len(LIMITERS)
+    def _reset_counters(self, limits=None, mark=None, window=None, dt_next=None) -> None:
+        n = len(LIMITERS) + 1
         self._limits = np.zeros(n, np.int64) if limits is None else np.array(limits, np.int64)
         # run bookkeeping at the previous sample(): steps, strain, limiter counts
         self._mark = np.zeros(2 + n) if mark is None else np.array(mark, float)
         self._window = np.full(1 + n, np.nan) if window is None else np.array(window, float)
+        # dt proposed by the controller for the next step and the constraint behind it
+        # (dt <= 0: none yet, the first step uses the rate rule)
+        self._dt_next = np.zeros(2) if dt_next is None else np.array(dt_next, float)
 
     @property
     def ndof(self) -> int:
@@ -160,7 +169,7 @@ class SuspensionSimulation(Simulation):
             "solution": self._u.copy(), "factor_matrix": fd.copy(),
             "needs_refactor": np.array(bool(s.needs_refactor)),
             "dt_limits": self._limits.copy(), "sample_mark": self._mark.copy(),
-            "sample_window": self._window.copy(),
+            "sample_window": self._window.copy(), "dt_next": self._dt_next.copy(),
         }
 
     def load_state(self, state: State) -> None:
@@ -173,7 +182,7 @@ class SuspensionSimulation(Simulation):
         self._time = float(state["time"])
         self._steps = int(state["steps"])
         self._reset_counters(state.get("dt_limits"), state.get("sample_mark"),
-                             state.get("sample_window"))
+                             state.get("sample_window"), state.get("dt_next"))
         self._drag = 3.0 * np.pi * self._diam if p.stokes_drag else np.zeros(p.N)
         self._pi = np.array(state["pairs_i"], dtype=np.int64)
         self._pj = np.array(state["pairs_j"], dtype=np.int64)
@@ -243,26 +252,36 @@ class SuspensionSimulation(Simulation):
         return vt, eps
 
     def _choose_dt(self, sysm, vt, eps):
-        """dt and the index (LIMITERS) of the constraint that set it."""
+        """dt and the index (LIMITERS) of the constraint that set it.
+
+        ``rate`` rule: x_obj bounds gamma_dot dt and the first-order changes of xi_N and n_ij
+        from their rates at t. ``error`` rule: the strain cap, the contact cap, the a priori
+        guard, and the controller's proposal from the previous step (the rate rule for the
+        first step)."""
         p = self.params
         rx, rn = rs.pair_rates(self._pi, self._pj, sysm["r"], sysm["gap"], self._diam, sysm["nrm"],
                                vt, self.gamma_dot, eps, p.g_min, p.g_max)
-        rates = (self.gamma_dot, rx, rn)  # the strain cap: at most x_obj of strain per step
-        which = int(np.argmax(rates))
-        rate = rates[which]
-        if rate <= 0.0:
-            raise RunFailure("nothing moves: no time scale for the adaptive step")
-        dt = p.x_obj / rate
+        inf = float("inf")
+        cands = [(p.x_obj / self.gamma_dot if self.gamma_dot > 0 else inf, 0)]
+        if p.dt_rule == "error":
+            cands += [(GUARD / rx if rx > 0 else inf, 4), (GUARD / rn if rn > 0 else inf, 4)]
+        if p.dt_rule == "rate" or self._dt_next[0] <= 0.0:
+            cands += [(p.x_obj / rx if rx > 0 else inf, 1), (p.x_obj / rn if rn > 0 else inf, 2)]
+        else:
+            cands.append((float(self._dt_next[0]), int(self._dt_next[1])))
         contact = sysm["gap"] < 0.0
         if np.any(contact):
             # explicit-predictor stability of the stiff contact modes: dt K_N / xi_N <= c
-            cap = p.solver.contact_stability * float(np.min(sysm["xi"][contact])) / self.kn
-            if cap < dt:
-                dt, which = cap, 3
+            cands.append((p.solver.contact_stability * float(np.min(sysm["xi"][contact])) / self.kn, 3))
+        dt, which = min(cands)
+        if not dt < inf:
+            raise RunFailure("nothing moves: no time scale for the adaptive step")
         return dt, which
 
     def step(self) -> None:
-        """One trapezoidal step (SPEC §2.4)."""
+        """One trapezoidal step (SPEC §2.4); with dt_rule "error" a step whose
+        predictor-corrector discrepancy exceeds x_obj is repeated with a smaller dt."""
+        p = self.params
         gd = self.gamma_dot
         pos0, box0, sh0 = self._pos, self._box, self._shift
         s1 = self._system(pos0, box0, sh0)
@@ -271,14 +290,28 @@ class SuspensionSimulation(Simulation):
         t0 = _time.perf_counter()
         dt, which = self._choose_dt(s1, vt1, e1)
         v1 = vt1 + affine_velocity(pos0[:, 1], gd, e1)
-        pos_p = pos0 + dt * v1
-        box_p = box0.copy()
-        box_p[1] = box0[1] * (1.0 - e1 * dt)
-        sh_p = sh0 + gd * box0[1] * dt
         self.timers["other"] += _time.perf_counter() - t0
-        s2 = self._system(pos_p, box_p, sh_p)
-        u2 = self._solve(s2, u1)
-        vt2, e2 = self._split(u2)
+        for attempt in range(MAX_REJECTIONS + 1):
+            pos_p = pos0 + dt * v1
+            box_p = box0.copy()
+            box_p[1] = box0[1] * (1.0 - e1 * dt)
+            sh_p = sh0 + gd * box0[1] * dt
+            s2 = self._system(pos_p, box_p, sh_p)
+            u2 = self._solve(s2, u1)
+            vt2, e2 = self._split(u2)
+            if p.dt_rule != "error":
+                break
+            ex, en = rs.step_error(self._pi, self._pj, s1["r"], s1["gap"], s1["nrm"], s2["r"],
+                                   self._diam, vt1, e1, vt2, e2, gd, dt, p.g_min, p.g_max)
+            err, tag = (ex, 1) if ex >= en else (en, 2)
+            if err > p.x_obj and attempt < MAX_REJECTIONS:
+                self._limits[-1] += 1
+                dt *= max(SHRINK, SAFETY * np.sqrt(p.x_obj / err))
+                which = tag
+                continue
+            grow = GROW if err <= 0.0 else min(GROW, SAFETY * np.sqrt(p.x_obj / err))
+            self._dt_next[:] = (dt * grow, tag)
+            break
         t0 = _time.perf_counter()
         v2 = vt2 + affine_velocity(pos_p[:, 1], gd, e2)
         pos = pos0 + 0.5 * dt * (v1 + v2)
@@ -334,6 +367,7 @@ class SuspensionSimulation(Simulation):
         out = {"steps_per_strain": float(self._window[0])}
         for k, name in enumerate(LIMITERS):
             out["dt_share_" + name] = float(self._window[1 + k])
+        out["dt_rejected_per_step"] = float(self._window[-1])
         return out
 
     def info(self) -> dict:
@@ -342,7 +376,8 @@ class SuspensionSimulation(Simulation):
         tot = max(int(self._steps), 1)
         return {"steps": int(self._steps), "strain": float(self._strain),
                 "steps_per_strain": self._steps / self._strain if self._strain > 0 else float("nan"),
-                "dt_shares": {n: int(v) / tot for n, v in zip(LIMITERS, self._limits, strict=True)},
+                "dt_shares": {n: int(v) / tot for n, v in zip(LIMITERS, self._limits[:-1], strict=True)},
+                "rejected_steps": int(self._limits[-1]),
                 "last_dt": float(self.last_dt), "pairs": int(self._pi.shape[0]),
                 "factorizations": int(c["factorizations"]),
                 "cg_iterations_per_solve": c["iterations"] / max(c["solves"], 1)}

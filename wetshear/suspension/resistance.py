@@ -284,3 +284,43 @@ def pair_rates(pi, pj, r, gap, diam, nrm, vt, gamma_dot, epsdot, g_min, g_max):
         if rate_n > rn:
             rn = rate_n
     return rx, rn
+
+
+@njit(cache=True)
+def step_error(pi, pj, r1, gap1, nrm1, r2, diam, vt1, e1, vt2, e2, gamma_dot, dt, g_min, g_max):
+    """Predictor-corrector discrepancy of one trapezoidal step, per pair (SPEC §2.4 rule).
+
+    The Euler predictor moves pair ij by dt w1, the trapezoidal corrector by dt (w1 + w2)/2
+    (w = relative velocity of j with respect to i at t, resp. at the predicted state), so
+    they differ by delta = dt (w2 - w1) / 2. Returns the largest relative discrepancy of
+    xi_N, ``|n . delta| / g_eff`` (g_eff = g above g_min, 2 g_min - g on the tangent line,
+    so that it is |d xi_N| / xi_N to first order), and of the normal, ``|delta_t| / |r|``,
+    among the pairs within the cutoff at t."""
+    m = pi.shape[0]
+    ex = 0.0
+    en = 0.0
+    for p in range(m):
+        i = pi[p]
+        j = pj[p]
+        dmean = 0.5 * (diam[i] + diam[j])
+        g = gap1[p]
+        if g > g_max * dmean:
+            continue
+        y1 = r1[p, 1]
+        y2 = r2[p, 1]
+        d0 = 0.5 * dt * ((vt2[j, 0] - vt2[i, 0] + gamma_dot * y2) - (vt1[j, 0] - vt1[i, 0] + gamma_dot * y1))
+        d1 = 0.5 * dt * ((vt2[j, 1] - vt2[i, 1] - e2 * y2) - (vt1[j, 1] - vt1[i, 1] - e1 * y1))
+        d2 = 0.5 * dt * ((vt2[j, 2] - vt2[i, 2]) - (vt1[j, 2] - vt1[i, 2]))
+        dg = d0 * nrm1[p, 0] + d1 * nrm1[p, 1] + d2 * nrm1[p, 2]
+        gmin = g_min * dmean
+        geff = g if g > gmin else 2.0 * gmin - g
+        x = abs(dg) / geff
+        if x > ex:
+            ex = x
+        t0 = d0 - dg * nrm1[p, 0]
+        t1 = d1 - dg * nrm1[p, 1]
+        t2 = d2 - dg * nrm1[p, 2]
+        xn = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2) / (g + dmean)
+        if xn > en:
+            en = xn
+    return ex, en
