@@ -54,7 +54,7 @@ class WriteError(WetshearError, OSError):
         self.path = Path(path)
         self.cause = cause
         self.sentence = (f"cannot write {self.path}: {describe_oserror(cause)} "
-                         f"([Errno {cause.errno}]); its previous version is intact")
+                         f"([Errno {cause.errno}]); the file's previous version, if any, is intact")
         OSError.__init__(self, cause.errno, self.sentence)
 
     @property

@@ -193,7 +193,9 @@ def execute_run(output: Path | str, run: RunSpec, threads: int = 1, *,
             if exc.disk_full:
                 # not a failure of the run: it stops at its last checkpoint and resumes
                 # once there is space again
-                reason = f"stopped: {exc}; free space and rerun to resume"
+                reason = (f"stopped at its last checkpoint (strain "
+                          f"{float(status.get('strain', 0.0)):.4g}): {exc}; free space and "
+                          "rerun `wetshear run` to resume")
                 logger.error("%s", reason)
                 _best_effort(store.write_status, "pending",
                              strain=status.get("strain", 0.0), target=run.stop.strain,
