@@ -52,8 +52,9 @@ def oscillation_index(x: np.ndarray) -> tuple[float, float]:
 
 
 def run_one(N: int, I: float, Pstar: float, strain: float, transient: float, dt_factor: float = 1.0,
-            start=None, threads: int = 1) -> dict:
-    params = DEMParams(N=N, I=I, Pstar=Pstar)
+            start=None, threads: int = 1, cell_mass: float | None = None) -> dict:
+    extra = {} if cell_mass is None else {"cell_mass": cell_mass}
+    params = DEMParams(N=N, I=I, Pstar=Pstar, **extra)
     if dt_factor != 1.0:
         params = params.model_copy(update={"dt": DEMSimulation(params).dt * dt_factor})
     sim = DEMSimulation(params, threads=threads)
@@ -103,6 +104,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dt-halving", action="store_true",
                     help="also rerun I = 0.562 (dry and the first wet P*) at dt/2 from the steady state, at the first N")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--cell-mass", type=float, default=None, help="cell mass / (N m) (default: the engine's)")
     ap.add_argument("--json", help="write the table as JSON")
     args = ap.parse_args(argv)
     results = []
@@ -110,7 +112,8 @@ def main(argv=None) -> int:
     for N in args.N:
         for I in args.I:
             for Pstar in args.Pstar:
-                r = run_one(N, I, Pstar, args.strain, args.transient, threads=args.threads)
+                r = run_one(N, I, Pstar, args.strain, args.transient, threads=args.threads,
+                            cell_mass=args.cell_mass)
                 print(_fmt(r), flush=True)
                 ok &= "failed" not in r and abs(r["sigma22_over_P"] - 1.0) < 0.01
                 results.append(r)
@@ -121,7 +124,7 @@ def main(argv=None) -> int:
             pair = []
             for factor in (1.0, 0.5):
                 r = run_one(base["N"], base["I"], Pstar, args.strain, 0.0, dt_factor=factor,
-                            start=base["state"], threads=args.threads)
+                            start=base["state"], threads=args.threads, cell_mass=args.cell_mass)
                 print("dt x", factor, _fmt(r), flush=True)
                 pair.append(r)
             a, b = pair

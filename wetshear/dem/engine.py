@@ -11,9 +11,11 @@ Documented choices
 * Default time step ``dt = dt_fraction * t_c`` with t_c the undamped Hertz binary contact
   time at peak force max(P a^2, F0) (:func:`contact.hertz_contact_time`); dt_fraction = 0.014
   gives dt = 5.1e-4 for kappa = 8400 when dry (t_c = 0.0366).
-* Cell mass for the L2 control: ``cell_mass`` x N m (default 0.1 N m); for N = 4000,
-  Phi = 0.58 the L2 oscillation period is ~0.3 time units, much longer than a contact and
-  much shorter than 1/gamma_dot at I <= 0.5.
+* Cell mass for the L2 control: ``cell_mass`` x N m (default 0.01 N m, docs/dem.md "Cell
+  mass" for the measurements behind it): light enough that a fresh packing sheared at
+  I = 0.562 reaches its steady Phi within ~2 strain units at N = 4000 (with 0.1 N m the cell
+  coasted out to Phi = 0.23 and needed > 10 strain units to come back), heavy enough that
+  the cell mode stays slower than a binary contact.
 * Coulomb cone on N_e (SPEC §1.2; LAMMPS differs, see ``contact.py``).
 * Stress ``sigma_12`` reported as the symmetric part (sigma_12 + sigma_21)/2 of
   sum F_a r_b / Omega; with our conventions it is negative in forward shear, ``mu`` uses

@@ -71,7 +71,7 @@ class DEMParams(BaseModel):
         0.014, gt=0.0, le=0.2,
         description="default time step as a fraction of the undamped Hertz binary contact time whose peak force is max(P a^2, F0) (0.014 gives dt = 5.1e-4 for kappa = 8400, dry)")
     cell_mass: float = Field(
-        0.1, gt=0.0, description="generalized mass M of the L2 degree of freedom, as a fraction of the total grain mass N m")
+        0.01, gt=0.0, description="generalized mass M of the L2 degree of freedom, as a fraction of the total grain mass N m (0.01: steady within ~2 strain units from a fresh packing at I = 0.562, N = 4000; docs/dem.md)")
     skin: float = Field(0.2, gt=0.0, description="Verlet-list skin / a (the list reaches max(0, D0) + skin)")
     max_overlap: float = Field(0.1, gt=0.0, description="overlap h/a above which the run fails (blow-up detection)")
 
