@@ -26,9 +26,12 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer steps, N <= 1372 (noisy)")
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--dt-rule", choices=("rate", "error"), default="rate",
+                    help="adaptive-dt rule (SuspensionParams.dt_rule)")
     args = ap.parse_args(argv)
     steps = args.steps or (30 if args.quick else 100)
-    rows = [measure(SuspensionParams(N=1372, Vi=vi), steps=steps) for vi in (0.01, 0.001)]
+    rows = [measure(SuspensionParams(N=1372, Vi=vi, dt_rule=args.dt_rule), steps=steps)
+            for vi in (0.01, 0.001)]
     print(f"{'N':>5} {'Vi':>7} {'ms/step':>8} {'build':>6} {'factor':>6} {'solve':>6} "
           f"{'CG it':>6} {'steps/strain':>13} {'s/strain':>9}")
     for r in rows:
