@@ -91,3 +91,20 @@ def test_a_run_with_a_large_drift_gives_the_same_N1(warm_kernels):
     (n1a, ea), (n1b, eb) = out
     assert abs(n1a - n1b) < 3 * np.hypot(ea, eb) + 1e-3
     assert abs(n1a) < 0.5  # the right order of magnitude (|N1| ~ 0.05 P at I = 0.316)
+
+
+def test_a_chain_reaches_the_smallest_I_of_chapter2(warm_kernels):
+    """The other end of chapter2.yaml's range: a state sheared at I = 0.1 chained to
+    I = 1e-4 (wet, P* = 0.436: the smallest dt) keeps a dense, pressure-controlled packing
+    (a few thousand steps: the chain hand-over, not a steady state)."""
+    sim = _fresh(DEMParams(N=300, I=0.1, Pstar=0.436))
+    sim.advance_to(1.0)
+    slow = DEMSimulation(DEMParams(N=300, I=1e-4, Pstar=0.436))
+    slow.initialize(0, start=sim.state())
+    s22 = []
+    for _ in range(20):
+        slow.advance_steps(200)
+        s22.append(slow.stress()["total"][1, 1])
+    phi = slow.sample()["Phi"]
+    assert 0.5 < phi < 0.66
+    assert abs(np.mean(s22[10:]) - 1.0) < 0.2
