@@ -13,8 +13,10 @@ import threading
 import time
 
 import pytest
+from click.testing import CliRunner
 
 from wetshear.campaign.expand import load_campaign
+from wetshear.cli import main
 from wetshear.execution.commands import run_state
 from wetshear.execution.executors import InProcessExecutor
 from wetshear.execution.lock import RunLock, inspect_lock
@@ -234,8 +236,8 @@ def test_issue_12_empty_lock_two_hours_old_with_the_cli(tmp_path, toy_env):
     store.run_dir.mkdir(parents=True)
     store.lock_path.write_bytes(b"")
     _age(store.lock_path, 2 * HOUR)
-    status = wetshear("status", tmp_path / "c.yaml", timeout=60)
-    assert status.returncode == 0 and "stale lock (lock record empty" in status.output
+    status = CliRunner().invoke(main, ["status", str(tmp_path / "c.yaml")])
+    assert status.exit_code == 0 and "stale lock (lock record empty" in status.output
     res = wetshear("run", tmp_path / "c.yaml", timeout=60)
     assert res.returncode == 0, res.output
     assert store.status()["state"] == "done"

@@ -16,6 +16,19 @@ target is not part of the id: like the run's own stop/sample/checkpoint/executor
 it does not change the physics being measured, and re-expanding after such an edit must
 re-use finished runs.
 
+Stable across versions (issue 12 §2): the set of parameters hashed is frozen as of wetshear
+0.1.0 — every parameter an engine had then always enters the hash. A parameter added
+later declares its *neutral* value, the one that reproduces the behaviour from before it
+existed, with ``Field(default, json_schema_extra={"identity_neutral": value})`` (or in a
+model-level mapping ``__identity_neutral__ = {"dotted.path": value}``); it is left out of
+the hash while a run has it at that value, so adding it does not change the id of any run
+that leaves it there. Changing the *default* of any parameter to a value that changes the
+physics changes the resolved value, hence the id, of every run that relies on the default:
+those finished runs are then listed as orphans by ``wetshear status`` and ``wetshear run``
+(``wetshear.execution.orphans``), to adopt or archive, never recomputed silently or
+deleted. ``tests/campaign/test_identity.py`` keeps the 0.1.0 parameter lists and fails when
+a parameter appears without a neutral value.
+
 Canonical form: mapping keys sorted; floats rounded to 12 significant digits (so that
 ``{logspace: [-3, 0, 4]}`` and ``[0.001, 0.01, 0.1, 1]`` give the same ids although the
 floats differ in the last bits); ``-0.0`` as ``0.0``; infinities and NaN as the strings
@@ -78,8 +91,60 @@ def normalize_init(init_mode: str | Mapping[str, Any]) -> dict[str, Any]:
                      "{'chain': axis, 'from_run': run_id}")
 
 
+_NEUTRAL_CACHE: dict[Any, dict[str, Any]] = {}
+
+
+def neutral_parameters(model: Any, prefix: str = "") -> dict[str, Any]:
+    """``{dotted path: neutral value}`` declared by a pydantic parameter model (and its
+    nested models): the parameters added after 0.1.0 that are left out of the run id while
+    at their neutral value."""
+    out: dict[str, Any] = {}
+    declared = getattr(model, "__identity_neutral__", None) or {}
+    for path, value in dict(declared).items():
+        out[prefix + path] = value
+    for name, info in getattr(model, "model_fields", {}).items():
+        extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+        if "identity_neutral" in extra:
+            out[prefix + name] = extra["identity_neutral"]
+        sub = info.annotation
+        if isinstance(sub, type) and hasattr(sub, "model_fields"):
+            out.update(neutral_parameters(sub, prefix + name + "."))
+    return out
+
+
+def engine_neutral_parameters(engine: str) -> dict[str, Any]:
+    """:func:`neutral_parameters` of a registered engine's model (``{}`` when the engine
+    is unknown or its model cannot be imported)."""
+    try:
+        from wetshear.engine import get_engine
+
+        model = get_engine(engine).load_params_model()
+    except Exception:
+        return {}
+    if model not in _NEUTRAL_CACHE:
+        _NEUTRAL_CACHE[model] = neutral_parameters(model)
+    return _NEUTRAL_CACHE[model]
+
+
+def identity_params(params: Mapping[str, Any], neutral: Mapping[str, Any]) -> dict[str, Any]:
+    """``params`` without the parameters that are at their neutral value."""
+    out = json.loads(json.dumps(canonical(params)))
+    for path, value in neutral.items():
+        keys = path.split(".")
+        node = out
+        for k in keys[:-1]:
+            node = node.get(k) if isinstance(node, dict) else None
+            if node is None:
+                break
+        if isinstance(node, dict) and keys[-1] in node \
+                and node[keys[-1]] == canonical(value):
+            del node[keys[-1]]
+    return out
+
+
 def run_id(engine: str, params: Mapping[str, Any], seed: int,
-           init_mode: str | Mapping[str, Any] = "random") -> str:
+           init_mode: str | Mapping[str, Any] = "random",
+           neutral: Mapping[str, Any] | None = None) -> str:
     """The run id (12 lowercase hex digits).
 
     Parameters
@@ -92,7 +157,14 @@ def run_id(engine: str, params: Mapping[str, Any], seed: int,
         Random seed of the initial packing / noise.
     init_mode : str or mapping
         ``"random"`` (or ``{"packing": "random"}``) or ``{"chain": axis, "from_run": id}``.
+    neutral : mapping, optional
+        Parameters left out while at these values (default: those the engine's model
+        declares, :func:`engine_neutral_parameters`).
     """
+    if neutral is None:
+        neutral = engine_neutral_parameters(str(engine))
+    if neutral:
+        params = identity_params(params, neutral)
     document = {"engine": str(engine), "params": params, "seed": int(seed),
                 "init": normalize_init(init_mode)}
     return hashlib.sha256(canonical_json(document).encode()).hexdigest()[:ID_LENGTH]

@@ -10,12 +10,12 @@ done). ``lock`` is ``{"state": free|held|stale|blocked, "reason"}`` as
 :func:`wetshear.execution.lock.inspect_lock` judges it (the rule ``wetshear run`` follows);
 ``note`` says in one sentence why a run is not simply pending or done (a lock found, a
 failure reason, a disk that was full), ``null`` otherwise. The table shows ``note`` as its
-last column. Infinite values are written as ``Infinity`` like ``expand --json``.
+last column. The output is standard JSON: infinite values are the strings ``"inf"`` /
+``"-inf"`` and NaN is ``null``, like ``expand --json`` and every JSON file wetshear writes.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -161,7 +161,14 @@ def status_command(path: str | Path, as_json: bool = False) -> None:
     """Print the state of every run of the campaign at ``path`` (table or JSON list)."""
     campaign, runs = _load(path)
     records = [run_state(campaign.output, r) for r in runs]
+    from wetshear.execution.orphans import orphan_report
+
+    orphans = orphan_report(campaign)
     if as_json:
-        click.echo(json.dumps(records, indent=1))
+        from wetshear.execution.atomic import dumps
+
+        click.echo(dumps(records))
     else:
         click.echo(status_table(campaign, records))
+    for line in orphans:  # on stderr with --json, so that stdout stays one JSON document
+        click.echo(line, err=as_json)

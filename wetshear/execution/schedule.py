@@ -115,6 +115,13 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
     started = time.time()
     log.info("%d run(s) selected; %s", len(runs), executor.describe())
     try:
+        from wetshear.execution.orphans import orphan_report
+
+        for line in orphan_report(campaign, limit=10):
+            log.info("%s", line)
+    except Exception as exc:  # never let the listing stop a campaign
+        log.info("could not list runs the campaign no longer names: %s", exc)
+    try:
         while todo or active:
             now = time.monotonic()
             if not caught and not disk_full:
