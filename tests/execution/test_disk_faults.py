@@ -221,3 +221,41 @@ def test_full_disk_before_anything_is_one_sentence(tmp_path, small_tmpfs, toy_en
     assert res.returncode == 1, res.output
     assert "the disk is full" in res.output and "Traceback" not in res.output
     assert res.output.strip().count("\n") <= 3, res.output
+
+
+def test_run_folder_deleted_mid_run_restarts_cleanly(tmp_path, toy_env, capfd):
+    """A run folder removed by hand while its run is advanced: the process notices at its
+    next checkpoint (its lock is gone), says so in one line, writes nothing more, and the
+    campaign runs it again, to the same result."""
+    import threading
+    import time
+
+    from wetshear.execution.executors import InProcessExecutor
+    from wetshear.execution.schedule import run_campaign
+
+    from .helpers import wait_for
+
+    blocks = dict(stop="{strain: 2.0}", sample="{every_strain: 0.05}",
+                  checkpoint="{every_strain: 0.5}")
+    ref = load_campaign(write_campaign(tmp_path / "ref.yaml", output="ref", base="N: 8",
+                                       **blocks))
+    assert execute_run(ref.output, ref.runs[0])["outcome"] == "done"
+    campaign = load_campaign(write_campaign(tmp_path / "c.yaml", output="out",
+                                            base="N: 8, sleep: 0.005", **blocks))
+    store = run_store(campaign.output, campaign.runs[0].run_id)
+    rc = {}
+    thread = threading.Thread(target=lambda: rc.update(rc=run_campaign(
+        campaign, list(campaign.runs), executor=InProcessExecutor(threads=1), tty=False,
+        install_signals=False)), daemon=True)
+    thread.start()
+    wait_for(lambda: len(store.checkpoints.paths()) >= 1, what="a checkpoint")
+    shutil.move(store.run_dir, tmp_path / "moved-away")
+    t0 = time.monotonic()
+    thread.join(60)
+    assert not thread.is_alive() and rc["rc"] == 0
+    assert time.monotonic() - t0 < 30
+    err = capfd.readouterr().err
+    assert "was deleted or moved while the run was running" in err, err
+    assert store.status()["state"] == "done"
+    assert_same_run(run_store(ref.output, ref.runs[0].run_id), store)
+    assert (tmp_path / "moved-away" / "params.json").exists()  # the user's copy untouched

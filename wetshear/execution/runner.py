@@ -433,6 +433,10 @@ class _Session:
 
     def _checkpoint(self, indices: dict, intervals: dict, stopped_by: str | None) -> None:
         if not self.lock.still_held():
+            if not self.store.params_path.exists():
+                raise LockLost(f"the run folder {self.store.run_dir} was deleted or moved "
+                               "while the run was running; it starts again from its last "
+                               "checkpoint there, or from scratch")
             raise LockLost(f"lock {self.lock.path} is no longer ours")
         # Segments first, then the checkpoint that covers them (see store.py).
         for kind, rows in (("timeseries", self.ts_rows), ("microstructure", self.ms_rows)):

@@ -202,6 +202,8 @@ def run_campaign(campaign: Campaign, runs: list[RunSpec], *, executor, tty: bool
                 progress.finished(rid, outcome)
                 kind = outcome["outcome"]
                 if kind in ("busy", "waiting", "lost"):
+                    if kind == "lost":
+                        log.info("run %s stopped: %s", rid, outcome.get("reason"))
                     todo[rid] = run  # another process holds it: look again later
                     retry_at[rid] = time.monotonic() + BUSY_POLL_SECONDS
                 elif kind == "failed":
