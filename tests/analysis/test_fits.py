@@ -19,6 +19,7 @@ from wetshear.analysis.fits import (
     fit_rate_laws,
     fit_viscosity_divergence,
     format_table,
+    open_fits,
     write_fits,
     yield_locus,
 )
@@ -170,12 +171,12 @@ def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):
     fits = fit_campaign(ds)
     assert set(fits) == {"rate", "quasistatic", "yield_locus"}
     nc, js = write_fits(fits, tmp_path, provenance={"wetshear_version": "test"})
-    root = xr.open_dataset(nc)
+    root = open_fits(nc)
     assert "value" in root and "param" in root.dims
-    root.close()
-    q = xr.open_dataset(nc, group="quasistatic")
+    q = open_fits(nc, group="quasistatic")
     assert "mu_inf" in q["param"].values
-    q.close()
+    with xr.open_dataset(nc, group="quasistatic") as plain:  # CF labels (CF 6.1)
+        assert "mu_inf" in plain["param_label"].values and "param" not in plain.coords
     import json
 
     data = json.loads(js.read_text())

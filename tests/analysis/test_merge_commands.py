@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 import pytest
-import xarray as xr
+
+from wetshear.analysis.fits import open_fits
 
 CAMPAIGN = """
 name: cmdtest
@@ -51,8 +52,8 @@ def test_merge_and_analyse_commands_write_the_campaign_files(tmp_path, capsys):
 
     # analyse also takes the dataset itself
     analyse_command(nc, figures=False)
-    with xr.open_dataset(campaign.output / "fits.nc") as root:
-        assert root["value"].sel(param="mu0").notnull().all()
+    root = open_fits(campaign.output / "fits.nc")
+    assert root["value"].sel(param="mu0").notnull().all()
 
 
 def test_analyse_rejects_other_files_with_one_sentence(tmp_path):

@@ -30,6 +30,10 @@ def test_shipped_campaign_expands_and_merges_empty(path, tmp_path):
     ds = merge_campaign(replace(campaign, output=tmp_path))
     assert int((ds["state"] == "pending").sum()) == len(campaign.runs)
     assert np.isnan(ds["mu"].values).all()
-    renamed = __import__("json").loads(ds.attrs["renamed_axes"])
+    # every campaign axis is a dimension, under a CF name (capillary.law -> capillary_law;
+    # mu -> mu_param): the mapping dimension -> campaign axis is the attribute campaign_axes
+    dim_of = {a: d for d, a in __import__("json").loads(ds.attrs["campaign_axes"]).items()}
     for axis in campaign.axes:
-        assert renamed.get(axis, axis) in ds.dims
+        if axis != "seed":
+            assert dim_of[axis] in ds.dims
+            assert ds[dim_of[axis]].attrs["campaign_axis"] == axis

@@ -7,6 +7,7 @@ from click.testing import CliRunner
 
 from wetshear.campaign.expand import load_campaign
 from wetshear.cli import main
+from wetshear.execution.atomic import decode_inf
 
 CAMPAIGN = """\
 name: listing
@@ -20,11 +21,16 @@ init: {chain: I}
 """
 
 
+def _reject(token):
+    raise ValueError(f"non-standard JSON token {token}")
+
+
 def test_json_lists_every_run_with_id_and_params(write_campaign):
     path = write_campaign(CAMPAIGN)
     result = CliRunner().invoke(main, ["expand", "--json", str(path)])
     assert result.exit_code == 0, result.output
-    records = json.loads(result.stdout)  # Infinity token reads back as inf
+    # standard JSON (issue 13): infinity is the string "inf", never the token Infinity
+    records = decode_inf(json.loads(result.stdout, parse_constant=_reject))
     campaign = load_campaign(path)
     assert [r["run_id"] for r in records] == [r.run_id for r in campaign.runs]
     for rec, run in zip(records, campaign.runs, strict=True):
@@ -33,7 +39,7 @@ def test_json_lists_every_run_with_id_and_params(write_campaign):
         assert rec["init"] == run.init and rec["after"] == run.after
         assert rec["stop"] == {"strain": 4, "rel_error": 0.05, "min_strain": None}
     assert any(math.isinf(r["params"]["Pstar"]) for r in records)
-    assert "Infinity" in result.stdout
+    assert "Infinity" not in result.stdout and '"inf"' in result.stdout
 
 
 def test_table_shows_ids_axes_and_chain(write_campaign):

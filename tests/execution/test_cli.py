@@ -108,9 +108,10 @@ def test_failing_run_is_isolated_and_run_exits_1(tmp_path, toy_env):
     assert res.returncode == 1, res.output
     status = CliRunner().invoke(main, ["status", str(path), "--json"])  # in-process: fast
     assert status.exit_code == 0, status.output
+    assert "Infinity" not in status.output  # standard JSON: inf is the string "inf"
     records = {r["params"]["fail_at_strain"]: r for r in json.loads(status.output)}
-    assert records[float("inf")]["state"] == "done" and records[0.3]["state"] == "failed"
-    assert records[float("inf")]["mu"] is not None and records[float("inf")]["mu_err"] > 0
+    assert records["inf"]["state"] == "done" and records[0.3]["state"] == "failed"
+    assert records["inf"]["mu"] is not None and records["inf"]["mu_err"] > 0
     assert "toy failure" in records[0.3]["reason"]
     assert {"run_id", "params", "axes", "state", "strain", "target", "wall_seconds", "mu",
             "mu_err", "Phi", "Phi_err"} <= set(records[0.3])

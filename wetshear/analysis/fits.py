@@ -38,7 +38,6 @@ the campaign axes the law is fitted at (e.g. ``Pstar``).
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
@@ -317,14 +316,20 @@ def _results_to_dataset(results: list[tuple[dict, list[FitResult]]], group_dims:
             k += n
     dims = tuple(group_dims) + ("param",)
     ds = xr.Dataset(
-        {"value": (dims, value, {"long_name": "fitted parameter value"}),
-         "value_err": (dims, err, {"long_name": "standard error (absolute_sigma, from the blocking error bars)"}),
-         "chi2_red": (dims, chi2, {"long_name": "reduced chi^2 of the law the parameter belongs to (NaN: no degree of freedom)"}),
-         "n_points": (dims, npts, {"long_name": "points used by the fit"}),
-         "cov": (dims + ("param_j",), cov, {"long_name": "covariance of the parameters (block diagonal per law)"}),
+        {"value": (dims, value, {"long_name": "fitted parameter value", "units": "1",
+                                 "ancillary_variables": "value_err chi2_red n_points message"}),
+         "value_err": (dims, err, {"long_name": "standard error (absolute_sigma, from the blocking error bars)",
+                                   "units": "1"}),
+         "chi2_red": (dims, chi2, {"long_name": "reduced chi^2 of the law the parameter belongs to (NaN: no degree of freedom)",
+                                  "units": "1"}),
+         "n_points": (dims, npts, {"long_name": "points used by the fit", "units": "1"}),
+         "cov": (dims + ("param_j",), cov, {"long_name": "covariance of the parameters (block diagonal per law)",
+                                           "units": "1"}),
          "message": (dims, msg.astype(str), {"long_name": "why a fit gave NaN, or a parameter at its bound (empty when fine)"})},
-        coords={**{d: coords[d] for d in group_dims}, "param": param, "param_j": param,
-                "law": ("param", law_of)},
+        coords={**{d: coords[d] for d in group_dims},
+                "param": ("param", param, {"long_name": "fitted parameter (all dimensionless)"}),
+                "param_j": ("param_j", param, {"long_name": "fitted parameter (second index of cov)"}),
+                "law": ("param", law_of, {"long_name": "law the parameter belongs to"})},
         attrs=attrs or {})
     return ds
 
@@ -508,25 +513,14 @@ def fit_campaign(ds: xr.Dataset, include_localized: bool = False) -> dict[str, x
 
 # -- output ----------------------------------------------------------------------------------
 def _jsonable(v):
-    if isinstance(v, (np.floating, float)):
-        v = float(v)
-        if math.isnan(v):
-            return None
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return v
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, np.ndarray):
-        return [_jsonable(x) for x in v.tolist()]
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    return v
+    from wetshear.execution.atomic import jsonable
+
+    return jsonable(v)
 
 
 def fits_to_json(fits: dict[str, xr.Dataset]) -> dict:
     """{group: [{coords, law, params: {name: {value, err}}, chi2_red, n_points, message}]}
-    (``inf`` as the string "inf", NaN as null)."""
+    (standard JSON as every JSON file of wetshear: ``inf`` as the string "inf", NaN as null)."""
     out: dict = {}
     for group, fds in fits.items():
         if "value" not in fds:
@@ -566,21 +560,41 @@ def write_fits(fits: dict[str, xr.Dataset], outdir: Path, provenance: dict | Non
     prov = {f"provenance_{k}": str(v) for k, v in (provenance or {}).items()}
     nc, js = outdir / "fits.nc", outdir / "fits.json"
     tmp = outdir / f".fits.nc.{os.getpid()}.tmp"
+    from wetshear.analysis.merge import apply_cf, labels_to_auxiliary, netcdf_encoding
+    from wetshear.execution.atomic import dumps
+
+    history = f"{(provenance or {}).get('time_utc', '')} wetshear analyse (fits)"
     try:
         root = fits.get("rate", xr.Dataset())
-        root = root.assign_attrs({**root.attrs, **prov, "groups": ",".join(k for k in fits if k != "rate")})
-        root.to_netcdf(tmp, mode="w", engine="netcdf4")
+        root = root.assign_attrs({**root.attrs, **prov, "groups": ",".join(k for k in fits if k != "rate"),
+                                  "title": "wetshear constitutive fits (SPEC 1.10, 2.6)"})
+        root = labels_to_auxiliary(apply_cf(root, history=history))
+        root.to_netcdf(tmp, mode="w", engine="netcdf4", encoding=netcdf_encoding(root))
         for group, fds in fits.items():
             if group != "rate":
-                fds.to_netcdf(tmp, mode="a", group=group, engine="netcdf4")
+                fds = labels_to_auxiliary(apply_cf(fds.copy(), history=history))
+                fds.to_netcdf(tmp, mode="a", group=group, engine="netcdf4",
+                              encoding=netcdf_encoding(fds))
         os.replace(tmp, nc)
     finally:
         if tmp.exists():
             tmp.unlink()
     tmpj = outdir / f".fits.json.{os.getpid()}.tmp"
-    tmpj.write_text(json.dumps({"provenance": provenance or {}, **fits_to_json(fits)}, indent=1))
+    tmpj.write_text(dumps({"provenance": provenance or {}, **fits_to_json(fits)}))
     os.replace(tmpj, js)
     return nc, js
+
+
+def open_fits(path: Path, group: str | None = None) -> xr.Dataset:
+    """Read one group of ``fits.nc`` (root = the rate-law fits; ``quasistatic``,
+    ``yield_locus``, ``divergence``) into memory, with ``param`` (and any string axis) as an
+    index again, so that ``open_fits(p)["value"].sel(param="mu0")`` works. With plain xarray,
+    the parameter names are the label variable ``param_label(param)``
+    (``ds.set_xindex("param_label")`` selects by them)."""
+    from wetshear.analysis.merge import auxiliary_to_labels
+
+    with xr.open_dataset(path, group=group, engine="netcdf4") as ds:
+        return auxiliary_to_labels(ds.load())
 
 
 def pm(value: float, err: float) -> str:

@@ -25,6 +25,29 @@ dimensions named after their ``coords`` (e.g. ``h`` for z(h), ``tau_cl`` for <S>
 when two arrays use one coordinate name with different values, or one array's coordinate
 differs between runs, the dimension is renamed ``<name>_<coord>`` and, in the second case,
 the coordinate is stored per run as the variable ``<name>_<coord>_values`` (NaN-padded).
+
+CF conventions (CF-1.10; :func:`apply_cf` and :func:`write_dataset`, checked by
+``tests/analysis/test_cf_compliance.py`` with the IOOS compliance-checker):
+
+* names are letters, digits and underscores: a campaign axis such as ``capillary.rupture``
+  becomes the dimension ``capillary_rupture``; every coordinate of a campaign axis carries
+  the attribute ``campaign_axis`` (its name in the campaign file), and the global attribute
+  ``campaign_axes`` is the JSON mapping ``{dimension: campaign axis}`` (``mu`` ->
+  ``mu_param`` renames are in it too, and in ``renamed_axes`` as before);
+* ``units`` parse with UDUNITS: quantities in the reduced units of the engine (a = m = P = 1
+  for dem, a = eta0 = P = 1 for suspension) have ``units = "1"`` and the reduced unit in the
+  attribute ``reduced_units`` (e.g. ``"P"``, ``"P a^2"``, ``"a"``); wall time is in ``"s"``;
+* every averaged quantity lists its companions in ``ancillary_variables``
+  (``"<name>_err <name>_plateau"``); ``<name>_plateau`` and ``localized`` are flag
+  variables (``flag_values`` 0, 1 and ``flag_meanings``);
+* in the file ``state`` is an ``int8`` flag variable (``flag_values`` 0 ... n-1,
+  ``flag_meanings`` = :data:`STATE_FLAGS`, missing = -1); :func:`open_dataset` gives the
+  state names back as strings, as :func:`merge_campaign` returns them;
+* string-valued axes (``capillary_law``, ``normal_clamp``) are written as CF label
+  variables ``<dim>_label(<dim>)`` (a CF coordinate variable is numeric);
+  :func:`open_dataset` makes them the index of ``<dim>`` again;
+* global ``Conventions = "CF-1.10"``, ``title``, ``source``, ``history``; coordinates have no
+  ``_FillValue``.
 """
 
 from __future__ import annotations
@@ -33,6 +56,7 @@ import json
 import logging
 import math
 import os
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -40,6 +64,7 @@ import numpy as np
 import xarray as xr
 
 from wetshear.campaign.spec import Campaign, RunSpec
+from wetshear.execution.atomic import dumps_strict
 from wetshear.provenance import provenance
 
 log = logging.getLogger(__name__)
@@ -83,6 +108,170 @@ RUN_VARIABLES = ("run_id", "state", "strain", "localized", "transient_strain", "
                  "wall_time")
 
 DATASET_NAME = "dataset.nc"
+
+#: CF version the datasets and fits.nc follow.
+CONVENTIONS = "CF-1.10"
+
+#: The run states in the order of their flag values in the file (``state`` = k means
+#: ``STATE_FLAGS[k]``); states not listed here are appended in the file's ``flag_meanings``.
+STATE_FLAGS = ("pending", "running", "done", "failed", "localized", "excluded", "blocked")
+
+#: Units that UDUNITS parses and wetshear uses as real (not reduced) units.
+REAL_UNITS = {"s"}
+
+
+# -- CF conventions ------------------------------------------------------------------------
+_NAME_OK = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
+def cf_name(name: str) -> str:
+    """``name`` as a CF name (letters, digits, underscores, starting with a letter):
+    ``capillary.rupture`` -> ``capillary_rupture``, ``1x`` -> ``v_1x``."""
+    name = str(name)
+    if _NAME_OK.match(name):
+        return name
+    out = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return out if out[:1].isalpha() else f"v_{out}"
+
+
+def cf_units(units: str | None) -> tuple[str, str | None]:
+    """(CF ``units``, ``reduced_units`` or None) for a unit string of a result: "" and "1"
+    are dimensionless, :data:`REAL_UNITS` are kept, any other string is a reduced unit
+    ("P", "P a^2", "a", "F0/a^2", "sqrt(m/(a P))": the engine's unit system, which UDUNITS
+    cannot know), written as "1" with the reduced unit in ``reduced_units``."""
+    u = "" if units is None else str(units).strip()
+    if u in ("", "1"):
+        return "1", None
+    if u in REAL_UNITS:
+        return u, None
+    return "1", u
+
+
+def _cf_variable_attrs(da: xr.DataArray) -> None:
+    """Units of one variable made CF-parseable (in place)."""
+    if da.dtype.kind in "OUS":  # strings have no units
+        da.attrs.pop("units", None)
+        return
+    if "flag_values" in da.attrs:
+        da.attrs.pop("units", None)
+        return
+    if "units" in da.attrs or da.dtype.kind in "fiu":
+        units, reduced = cf_units(da.attrs.get("units"))
+        da.attrs["units"] = units
+        if reduced is not None:
+            da.attrs["reduced_units"] = reduced
+
+
+def _flag(da: xr.DataArray, meanings: str) -> None:
+    da.attrs.pop("units", None)
+    da.attrs["flag_values"] = np.array([0.0, 1.0], dtype=da.dtype if da.dtype.kind == "f" else float)
+    da.attrs["flag_meanings"] = meanings
+
+
+def apply_cf(ds: xr.Dataset, *, unit_system: str | None = None, history: str | None = None) -> xr.Dataset:
+    """``ds`` with CF-1.10 names and attributes (see the module docstring); variables and
+    their values are unchanged except for renamed non-CF names (the mapping is kept in
+    ``renamed_variables``)."""
+    rename = {n: cf_name(n) for n in ds.variables if cf_name(str(n)) != n}
+    rename.update({d: cf_name(d) for d in ds.dims if cf_name(str(d)) != d and d not in rename})
+    if rename:
+        old = json.loads(ds.attrs.get("renamed_variables", "{}"))
+        ds = ds.rename(rename)
+        ds.attrs["renamed_variables"] = json.dumps({**old, **{v: k for k, v in rename.items()}})
+    for name in list(ds.variables):
+        da = ds[name]
+        if name.endswith("_plateau") and da.dtype.kind == "f":
+            _flag(da, "plateau_not_reached plateau_reached")
+        elif name == "localized" and da.dtype.kind == "f":
+            _flag(da, "not_localized localized")
+        _cf_variable_attrs(da)
+        da.attrs.setdefault("long_name", str(name).replace("_", " "))
+        companions = [c for c in (f"{name}_err", f"{name}_plateau") if c in ds.variables]
+        if companions and not name.endswith(("_err", "_plateau")):
+            da.attrs.setdefault("ancillary_variables", " ".join(companions))
+    from wetshear import __version__
+
+    ds.attrs["Conventions"] = CONVENTIONS
+    ds.attrs.setdefault("source", f"wetshear {__version__} simulation campaign")
+    if unit_system:
+        ds.attrs["reduced_unit_system"] = unit_system
+    if history:
+        prior = ds.attrs.get("history")
+        ds.attrs["history"] = f"{prior}\n{history}" if prior else history
+    return ds
+
+
+def encode_state(ds: xr.Dataset) -> xr.Dataset:
+    """``state`` (strings) as the int8 flag variable written to the file (-1 = unknown)."""
+    if "state" not in ds or ds["state"].dtype.kind not in "OUS":
+        return ds
+    names = [str(s) for s in np.unique(ds["state"].values.astype(str)) if str(s)]
+    meanings = list(STATE_FLAGS) + [n for n in names if n not in STATE_FLAGS]
+    index = {m: k for k, m in enumerate(meanings)}
+    codes = np.vectorize(lambda s: index.get(str(s), -1), otypes=[np.int8])(ds["state"].values)
+    attrs = {k: v for k, v in ds["state"].attrs.items() if k not in ("units",)}
+    attrs.update({"flag_values": np.arange(len(meanings), dtype=np.int8),
+                  "flag_meanings": " ".join(cf_name(m) for m in meanings),
+                  "_FillValue": np.int8(-1)})
+    ds = ds.copy()
+    ds["state"] = xr.DataArray(codes, dims=ds["state"].dims, attrs=attrs)
+    return ds
+
+
+def decode_state(ds: xr.Dataset) -> xr.Dataset:
+    """Inverse of :func:`encode_state`: state names (strings) from the flag variable."""
+    if "state" not in ds or ds["state"].dtype.kind in "OUS" or "flag_meanings" not in ds["state"].attrs:
+        return ds
+    meanings = str(ds["state"].attrs["flag_meanings"]).split()
+    values = [int(v) for v in np.atleast_1d(ds["state"].attrs["flag_values"])]
+    lookup = dict(zip(values, meanings, strict=False))
+    raw = ds["state"].values
+    codes = np.where(np.isfinite(raw.astype(float)), raw, -1).astype(int)
+    names = np.vectorize(lambda c: lookup.get(int(c), "unknown"), otypes=[object])(codes)
+    attrs = {k: v for k, v in ds["state"].attrs.items() if k not in ("flag_values", "flag_meanings")}
+    ds = ds.copy()
+    ds["state"] = xr.DataArray(names.astype(str), dims=ds["state"].dims, attrs=attrs)
+    return ds
+
+
+LABEL_SUFFIX = "_label"
+
+
+def labels_to_auxiliary(ds: xr.Dataset) -> xr.Dataset:
+    """String-valued dimension coordinates (``capillary_rupture``, ``param``) as CF label
+    variables (CF 6.1): ``<dim>_label(<dim>)``, referenced by the ``coordinates`` attribute of
+    the variables, since a CF coordinate variable must be numeric and monotonic. The dimension
+    keeps its name; :func:`auxiliary_to_labels` is the inverse."""
+    rename = {}
+    for d in list(ds.dims):
+        if d in ds.coords and ds[d].dtype.kind in "OUS":
+            rename[d] = f"{d}{LABEL_SUFFIX}"
+    if not rename:
+        return ds
+    ds = ds.copy()
+    for d, new in rename.items():
+        attrs = dict(ds[d].attrs)
+        attrs["label_of_dimension"] = d
+        values = ds[d].values.astype(str)
+        ds = ds.drop_vars(d).assign_coords({new: (d, values, attrs)})
+    return ds
+
+
+def auxiliary_to_labels(ds: xr.Dataset) -> xr.Dataset:
+    """Inverse of :func:`labels_to_auxiliary`: ``<dim>_label`` back as the index of ``<dim>``
+    (so that ``ds.sel(capillary_rupture="cube_root")`` works as on the merged dataset)."""
+    for name in list(ds.coords):
+        dim = ds[name].attrs.get("label_of_dimension")
+        if dim and ds[name].dims == (dim,) and dim not in ds.coords:
+            attrs = {k: v for k, v in ds[name].attrs.items() if k != "label_of_dimension"}
+            values = ds[name].values.astype(str)
+            ds = ds.drop_vars(name).assign_coords({dim: (dim, values, attrs)})
+    return ds
+
+
+def netcdf_encoding(ds: xr.Dataset) -> dict[str, dict]:
+    """Encoding for ``to_netcdf``: no ``_FillValue`` on coordinates (CF 2.5.1)."""
+    return {str(k): {"_FillValue": None} for k in ds.coords if ds[k].dtype.kind in "fiu"}
 
 
 # -- reading run folders ------------------------------------------------------------------
@@ -436,25 +625,37 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     }
     for axis, dim in renamed.items():
         coord_attrs[dim] = {"long_name": f"campaign axis '{axis}' (engine parameter {axis})", "units": "1"}
+    axis_of = {renamed.get(a, a): a for a in _coords_of(campaign)}
+    for dim, axis in axis_of.items():
+        attrs = coord_attrs.setdefault(dim, {"long_name": f"campaign axis '{axis}'"})
+        if coords[dim].dtype.kind in "fiu":
+            attrs.setdefault("units", "1")
+        if dim != "seed":
+            attrs["campaign_axis"] = axis
     ds = xr.Dataset(data, coords={k: xr.DataArray(v, dims=(k,), attrs=coord_attrs.get(k, {"units": "1"}))
                                   for k, v in coords.items()})
     ds.attrs["renamed_axes"] = json.dumps(renamed)
+    ds.attrs["campaign_axes"] = json.dumps({cf_name(d): a for d, a in axis_of.items() if d != "seed"})
     engine = campaign.engine or (sorted(engines)[0] if engines else "")
     ds.attrs.update({
         "title": f"wetshear campaign {campaign.name}",
         "campaign": campaign.name,
         "campaign_file": str(campaign.path),
         "engine": engine,
-        "units": ("reduced units a = m = P = 1 (grain diameter, mass, imposed sigma_22)"
-                  if engine == "dem" else "reduced units a = eta0 = P = 1"),
+
         "sign_convention": "compressive stresses positive; 1 = flow, 2 = gradient, 3 = vorticity",
         "n_runs": len(campaign.runs),
         "n_results": n_done,
-        "campaign_json": json.dumps(campaign.raw, default=str, sort_keys=True),
-        "Conventions": "CF-1.8 (partial); wetshear dataset conventions (PRODUCT.md)",
+        "campaign_json": dumps_strict(campaign.raw),
     })
-    ds.attrs.update({f"provenance_{k}": str(v) for k, v in provenance().items()})
-    return ds
+    prov = provenance()
+    ds.attrs.update({f"provenance_{k}": str(v) for k, v in prov.items()})
+    unit_system = ("a = m = P = 1 (grain diameter, grain mass, imposed sigma_22)"
+                   if engine == "dem" else "a = eta0 = P = 1 (grain diameter, fluid viscosity, "
+                   "imposed sigma_22)")
+    ds.attrs["source"] = f"wetshear {prov.get('wetshear_version', '')} ({engine} engine)"
+    return apply_cf(ds, unit_system=unit_system,
+                    history=f"{prov.get('time_utc', '')} wetshear merge {campaign.path}")
 
 
 def _derived_of(run: RunSpec, result: dict | None) -> dict[str, Any]:
@@ -479,7 +680,8 @@ def write_dataset(ds: xr.Dataset, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        out = labels_to_auxiliary(encode_state(ds))
+        out.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=netcdf_encoding(out))
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -493,4 +695,4 @@ def open_dataset(path: Path) -> xr.Dataset:
     """Read a merged dataset fully into memory (the file is closed afterwards, so a later
     merge may replace it)."""
     with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
+        return auxiliary_to_labels(decode_state(ds.load()))

@@ -2,15 +2,14 @@
 
 The JSON form is a list of objects
 ``{"run_id", "engine", "params", "seed", "axes", "init", "after", "stop", "run_dir"}``
-(``stop`` = ``{"strain", "rel_error", "min_strain"}``). Infinite values (dry runs,
-``Pstar: .inf``) are written as the JSON token ``Infinity``, which Python's ``json.loads``
-reads back as ``float("inf")``; strict JSON has no infinity, and ``null`` would lose the
-meaning.
+(``stop`` = ``{"strain", "rel_error", "min_strain"}``). The output is standard JSON:
+infinite values (dry runs, ``Pstar: .inf``) are the strings ``"inf"`` / ``"-inf"`` and NaN is
+``null``, as in every JSON file wetshear writes
+(:func:`wetshear.execution.atomic.jsonable`).
 """
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -67,7 +66,9 @@ def expand_command(path: str | Path, as_json: bool = False) -> None:
     """Print the runs of the campaign at ``path`` (table, or a JSON list with ``as_json``)."""
     campaign = load_campaign(path)
     if as_json:
-        click.echo(json.dumps([run_record(campaign, r) for r in campaign.runs], indent=1))
+        from wetshear.execution.atomic import dumps
+
+        click.echo(dumps([run_record(campaign, r) for r in campaign.runs]))
         return
     n = len(campaign.runs)
     chained = sum(r.after is not None for r in campaign.runs)

@@ -147,19 +147,45 @@ def write_bytes(path: Path, data: bytes) -> None:
     fsync_dir(path.parent)
 
 
-def _json_default(obj: Any):
-    if isinstance(obj, np.generic):
-        return obj.item()
+def jsonable(obj: Any) -> Any:
+    """``obj`` with every value standard JSON can hold: ``inf`` / ``-inf`` as the strings
+    ``"inf"`` / ``"-inf"``, NaN as ``null``, numpy scalars and arrays as numbers and lists,
+    tuples as lists, paths as strings (PRODUCT.md: "Every JSON output is standard JSON")."""
+    if isinstance(obj, bool) or obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        if v != v:
+            return None
+        if v in (float("inf"), float("-inf")):
+            return "inf" if v > 0 else "-inf"
+        return v
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, dict):
+        return {str(k) if not isinstance(k, str) else k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return obj.tolist()
+        return jsonable(obj.tolist())
     if isinstance(obj, Path):
         return str(obj)
-    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+    if hasattr(obj, "model_dump"):  # pydantic models
+        return jsonable(obj.model_dump())
+    return str(obj)
+
+
+def dumps_strict(obj: Any, indent: int | None = None) -> str:
+    """Standard JSON text of ``obj`` (see :func:`jsonable`); never emits ``Infinity``/``NaN``."""
+    return json.dumps(jsonable(obj), indent=indent, allow_nan=False)
 
 
 def dumps(obj: Any) -> str:
-    """JSON text as wetshear writes it (``inf`` as ``Infinity``, numpy scalars as numbers)."""
-    return json.dumps(obj, indent=1, default=_json_default)
+    """JSON text as wetshear writes it: standard JSON, ``inf`` as the string ``"inf"``, NaN
+    as ``null`` (:func:`jsonable`), numpy scalars as numbers."""
+    return dumps_strict(obj, indent=1)
 
 
 def write_json(path: Path, obj: Any) -> None:
@@ -167,11 +193,29 @@ def write_json(path: Path, obj: Any) -> None:
     write_bytes(path, (dumps(obj) + "\n").encode())
 
 
+_INF_STRINGS = {"inf": float("inf"), "-inf": float("-inf"), "Infinity": float("inf"),
+                "-Infinity": float("-inf")}
+
+
+def decode_inf(obj: Any) -> Any:
+    """Inverse of the infinity encoding of :func:`jsonable`: the strings ``"inf"`` and
+    ``"-inf"`` back to floats, in nested dicts and lists (what wetshear reads from its own
+    files, so that a dry run's ``Pstar`` is ``float("inf")`` again)."""
+    if isinstance(obj, str):
+        return _INF_STRINGS.get(obj, obj)
+    if isinstance(obj, dict):
+        return {k: decode_inf(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [decode_inf(v) for v in obj]
+    return obj
+
+
 def read_json(path: Path, default: Any = None) -> Any:
     """Read a JSON file; ``default`` when it does not exist (``ValueError`` when it is not
-    JSON)."""
+    JSON). ``"inf"`` strings are read as floats (:func:`decode_inf`); files of older
+    versions with the token ``Infinity`` read as before."""
     try:
-        return json.loads(Path(path).read_text())
+        return decode_inf(json.loads(Path(path).read_text()))
     except FileNotFoundError:
         return default
 
