@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from wetshear.dem import kernel as K
-from wetshear.dem.cell import nearest_image
+from wetshear.space.lees_edwards import nearest_image
 from wetshear.dem.engine import DEMSimulation, placeholder_packing
 from wetshear.dem.params import CapillaryModel, DEMParams
 from wetshear.errors import RunFailure

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from wetshear.suspension.cell import _pairs_all, _pairs_cells, find_pairs, wrap_positions
+from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension.engine import SuspensionSimulation, make_state
 from wetshear.suspension.packing import random_configuration, species_diameters
 from wetshear.suspension.params import SuspensionParams
@@ -118,18 +118,3 @@ def test_lees_edwards_image_pair_matches_unfolded_copy(warm_kernels):
     np.testing.assert_allclose(vt_a, vt_b, rtol=1e-9, atol=1e-12)
     assert e_a == pytest.approx(e_b, rel=1e-9)
     np.testing.assert_allclose(s_a, s_b, rtol=1e-9, atol=1e-12)
-
-
-def test_cell_list_finds_the_same_pairs_as_the_all_pairs_search(warm_kernels):
-    rng = np.random.default_rng(4)
-    N = 600
-    box = np.array([9.0, 7.5, 8.0])
-    pos = rng.random((N, 3)) * box
-    d = np.where(rng.random(N) < 0.5, 1.0, 1.4)
-    for shift in (0.0, 2.7, 8.9):
-        a = _pairs_all(pos, d, *box, shift, 0.2)
-        c = _pairs_cells(pos, d, *box, shift, 0.2, 1.4 * 1.2)
-        sa = set(zip(*a, strict=True))
-        assert sa == set(zip(*c, strict=True)) and len(c[0]) == len(sa)
-    pi, pj = find_pairs(pos, d, box, 2.7, 0.2)
-    assert np.all(pi < pj) and np.all(np.diff(pi) >= 0)

@@ -36,10 +36,12 @@ import numpy as np
 from wetshear.dem import kernel as K
 from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
 from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
-from wetshear.dem.neighbours import build_pairs, grain_pair_csr, transfer_history
+from wetshear.dem.neighbours import grain_pair_csr, transfer_history
 from wetshear.dem.params import DEMParams
 from wetshear.engine import Simulation, State
 from wetshear.errors import RunFailure
+from wetshear.space.lees_edwards import streaming_rate
+from wetshear.space.neighbours import pairs_within_unit
 
 STATE_VERSION = 2
 MASS = 1.0
@@ -199,7 +201,7 @@ class DEMSimulation(Simulation):
         s[s >= 1.0] = 0.0
         sd = np.zeros((N, 3))
         if velocities is None:
-            sd[:, 0] = gd * box[1] * s[:, 1] / box[0]
+            sd[:, 0] = streaming_rate(s[:, 1], gd, box[0], box[1])
         else:
             sd[:] = np.asarray(velocities, np.float64) / box
         w = np.zeros((N, 3))
@@ -236,7 +238,8 @@ class DEMSimulation(Simulation):
         a = self._a
         old_gd = float(start["shear_rate"])
         L1, L2 = a["cell"][K.K_L1], a["cell"][K.K_L2]
-        a["s_dot"][:, 0] += (self.shear_rate - old_gd) * L2 * a["s"][:, 1] / L1
+        # the streaming rate is linear in gamma_dot: add that of the rate difference
+        a["s_dot"][:, 0] += streaming_rate(a["s"][:, 1], self.shear_rate - old_gd, L1, L2)
         for key in ("contact_birth", "bridge_birth"):
             a[key][a[key] >= 0.0] = 0.0
         self._steps = 0
@@ -276,8 +279,8 @@ class DEMSimulation(Simulation):
         cell = a["cell"]
         self._check_cell()
         self._sort_grains()
-        pi, pj = build_pairs(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3], cell[K.K_DELTA],
-                             self.r_list)
+        pi, pj = pairs_within_unit(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3],
+                                   cell[K.K_DELTA], self.r_list)
         self._check_pairs(pi.shape[0])
         (a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
          a["sqrt_overlap_prev"]) = transfer_history(
@@ -532,7 +535,7 @@ class DEMSimulation(Simulation):
         L1, L2, L3, L2d, delta = self._cellview()
         reach = max(self.D0, 0.1) + 0.02
         if full:
-            pi, pj = build_pairs(a["s"], L1, L2, L3, delta, DIAMETER + reach)
+            pi, pj = pairs_within_unit(a["s"], L1, L2, L3, delta, DIAMETER + reach)
             spring, bridge, cbirth, bbirth, _ = transfer_history(
                 a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
                 a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])

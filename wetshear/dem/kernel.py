@@ -45,7 +45,6 @@ import numba as nb
 import numpy as np
 
 from wetshear.dem.capillary import bridge_update, capillary_force
-from wetshear.dem.cell import nearest_image, nearest_image_wrapped, wrap
 from wetshear.dem.contact import (
     clamp_viscous,
     coulomb_projection,
@@ -54,6 +53,13 @@ from wetshear.dem.contact import (
     mindlin_increment,
     objective_rotation,
     zeta_damping,
+)
+from wetshear.space.lees_edwards import (
+    affine_velocity,
+    image_velocity_x,
+    nearest_image,
+    nearest_image_wrapped,
+    wrap,
 )
 
 # fastmath without nnan/ninf: the failure test relies on NaN comparisons.
@@ -214,7 +220,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     wet = law != 0
     rint = a + reach
     rint2 = rint * rint
-    ximg = gd * L2
+    ximg = image_velocity_x(1.0, gd, L2)  # 1-velocity of the upper image
     shift = delta / L1
     L2d_over_L2 = L2d / L2
     N = s.shape[0]
@@ -451,7 +457,7 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
             x1 = ps[i, 1] + cx * dt2 * da1
             x2 = ps[i, 2] + cx * dt2 * da2
             ymid = 0.5 * (x1 + s[i, 1]) * L2
-            d0 = disp[i, 0] + L1 * (x0 - s[i, 0]) - gd * ymid * dt
+            d0 = disp[i, 0] + L1 * (x0 - s[i, 0]) - affine_velocity(ymid, gd) * dt
             d1 = disp[i, 1] + L2 * (x1 - s[i, 1])
             d2 = disp[i, 2] + L3 * (x2 - s[i, 2])
             disp[i, 0] = d0
@@ -665,7 +671,7 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
         if g < 0.0:
             h = -g
             contact[p] = True
-            vx = L1 * (sd[j, 0] - sd[i, 0]) + nimg * gd * L2
+            vx = L1 * (sd[j, 0] - sd[i, 0]) + image_velocity_x(nimg, gd, L2)
             vy = L2 * (sd[j, 1] - sd[i, 1]) + L2d * (dy / L2)
             vz = L3 * (sd[j, 2] - sd[i, 2])
             vn = vx * nx + vy * ny + vz * nz  # rotations do not change the normal rate

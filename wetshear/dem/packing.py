@@ -49,6 +49,8 @@ import math
 import numba as nb
 import numpy as np
 
+from wetshear.space.neighbours import bin_grains, grid_shape, neighbour_cells
+
 PHI_START = 0.60
 """Solid fraction of the first minimisation (random centres, heavily overlapping)."""
 
@@ -82,10 +84,13 @@ _SKIN = 0.3  # Verlet skin in units of the (scaled) largest diameter
 # --------------------------------------------------------------------------------------
 @nb.njit(cache=True)
 def _neighbour_pairs(pos, radius, L, cutoff_extra):
-    """Half Verlet list in a periodic cube (cell list, brute force for tiny boxes).
+    """Half Verlet list in a periodic cube (the cell list of :mod:`wetshear.space.neighbours`,
+    one cell, i.e. all pairs, for tiny boxes).
 
     pos : (N, 3) positions in [0, L); radius : (N,) scaled radii; a pair (i, j) is listed
-    when r_ij < radius_i + radius_j + cutoff_extra. Returns (M, 2) int64, i < j.
+    when r_ij < radius_i + radius_j + cutoff_extra. Returns (M, 2) int64, i < j, in the
+    order of the search (grain i, then its 27 cells, then increasing j in each cell): the
+    force sums of :func:`_harmonic_forces` follow it, so it is part of the packing's bits.
     """
     n = pos.shape[0]
     rmax = 0.0
@@ -93,94 +98,52 @@ def _neighbour_pairs(pos, radius, L, cutoff_extra):
         if radius[i] > rmax:
             rmax = radius[i]
     rc = 2.0 * rmax + cutoff_extra
-    nc = int(L / rc)
+    n1, n2, n3 = grid_shape(L, L, L, rc)
+    cell, start, members = bin_grains(pos, L, L, L, n1, n2, n3)
+    all_pairs = n1 == 1
     inv_L = 1.0 / L
     half = 0.5 * L
     cap = 16 * n + 16
     pairs = np.empty((cap, 2), np.int64)
     m = 0
-    if nc < 3:
-        for i in range(n):
-            for j in range(i + 1, n):
-                dx = pos[j, 0] - pos[i, 0]
-                dy = pos[j, 1] - pos[i, 1]
-                dz = pos[j, 2] - pos[i, 2]
-                dx -= L * np.floor(dx * inv_L + 0.5)
-                dy -= L * np.floor(dy * inv_L + 0.5)
-                dz -= L * np.floor(dz * inv_L + 0.5)
-                cut = radius[i] + radius[j] + cutoff_extra
-                if dx * dx + dy * dy + dz * dz < cut * cut:
-                    if m == cap:
-                        cap *= 2
-                        new = np.empty((cap, 2), np.int64)
-                        new[:m] = pairs[:m]
-                        pairs = new
-                    pairs[m, 0] = i
-                    pairs[m, 1] = j
-                    m += 1
-        return pairs[:m].copy()
-    cw = L / nc
-    ncell = nc * nc * nc
-    # counting sort of the grains by cell: members of a cell are contiguous
-    cell_of = np.empty(n, np.int64)
-    count = np.zeros(ncell + 1, np.int64)
+    cells = np.empty(27, np.int64)
     for i in range(n):
-        cx = min(int(pos[i, 0] / cw), nc - 1)
-        cy = min(int(pos[i, 1] / cw), nc - 1)
-        cz = min(int(pos[i, 2] / cw), nc - 1)
-        c = (cx * nc + cy) * nc + cz
-        cell_of[i] = c
-        count[c + 1] += 1
-    for c in range(ncell):
-        count[c + 1] += count[c]
-    members = np.empty(n, np.int64)
-    fill = count[:ncell].copy()
-    for i in range(n):
-        c = cell_of[i]
-        members[fill[c]] = i
-        fill[c] += 1
-    # the 27 neighbour cells of every cell, computed once (no modulo in the pair search)
-    stencil = np.empty((ncell, 27), np.int64)
-    for cx in range(nc):
-        for cy in range(nc):
-            for cz in range(nc):
-                c = (cx * nc + cy) * nc + cz
-                k = 0
-                for ox in range(-1, 2):
-                    for oy in range(-1, 2):
-                        for oz in range(-1, 2):
-                            stencil[c, k] = ((((cx + ox) % nc) * nc + (cy + oy) % nc) * nc
-                                             + (cz + oz) % nc)
-                            k += 1
-    for i in range(n):
+        ncand = neighbour_cells(pos[i, 0], cell[i, 0], cell[i, 1], cell[i, 2], L, n1, n2, n3,
+                                0.0, cells)
         xi = pos[i, 0]
         yi = pos[i, 1]
         zi = pos[i, 2]
         ri = radius[i] + cutoff_extra
-        ci = cell_of[i]
-        for k in range(27):
-            c = stencil[ci, k]
-            for e in range(count[c], count[c + 1]):
+        for q in range(ncand):
+            for e in range(start[cells[q]], start[cells[q] + 1]):
                 j = members[e]
                 if j <= i:
                     continue
                 dx = pos[j, 0] - xi
                 dy = pos[j, 1] - yi
                 dz = pos[j, 2] - zi
-                # positions are wrapped into [0, L) before each build
-                if dx > half:
-                    dx -= L
-                elif dx < -half:
-                    dx += L
-                if dy > half:
-                    dy -= L
-                elif dy < -half:
-                    dy += L
-                if dz > half:
-                    dz -= L
-                elif dz < -half:
-                    dz += L
-                cut = ri + radius[j]
+                if all_pairs:
+                    # a box of fewer than 3 cells: a pair may be any distance apart
+                    dx -= L * np.floor(dx * inv_L + 0.5)
+                    dy -= L * np.floor(dy * inv_L + 0.5)
+                    dz -= L * np.floor(dz * inv_L + 0.5)
+                    cut = radius[i] + radius[j] + cutoff_extra
+                else:
+                    # positions are wrapped into [0, L) before each build and candidates
+                    # are within 2 cells: one image correction per component is exact
+                    if dx > half:
+                        dx -= L
+                    elif dx < -half:
+                        dx += L
+                    if dy > half:
+                        dy -= L
+                    elif dy < -half:
+                        dy += L
+                    if dz > half:
+                        dz -= L
+                    elif dz < -half:
+                        dz += L
+                    cut = ri + radius[j]
                 if dx * dx + dy * dy + dz * dz < cut * cut:
                     if m == cap:
                         cap *= 2

@@ -20,10 +20,12 @@ Definitions (N grains; a "bond" is a pair carrying a force: a contact or a bridg
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
-from scipy.spatial import cKDTree
 
 from wetshear.measure.compute import Compute
+from wetshear.space.lees_edwards import nearest_image_real
+from wetshear.space.neighbours import find_pairs
 
 #: gaps h/a of the z(h) curve: 0 ... 0.3 a (beyond D0 = V^(1/3) for V <= 1e-2 a^3).
 Z_OF_H_GRID = np.linspace(0.0, 0.3, 121)
@@ -58,42 +60,36 @@ def coordination(config) -> dict[str, float]:
 
 
 def neighbour_gaps(config, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All pairs (i < j) whose surface gap is below ``reach``, with Lees–Edwards images.
+    """All pairs (i < j) whose surface gap is below ``reach``, with Lees–Edwards images
+    (the cell list of :func:`wetshear.space.neighbours.find_pairs`).
 
     Returns
     -------
-    i, j : (K,) int64; gap : (K,) float64 (length units).
+    i, j : (K,) int64 sorted by (i, j); gap : (K,) float64 (length units).
     """
-    x = np.asarray(config.positions, float)
-    d = np.asarray(config.diameters, float)
-    L1, L2, L3 = (float(b) for b in config.box)
-    N = len(x)
+    x = np.ascontiguousarray(config.positions, np.float64)
+    d = np.ascontiguousarray(config.diameters, np.float64)
+    box = np.asarray(config.box, np.float64)
     shift = float(config.image_shift)
-    # Images along 2 are displaced by +-Delta along 1 (Lees–Edwards); directions 1 and 3
-    # are plainly periodic. Direction 2 is made non-periodic by a box 10 L2 high.
-    imgs = []
-    for k in (-1, 0, 1):
-        y = x.copy()
-        y[:, 0] = np.mod(y[:, 0] + k * shift, L1)
-        y[:, 1] += (k + 1) * L2
-        imgs.append(y)
-    allx = np.concatenate(imgs)
-    box = np.array([L1, 10.0 * L2, L3])
-    allx[:, 0] = np.mod(allx[:, 0], L1)
-    allx[:, 2] = np.mod(allx[:, 2], L3)
-    orig = imgs[1].copy()
-    orig[:, 2] = np.mod(orig[:, 2], L3)
-    t_all = cKDTree(allx, boxsize=box)
-    t_orig = cKDTree(orig, boxsize=box)
-    rmax = float(d.max()) + reach
-    sdm = t_orig.sparse_distance_matrix(t_all, rmax, output_type="ndarray")
-    i = sdm["i"].astype(np.int64)
-    j = (sdm["j"] % N).astype(np.int64)
-    keep = i < j  # each unordered pair once (and no self images)
-    i, j, r = i[keep], j[keep], sdm["v"][keep]
-    gap = r - 0.5 * (d[i] + d[j])
+    # the search's cutoff (d_i + d_j)/2 (1 + rel) is at least (d_i + d_j)/2 + reach for
+    # every pair; the exact gap test follows
+    rel = float(reach) / float(d.min()) * (1.0 + 1e-9) + 1e-12
+    i, j = find_pairs(x, d, box, shift, rel)
+    r = np.empty((len(i), 3))
+    _separations(x, float(box[0]), float(box[1]), float(box[2]), shift, i, j, r)
+    gap = np.sqrt(np.sum(r * r, axis=1)) - 0.5 * (d[i] + d[j])
     sel = gap < reach
     return i[sel], j[sel], gap[sel]
+
+
+@nb.njit(cache=True)
+def _separations(x, L1, L2, L3, shift, pi, pj, out):
+    """Nearest-image branch vectors (M, 3) of the pairs (pi, pj) into ``out``."""
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        out[p, 0], out[p, 1], out[p, 2] = nearest_image_real(
+            x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2], L1, L2, L3, shift)
 
 
 def z_of_h(config, grid: np.ndarray = Z_OF_H_GRID) -> np.ndarray:

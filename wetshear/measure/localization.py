@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wetshear.space.lees_edwards import affine_velocity, image_velocity_x
+
 N_SLICES = 100
 
 
@@ -95,9 +97,9 @@ def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarra
     if len(m):
         # centre-of-mass frame (T1.15): mean of v1 - gamma_dot x2 removed
         x2 = np.asarray(positions, float)[:, 1]
-        v1 -= np.sum(m * (v1 - shear_rate * x2)) / m.sum()
+        v1 -= np.sum(m * (v1 - affine_velocity(x2, shear_rate))) / m.sum()
     # The image displaced by image*L2 moves image*gamma_dot*L2 faster along 1 (Lees–Edwards).
-    v_img = v1[:, None] + image * shear_rate * L2
+    v_img = v1[:, None] + image_velocity_x(image, shear_rate, L2)
     mass_w = density[:, None] * vol
     flat = sl.ravel()
     mass = np.bincount(flat, weights=mass_w.ravel(), minlength=n_slices)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wetshear.suspension.cell import wrap_positions
+from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension.packing import random_configuration, species_diameters
 
 

@@ -13,7 +13,9 @@ import numpy as np
 from numba import njit
 
 from wetshear.errors import InputError
-from wetshear.suspension.cell import find_pairs, nearest_image, wrap_positions
+from wetshear.space.lees_edwards import nearest_image_real as nearest_image
+from wetshear.space.lees_edwards import wrap_positions
+from wetshear.space.neighbours import find_pairs
 
 
 def species_diameters(N: int, size_ratio: float, large_volume_fraction: float,

@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wetshear.suspension.cell import nearest_image
+from wetshear.space.lees_edwards import nearest_image_real as nearest_image
 
 
 @njit(cache=True, inline="always")
