@@ -107,3 +107,89 @@ def test_isotropic_viscosity_campaign_figure(tmp_path):
     assert "Phi_param" in ds.dims
     written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
     assert "isotropic_viscosity" in {p.stem for p in written}
+
+
+# -- figure content (issue 13 §3): axes, labels, curves, data ranges ---------------------------
+@pytest.fixture
+def drawn(monkeypatch):
+    """Figures drawn by name -> list of axes summaries (captured just before saving)."""
+    from wetshear.plots import figures
+
+    out = {}
+    real_save = figures.save
+
+    def capture(fig, outdir, name):
+        axes = []
+        for ax in fig.axes:
+            if not ax.get_visible():
+                continue
+            curves = [c for c in ax.containers if hasattr(c, "lines")]  # errorbar containers
+            ys = [np.asarray(c.lines[0].get_ydata(), float) for c in curves]
+            xs = [np.asarray(c.lines[0].get_xdata(), float) for c in curves]
+            axes.append({"xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
+                         "xscale": ax.get_xscale(), "n_curves": len(curves),
+                         "n_errorbars": sum(c.has_yerr for c in curves),
+                         "xticklabels": [t.get_text() for t in ax.get_xticklabels()],
+                         "x": xs, "y": ys,
+                         "legend": [t.get_text() for t in ax.get_legend().get_texts()]
+                         if ax.get_legend() else []})
+        out[name] = {"axes": axes, "title": fig._suptitle.get_text() if fig._suptitle else ""}
+        return real_save(fig, outdir, name)
+
+    monkeypatch.setattr(figures, "save", capture)
+    return out
+
+
+def test_a_campaign_over_V_alone_gets_the_standard_quantities_against_V(tmp_path, drawn):
+    """PRODUCT user campaign `grid: {V: {logspace: [-4, -2, 3]}}`, I and P* fixed."""
+    V = [1e-4, 1e-3, 1e-2]
+    c = make_campaign(tmp_path, {"V": V})
+    for run in c.runs:
+        v = run.axes["V"]
+        write_run(c, run, {"mu": (0.5 + 10 * v, 0.01), "Phi": (0.58 - v, 0.002), "z_c": (4.0, 0.05),
+                           "z_d": (1 + 100 * v, 0.05), "sigma12_contact_share": (0.8, 0.01),
+                           "sigma12_capillary_share": (0.1, 0.01)})
+    ds = merge_campaign(c)
+    written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
+    assert {"vs_V"} <= {p.stem for p in written}
+    fig = drawn["vs_V"]
+    panels = {a["ylabel"]: a for a in fig["axes"]}
+    assert len(panels) == 5  # mu*, Phi, z_c, z_d, the shares
+    mu = panels[r"$\mu^*$"]
+    assert mu["xscale"] == "log" and mu["xlabel"] == r"meniscus volume $V/a^3$"
+    assert mu["n_curves"] == 1 and mu["n_errorbars"] == 1
+    np.testing.assert_allclose(mu["x"][0], V)
+    np.testing.assert_allclose(mu["y"][0], [0.5 + 10 * v for v in V])
+    shares = next(a for a in fig["axes"] if "share" in a["ylabel"])
+    assert shares["n_curves"] == 2 and any("contact" in t for t in shares["legend"])
+
+
+def test_dry_point_is_labelled_on_pstar_axes(tmp_path, drawn):
+    c = _wet_campaign(tmp_path, with_micro=False)
+    ds = merge_campaign(c)
+    make_figures(ds, fit_campaign(ds), tmp_path / "figs")
+    for name in ("vs_Pstar", "quasistatic_Pstar"):
+        for ax in drawn[name]["axes"]:
+            assert ax["xscale"] == "log"
+            assert ax["xticklabels"][-1] == "dry", (name, ax["xticklabels"])
+            # the dry point sits at the "dry" tick, right of every finite P* (1 and 5)
+            assert max(np.nanmax(x) for x in ax["x"]) > 5 * 2
+    mu = next(a for a in drawn["vs_Pstar"]["axes"] if a["ylabel"] == r"$\mu^*$")
+    assert mu["n_curves"] == 4  # one per I (4 values), at most MAX_CURVES
+    assert all(t.startswith("$I$=") for t in mu["legend"])
+    # mu* at fixed I decreases from P* = 1 to dry (0.3/P* cohesion term)
+    y = mu["y"][0]
+    assert y[0] > y[-1]
+
+
+def test_string_axis_is_categorical_with_its_values_as_ticks(tmp_path, drawn):
+    c = make_campaign(tmp_path, {"capillary.law": ["maugis", "soulie"], "I": [0.01, 0.1]})
+    for run in c.runs:
+        write_run(c, run, {"mu": (0.4 + (run.axes["capillary.law"] == "soulie") * 0.05, 0.01),
+                           "Phi": (0.58, 0.002)})
+    ds = merge_campaign(c)
+    assert "capillary_law" in ds.dims
+    make_figures(ds, fit_campaign(ds), tmp_path / "figs")
+    ax = drawn["vs_capillary_law"]["axes"][0]
+    assert ax["xticklabels"] == ["maugis", "soulie"] and ax["xlabel"] == "capillary.law"
+    assert ax["n_curves"] == 2 and ax["xscale"] == "linear"

@@ -7,7 +7,8 @@ log message when the variables it needs are absent (or all NaN), so one missing 
 never stops the others. :func:`make_figures` calls them all.
 
 Conventions: rate axes (I, Vi) and P* are logarithmic; the dry runs (P* = inf) are drawn at
-the right end of a P* axis, at 3x the largest finite P*, with the tick labelled "dry";
+the right end of a P* axis, at 3x the largest finite P*, with the tick labelled "dry" and a
+dashed line separating them from the wet points;
 error bars are the blocking errors (``<name>_err``); several seeds are averaged (mean, error
 sqrt(sum err^2)/n); fitted laws are drawn as lines in the colour of their data.
 """
@@ -25,7 +26,7 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
-from wetshear.plots.style import colors, label, new_figure, save
+from wetshear.plots.style import colors, label, new_figure, save, units_of
 
 log = logging.getLogger("wetshear.plots")
 
@@ -126,14 +127,20 @@ def pstar_positions(p: np.ndarray) -> tuple[np.ndarray, float | None]:
 
 
 def mark_dry(ax, dry_x: float | None, xmin: float | None = None) -> None:
-    """Label the dry position "dry" on a log P* axis and keep the axis on the data."""
+    """Label the dry position "dry" on a log P* axis (its tick reads "dry", a dashed line
+    separates it from the finite P*) and keep the axis on the data."""
     if dry_x is None:
         return
     lo = xmin if xmin is not None else ax.get_xlim()[0]
     ax.set_xlim(lo / 1.5, dry_x * 1.5)
-    ticks = [t for t in 10.0 ** np.arange(-3, 4) if lo / 1.5 <= t < dry_x / 2]
+    # 1-2-5 ticks when the finite P* span less than two decades, else decades
+    span = (dry_x / 3.0) / lo if lo > 0 else 1e9
+    subs = (1.0, 2.0, 5.0) if span < 100 else (1.0,)
+    ticks = [m * t for t in 10.0 ** np.arange(-3, 4) for m in subs
+             if lo / 1.5 <= m * t < dry_x / 2]
     ax.set_xticks(ticks + [dry_x], [f"{t:g}" for t in ticks] + ["dry"])
     ax.minorticks_off()
+    ax.axvline(dry_x / math.sqrt(3.0), color="grey", ls="--", lw=0.6)
 
 
 def errorbar(ax, x, y, e, color, lbl, marker="o"):
@@ -182,7 +189,7 @@ def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] 
     if ylog:
         ax.set_yscale("log")
     ax.set_xlabel(label(x))
-    ax.set_ylabel(label(var, ds[var].attrs.get("units")))
+    ax.set_ylabel(label(var, units_of(ds[var])))
     if len(groups) > 1:
         ax.legend(loc="best")
     return save(fig, ctx.outdir, fname)
@@ -299,7 +306,7 @@ def _vs_rate_and_pstar(ctx, names: list[str], fname: str, ylabel: str | None = N
             errorbar(ax, xv, y, e, c, series_label(sel))
         ax.set_xscale("log")
         ax.set_xlabel(label(x))
-        ax.set_ylabel(ylabel or label(var, ds[var].attrs.get("units")))
+        ax.set_ylabel(ylabel or label(var, units_of(ds[var])))
         if row == 0 and len(groups) > 1:
             ax.legend(loc="best")
         if with_p:
@@ -320,7 +327,7 @@ def _vs_rate_and_pstar(ctx, names: list[str], fname: str, ylabel: str | None = N
             finite = ps[np.isfinite(ps)]
             mark_dry(ax, dry_x, finite.min() if finite.size else None)
             ax.set_xlabel(label("Pstar"))
-            ax.set_ylabel(ylabel or label(var, ds[var].attrs.get("units")))
+            ax.set_ylabel(ylabel or label(var, units_of(ds[var])))
     return save(fig, ctx.outdir, fname)
 
 
@@ -375,13 +382,146 @@ def fig_anisotropy(ctx):
     return _vs_rate_and_pstar(FigureContext(ds, ctx.fits, ctx.outdir), names, "anisotropy")
 
 
+# -- figures: the standard quantities against every campaign axis ----------------------------
+#: Quantities drawn against every campaign axis (one panel each; the stress shares share one).
+AXIS_QUANTITIES = ["mu", "Phi", "z_c", "z_d", "eta_r"]
+SHARES = ["sigma12_contact_share", "sigma12_distant_share", "sigma12_capillary_share",
+          "sigma12_tangential_share"]
+MAX_CURVES = 6
+
+
+def campaign_axes(ds: xr.Dataset) -> list[str]:
+    """The campaign axes of a merged dataset (its dimensions ``state`` spans, less ``seed``)."""
+    ref = ds["state"] if "state" in ds else ds["mu"] if "mu" in ds else None
+    return [] if ref is None else [str(d) for d in ref.dims if d != "seed"]
+
+
+def axis_kind(ds: xr.Dataset, dim: str) -> str:
+    """How to draw axis ``dim``: "pstar" (log, dry point labelled), "log" (positive values
+    spanning a factor >= 10, or a logspace grid), "linear" (other numbers), "category"
+    (strings, booleans)."""
+    v = ds[dim].values
+    if v.dtype.kind not in "fiu":
+        return "category"
+    v = v.astype(float)
+    if dim == "Pstar":
+        return "pstar"
+    finite = v[np.isfinite(v)]
+    if finite.size >= 2 and (finite > 0).all():
+        ratio = finite.max() / finite.min()
+        if ratio >= 10:
+            return "log"
+        steps = np.diff(np.log(np.sort(finite)))
+        if finite.size >= 3 and np.allclose(steps, steps[0], rtol=1e-3) and \
+                not np.allclose(np.diff(np.sort(finite)), np.diff(np.sort(finite))[0], rtol=1e-3):
+            return "log"
+    return "linear"
+
+
+def _axis_positions(ds: xr.Dataset, dim: str) -> tuple[np.ndarray, float | None]:
+    kind = axis_kind(ds, dim)
+    if kind == "pstar":
+        return pstar_positions(ds[dim].values)
+    if kind == "category":
+        return np.arange(ds.sizes[dim], dtype=float), None
+    return ds[dim].values.astype(float), None
+
+
+def _format_axis(ax, ds: xr.Dataset, dim: str, dry_x: float | None) -> None:
+    kind = axis_kind(ds, dim)
+    if kind in ("log", "pstar"):
+        ax.set_xscale("log")
+    if kind == "pstar":
+        p = ds[dim].values.astype(float)
+        finite = p[np.isfinite(p)]
+        mark_dry(ax, dry_x, finite.min() if finite.size else None)
+    elif kind == "category":
+        ax.set_xticks(np.arange(ds.sizes[dim]), [fmt_value(dim, v) for v in ds[dim].values])
+        ax.set_xlim(-0.5, ds.sizes[dim] - 0.5)
+    ax.set_xlabel(label(dim) if dim in SYMBOLS or dim in ("I", "Pstar", "Vi")
+                  else ds[dim].attrs.get("campaign_axis", dim))
+
+
+def _axis_series(ds: xr.Dataset, var: str, dim: str, max_curves: int = MAX_CURVES):
+    """The series of ``var`` against ``dim``: one per combination of the other axes with at
+    least two finite points (seeds averaged); at most ``max_curves``, those with the most
+    points first (then in grid order)."""
+    out = [g for g in series(ds, var, dim) if np.isfinite(g[2]).sum() >= 2]
+    if len(out) > max_curves:
+        order = sorted(range(len(out)), key=lambda k: -int(np.isfinite(out[k][2]).sum()))
+        out = [out[k] for k in sorted(order[:max_curves])]
+    return out
+
+
+def axis_figure(ctx: FigureContext, dim: str) -> list[Path]:
+    """mu*, Phi, z_c, z_d (eta/eta0 for suspensions) and the sigma_12 shares against the
+    campaign axis ``dim``, with error bars, one curve per combination of the other axes
+    (at most :data:`MAX_CURVES`; the label names the other axes' values)."""
+    ds = ctx.ds
+    fname = f"vs_{dim}"
+    panels: list[list[str]] = [[q] for q in AXIS_QUANTITIES if has(ds, q)]
+    shares = [q for q in SHARES if has(ds, q)]
+    if shares:
+        panels.append(shares)
+    panels = [p for p in panels if any(_axis_series(ds, q, dim) for q in p)]
+    if not panels:
+        return _skip(fname, f"no quantity with two or more values along {dim}")
+    xpos, dry_x = _axis_positions(ds, dim)
+    # legend entries name only the other axes that differ between the curves drawn; the
+    # values they share are the figure's title
+    shown = [sel for q in panels[0][:1] for sel, *_ in _axis_series(ds, q, dim)]
+    varying = {d for d in (shown[0] if shown else {}) if len({repr(s[d]) for s in shown}) > 1}
+    common = {d: v for d, v in (shown[0] if shown else {}).items() if d not in varying}
+
+    def short(sel):
+        return series_label({d: v for d, v in sel.items() if d in varying}) or None
+
+    ncols = min(len(panels), 3)
+    fig, axs = new_figure(ncols=ncols, nrows=math.ceil(len(panels) / ncols))
+    for k, names in enumerate(panels):
+        ax = axs[k // ncols, k % ncols]
+        if len(names) == 1:
+            groups = _axis_series(ds, names[0], dim)
+            for (sel, _, y, e), c in zip(groups, colors(len(groups)), strict=False):
+                errorbar(ax, xpos, y, e, c, short(sel))
+            ax.set_ylabel(label(names[0], units_of(ds[names[0]])))
+            if len(groups) > 1 and k == 0:
+                ax.legend(loc="best")
+        else:  # the stress shares: one marker per share, first series of the other axes
+            for name, c, m in zip(names, colors(len(names)), "osD^", strict=False):
+                groups = _axis_series(ds, name, dim, max_curves=1)
+                if groups:
+                    _, _, y, e = groups[0]
+                    errorbar(ax, xpos, y, e, c, label(name), marker=m)
+                    if short(groups[0][0]):
+                        ax.set_title(short(groups[0][0]), fontsize=6)
+            ax.set_ylabel(r"share of $\sigma_{12}$")
+            ax.legend(loc="best")
+        _format_axis(ax, ds, dim, dry_x)
+    for k in range(len(panels), axs.size):
+        axs[k // ncols, k % ncols].set_visible(False)
+    if series_label(common):
+        fig.suptitle(series_label(common), fontsize=7)
+    return save(fig, ctx.outdir, fname)
+
+
+def fig_campaign_axes(ctx):
+    """The standard quantities against every campaign axis with several values (``vs_<axis>``),
+    whatever the engine: a campaign over V alone gets ``vs_V``."""
+    written: list[Path] = []
+    for dim in campaign_axes(ctx.ds):
+        if ctx.ds.sizes[dim] > 1:
+            written += axis_figure(ctx, dim)
+    return written
+
+
 # -- figures: per-run profiles and distributions ------------------------------------------------
 def chosen_runs(ds: xr.Dataset, max_runs: int = 6) -> list[dict]:
     """Runs to show in per-run figures (first seed): the run at the smallest rate with a
     result for each value of the other axes; when that gives fewer than ``max_runs`` runs
     (e.g. the localization campaign, one P*), every run with a result, evenly thinned to
     ``max_runs``."""
-    x = rate_axis(ds)
+    x = rate_axis(ds) or next(iter(campaign_axes(ds)), None)
     if "mu" not in ds or x is None:
         return []
     mu = ds["mu"]
@@ -441,7 +581,7 @@ def _curves_figure(ctx: FigureContext, names: list[str], fname: str, *, xlabel: 
         if xlog:
             ax.set_xscale("log")
         ax.set_xlabel(xlabel or label(xname))
-        ax.set_ylabel(ylabel or label(name, ds[name].attrs.get("units")))
+        ax.set_ylabel(ylabel or label(name, units_of(ds[name])))
         ax.set_title(name.replace("_", " "), fontsize=7)
         if k == 0:
             ax.legend(loc="best")
@@ -455,9 +595,31 @@ def _matching(ds: xr.Dataset, pattern: str) -> list[str]:
             and not str(n).endswith(("_err", "_plateau", "_values"))]
 
 
+def velocity_in_com_frame(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with ``velocity_profile`` shifted to the centre-of-mass frame: the mass-weighted
+    mean velocity (weights: ``solid_fraction_profile`` when present, else uniform) removed per
+    run, so that profiles of runs whose cell drifts are comparable."""
+    if "velocity_profile" not in ds or ds["velocity_profile"].ndim < 1:
+        return ds
+    v = ds["velocity_profile"]
+    dim = v.dims[-1]
+    w = ds["solid_fraction_profile"] if ("solid_fraction_profile" in ds
+                                         and ds["solid_fraction_profile"].dims == v.dims) else xr.ones_like(v)
+    w = w.where(np.isfinite(v) & np.isfinite(w), 0.0)
+    com = (v.fillna(0.0) * w).sum(dim) / w.sum(dim).where(w.sum(dim) > 0)
+    out = ds.copy()
+    out["velocity_profile"] = (v - com).assign_attrs(v.attrs)
+    out["velocity_profile"].attrs["long_name"] = (v.attrs.get("long_name", "velocity profile")
+                                                  + ", centre-of-mass frame")
+    return out
+
+
 def fig_velocity_profiles(ctx):
-    """Velocity and solid-fraction profiles over x2/L2 for chosen runs (T2.3)."""
-    return _curves_figure(ctx, _matching(ctx.ds, r"(velocity|solid_fraction)_profile"), "profiles",
+    """Velocity (centre-of-mass frame) and solid-fraction profiles over x2/L2 for chosen
+    runs (T2.3)."""
+    ds = velocity_in_com_frame(ctx.ds)
+    return _curves_figure(FigureContext(ds, ctx.fits, ctx.outdir, ctx.runs_dir, ctx.isotropic, ctx.max_runs),
+                          _matching(ds, r"(velocity|solid_fraction)_profile"), "profiles",
                           xlabel=r"$x_2/L_2$")
 
 
@@ -632,7 +794,7 @@ def fig_suspension_structure(ctx):
 
 
 FIGURES: list[Callable[[FigureContext], list[Path]]] = [
-    fig_mu_rate, fig_phi_rate, fig_quasistatic, fig_yield_locus, fig_coordination,
+    fig_campaign_axes, fig_mu_rate, fig_phi_rate, fig_quasistatic, fig_yield_locus, fig_coordination,
     fig_stress_shares, fig_normal_stress_differences, fig_anisotropy, fig_delta_gamma,
     fig_velocity_profiles, fig_force_pdfs, fig_gap_pdfs, fig_age_pdfs, fig_clusters,
     fig_cluster_histograms, fig_z_of_h,

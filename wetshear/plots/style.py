@@ -39,6 +39,7 @@ LABELS = {
     "I": r"inertial number $I$",
     "Pstar": r"reduced pressure $P^*$",
     "Vi": r"viscous number $\mathcal{V}$",
+    "V": r"meniscus volume $V/a^3$",
     "mu": r"$\mu^*$",
     "Phi": r"solid fraction $\Phi$",
     "z_c": r"$z_c$",
@@ -75,11 +76,19 @@ LABELS = {
 
 
 def label(name: str, units: str | None = None) -> str:
-    """Axis label of a variable: the table above, else the name with its units."""
+    """Axis label of a variable: the table above, else the name with its units (the
+    reduced unit of a dataset variable: its ``reduced_units``, see :func:`units_of`)."""
     if name in LABELS:
         return LABELS[name]
     text = name.replace("_", " ")
     return f"{text} [{units}]" if units and units != "1" else text
+
+
+def units_of(da) -> str | None:
+    """The unit to print for a dataset variable: ``reduced_units`` (e.g. "P") when the
+    variable is in the engine's reduced units (its CF ``units`` is then "1"), else ``units``."""
+    attrs = getattr(da, "attrs", {}) or {}
+    return attrs.get("reduced_units") or attrs.get("units")
 
 
 def new_figure(ncols: int = 1, nrows: int = 1, **kw):
@@ -107,13 +116,15 @@ def save(fig, outdir: Path, name: str) -> list[Path]:
 def _tidy_log_ticks(ax) -> None:
     """Log axes spanning under ~2 decades: label 1-2-5 ticks in plain numbers instead of
     matplotlib's overlapping minor 'a x 10^b' labels."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, NullFormatter
 
     for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()),
                              (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
         lo, hi = sorted(lim)
         if scale != "log" or lo <= 0 or np.log10(hi / lo) > 2.0:
             continue
+        if isinstance(axis.get_major_locator(), FixedLocator):
+            continue  # ticks set on purpose (the "dry" tick of a P* axis, categories)
         axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
         axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         axis.set_minor_formatter(NullFormatter())
