@@ -6,7 +6,7 @@ All rows run in one fresh subprocess with their timed segments interleaved round
 ratios): N = 4000 dry and wet (P* = 1, V = 1e-3 a^3) on 1 and 2 threads, plus dry 1 thread at
 N = 1000 and 16000 for the scaling of the cost per particle-step with N
 (Gear-3, normal-stress control, I = 0.1, dt = 5e-4, skin 0.2 a; start states: see
-:mod:`wetshear.dem.bench`). Prints the table, the ratios the issue asks for
+:mod:`wetshear.bench.dem`). Prints the table, the ratios the issue asks for
 (2 threads / 1 thread, wet / dry) and the cost-growth exponent b of seconds per step ~ N^b
 (b = 1: cost per particle-step flat in N).
 
@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from wetshear.dem.bench import run_interleaved_subprocess  # noqa: E402
+from wetshear.bench.dem import run_interleaved_subprocess  # noqa: E402
 
 
 def main(argv=None) -> int:

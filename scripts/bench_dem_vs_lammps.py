@@ -6,7 +6,7 @@ Phi = 0.5766, steady shear at I = 0.1), dt = 5e-4, skin 0.2 a, Hertz–Mindlin m
 kappa = 8400, zeta = 0.98, warm-up then the median of NREP timed segments:
 
 * LAMMPS: ``bench.sh`` (``in.bench``: volume-controlled, velocity Verlet, 1 MPI rank);
-* wetshear: :func:`wetshear.dem.bench.run_interleaved` in a fresh subprocess, its cases'
+* wetshear: :func:`wetshear.bench.dem.run_interleaved` in a fresh subprocess, its cases'
   segments interleaved — volume control (the deck's set-up) and pressure control (the
   target set-up: Gear-3, sigma_22 = P), dry, 1 thread (and 2 threads with
   ``--threads 1 2``).
@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from wetshear.dem.bench import peer_dir, run_interleaved_subprocess  # noqa: E402
+from wetshear.bench.dem import peer_dir, run_interleaved_subprocess  # noqa: E402
 
 
 def run_lammps(nwarm: int, nbench: int, nrep: int) -> dict | None:

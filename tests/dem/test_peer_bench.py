@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from wetshear.dem.bench import (
+from wetshear.bench.dem import (
     bench_command,
     bench_state,
     make_simulation,

@@ -8,7 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from wetshear.dem.lammps_io import read_lammps_data, write_lammps_data
+from wetshear.bench.lammps_io import read_lammps_data, write_lammps_data
 from wetshear.peers import peer_path
 
 SHARED = peer_path("lammps")

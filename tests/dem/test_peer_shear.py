@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from wetshear.analysis.blocking import blocking
-from wetshear.dem.bench import peer_state_path
+from wetshear.bench.dem import peer_state_path
 
 LAMMPS_MU = (0.418, 0.423)
 LAMMPS_PHI = (0.5764, 0.5766)
@@ -39,7 +39,7 @@ LAMMPS_MU_SPREAD = 0.5 * (LAMMPS_MU[1] - LAMMPS_MU[0])
 @pytest.mark.slow
 @pytest.mark.skipif(peer_state_path() is None, reason="peer start state (shared/bench/lammps) missing")
 def test_dry_pressure_controlled_shear_agrees_with_lammps():
-    from wetshear.dem.bench import make_simulation
+    from wetshear.bench.dem import make_simulation
 
     sim, origin = make_simulation(4000, threads=1, control="pressure", start="lammps")
     assert origin == "lammps"
