@@ -4,6 +4,7 @@ sentence and an exit status (2 bad input, 1 failed runs) unless ``--debug``."""
 
 from __future__ import annotations
 
+import logging
 import sys
 from pathlib import Path
 
@@ -27,15 +28,39 @@ class _Group(click.Group):
 
 CAMPAIGN = click.Path(exists=True, dir_okay=False, path_type=Path)
 
+#: Every command shows the defaults of its options in --help.
+CONTEXT = {"show_default": True, "help_option_names": ["-h", "--help"]}
 
-@click.group(cls=_Group)
+
+def configure_logging(verbose: int, quiet: int) -> int:
+    """Log level of the ``wetshear`` loggers from -v/-q: WARNING by default, -v INFO, -vv
+    DEBUG (numba's own loggers too), -q ERROR only. Returns the level set."""
+    level = {-1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(
+        max(-1, min(verbose - quiet, 2)), logging.DEBUG)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger("wetshear")
+    for h in list(root.handlers):
+        if getattr(h, "_wetshear_cli", False):
+            root.removeHandler(h)
+    handler._wetshear_cli = True  # type: ignore[attr-defined]
+    root.addHandler(handler)
+    root.setLevel(level)
+    logging.getLogger("numba").setLevel(level if level <= logging.DEBUG else logging.WARNING)
+    return level
+
+
+@click.group(cls=_Group, context_settings=CONTEXT)
 @click.version_option(__version__, prog_name="wetshear")
 @click.option("--debug", is_flag=True, help="Show full tracebacks.")
+@click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
+@click.option("-q", "--quiet", count=True, help="Less log output (errors only).")
 @click.pass_context
-def main(ctx, debug):
+def main(ctx, debug, verbose, quiet):
     """Steady-shear campaigns of wet granular materials and dense suspensions."""
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    ctx.obj["log_level"] = configure_logging(verbose, quiet)
 
 
 @main.command()
@@ -50,8 +75,10 @@ def expand(campaign, as_json):
 
 @main.command()
 @click.argument("campaign", type=CAMPAIGN)
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, help="Concurrent runs.")
-@click.option("--executor", type=click.Choice(["local", "dask"]), default=None)
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Concurrent runs (default: the campaign's executor.jobs).")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default=None,
+              help="Where the runs execute (default: the campaign's executor.kind).")
 @click.option("--scheduler", default=None, help="Dask scheduler address (tcp://host:port).")
 @click.option("--only", default=None, help="Select runs, e.g. 'Pstar=1,I<0.1'.")
 @click.option("--dry-run", is_flag=True, help="Say what would run, run nothing.")
@@ -95,7 +122,7 @@ def analyse(source, include_localized, no_figures):
 
 @main.command()
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
-@click.option("--no-plots", is_flag=True)
+@click.option("--no-plots", is_flag=True, help="Print the summary only; write no plots.")
 def show(run_dir, no_plots):
     """Summary of one run; writes its time-series and microstructure plots."""
     from wetshear.analysis.show import show_command
@@ -103,20 +130,38 @@ def show(run_dir, no_plots):
     show_command(run_dir, plots=not no_plots)
 
 
+#: Options of ``bench`` that only one engine has.
+BENCH_ONLY = {"Pstar": "dem", "Vi": "suspension"}
+
+
 @main.command()
-@click.option("--engine", type=click.Choice(["dem", "suspension"]), default="dem")
-@click.option("--N", "N", type=click.IntRange(min=2), default=None)
-@click.option("--threads", type=click.IntRange(min=1), default=1)
-@click.option("--Pstar", "Pstar", type=float, default=float("inf"))
-@click.option("--Vi", "Vi", type=float, default=None, help="Viscous number (suspension).")
-@click.option("--steps", type=click.IntRange(min=1), default=None)
-@click.option("--json", "as_json", is_flag=True)
-def bench(engine, N, threads, Pstar, Vi, steps, as_json):
+@click.option("--engine", type=click.Choice(["dem", "suspension"]), default="dem",
+              help="Engine to benchmark.")
+@click.option("--N", "N", type=click.IntRange(min=2), default=None,
+              help="Number of grains (default: dem 4000, suspension 1372).")
+@click.option("--threads", type=click.IntRange(min=1), default=1,
+              help="Numba threads of the engine.")
+@click.option("--Pstar", "Pstar", type=float, default=None,
+              help="Reduced pressure P* (dem only; default inf = dry).")
+@click.option("--Vi", "Vi", type=float, default=None,
+              help="Viscous number (suspension only; default 0.01).")
+@click.option("--steps", type=click.IntRange(min=1), default=None,
+              help="Timed steps after the flow is established (default: the engine's).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print one JSON object (engine, N, threads, steps, seconds, particle_steps_per_s).")
+@click.pass_context
+def bench(ctx, engine, N, threads, Pstar, Vi, steps, as_json):
     """Engine throughput after the flow is established."""
+    given = {"Pstar": Pstar, "Vi": Vi}
+    for name, owner in BENCH_ONLY.items():
+        if given[name] is not None and owner != engine:
+            raise click.UsageError(f"--{name} applies to --engine {owner} only, not to "
+                                   f"--engine {engine}", ctx=ctx)
     if engine == "dem":
         from wetshear.dem.bench import bench_command
 
-        bench_command(N=N, threads=threads, Pstar=Pstar, steps=steps, as_json=as_json)
+        bench_command(N=N, threads=threads, Pstar=float("inf") if Pstar is None else Pstar,
+                      steps=steps, as_json=as_json)
     else:
         from wetshear.suspension.bench import bench_command
 

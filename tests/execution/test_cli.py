@@ -124,3 +124,57 @@ def test_dry_run_runs_nothing(tmp_path, toy_env):
     res = wetshear("run", path, "--dry-run")
     assert res.returncode == 0 and res.output.count("start") == 2
     assert not (tmp_path / "out").exists() and not counter_lines(toy_env)
+
+
+# -- the command line itself (issue 13 §4) -----------------------------------------------------
+def _commands():
+    return [(name, cmd) for name, cmd in main.commands.items()]
+
+
+def test_every_option_has_help_and_defaults_are_shown():
+    import click
+
+    ctx = click.Context(main)
+    missing = [f"{name} {p.opts[0]}" for name, cmd in [("wetshear", main), *_commands()]
+               for p in cmd.params if isinstance(p, click.Option) and not p.help]
+    assert missing == []
+    text = CliRunner().invoke(main, ["bench", "--help"]).output
+    assert "[default: dem]" in text and "[default: 1;" in text
+    assert "-v, --verbose" in main.get_help(ctx) and "-q, --quiet" in main.get_help(ctx)
+
+
+def test_bench_rejects_options_of_the_other_engine():
+    for args, wrong in ((["bench", "--engine", "dem", "--Vi", "0.1"], "--Vi"),
+                        (["bench", "--engine", "suspension", "--Pstar", "1"], "--Pstar")):
+        res = CliRunner().invoke(main, args)
+        assert res.exit_code == 2, res.output
+        assert wrong in res.output and "applies to --engine" in res.output
+
+
+def test_verbosity_flags_set_the_log_level():
+    import logging
+
+    from wetshear.cli import configure_logging
+
+    try:
+        assert configure_logging(0, 0) == logging.WARNING
+        assert configure_logging(1, 0) == logging.INFO
+        assert configure_logging(2, 0) == logging.DEBUG
+        assert configure_logging(0, 1) == logging.ERROR
+        assert logging.getLogger("wetshear").level == logging.ERROR
+        n = sum(getattr(h, "_wetshear_cli", False) for h in logging.getLogger("wetshear").handlers)
+        assert n == 1  # one handler, however often it is configured
+    finally:
+        configure_logging(0, 0)
+
+
+def test_python_dash_m_wetshear_runs_the_cli():
+    import subprocess
+    import sys
+
+    from wetshear import __version__
+
+    out = subprocess.run([sys.executable, "-m", "wetshear", "--version"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"wetshear, version {__version__}"
