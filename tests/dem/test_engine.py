@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from wetshear.dem import kernel as K
-from wetshear.space.lees_edwards import nearest_image
 from wetshear.dem.engine import DEMSimulation, placeholder_packing
 from wetshear.dem.params import CapillaryModel, DEMParams
 from wetshear.errors import RunFailure
 from wetshear.measure.configuration import Configuration
+from wetshear.space.lees_edwards import nearest_image
 
 N = 125
 

@@ -25,10 +25,10 @@ import numpy as np
 from wetshear.engine import Simulation, State
 from wetshear.errors import InputError, RunFailure
 from wetshear.measure.configuration import Configuration, PairData
-from wetshear.suspension import resistance as rs
 from wetshear.space.lees_edwards import affine_velocities as affine_velocity
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.space.neighbours import find_pairs
+from wetshear.suspension import resistance as rs
 from wetshear.suspension.packing import random_configuration, species_diameters
 from wetshear.suspension.params import SuspensionParams
 from wetshear.suspension.solver import PreconditionedSolver, resolve_backend
