@@ -55,8 +55,9 @@ class PairProbe:
         w = np.array([w0, w1], float)
         pfw = np.zeros((1, 6))
         own = np.zeros((2, 6))
-        vir = np.zeros(K.NBLOCKS)
-        maxh = np.zeros(K.NBLOCKS)
+        nblocks = K.PHASES * K.MIN_BLOCKS_PER_SWEEP  # any multiple of PHASES
+        vir = np.zeros(nblocks)
+        maxh = np.zeros(nblocks)
         self.t += self.dt
         K._pair_forces(s, sd, w, self.istart, self.pj, self.spring, self.bridge, self.cbirth,
                        self.bbirth, self.hprev, self.seen, self.k, pfw, own, self.sim.consts,
@@ -68,7 +69,7 @@ class PairProbe:
         self.k += 1
         # the action on j: summed into own[j] at once (near pair) or stored in pfw for the
         # corrector's gather (far pair; with 2 grains in 64 blocks this pair is far)
-        far = K.far_pairs(np.zeros(1, np.int64), self.pj, 2)[0]
+        far = K.far_pairs(np.zeros(1, np.int64), self.pj, 2, nblocks)[0]
         on_j = pfw[0, :3] if far else own[1, :3]
         # action on j and reaction on i must balance
         np.testing.assert_array_equal(own[0, :3], -on_j)

@@ -338,9 +338,13 @@ class DEMSimulation(Simulation):
         return out
 
     def _csr(self) -> None:
+        """Per-build index of the step kernel: the block count of the deterministic schedule
+        (from N and L2 at the last build, ``nl_ref``: a function of the state, so a restart
+        gets the same schedule) and the CSR lists of the pair loop and the far-pair gather."""
         pi, pj, N = self._a["pair_i"], self._a["pair_j"], self.params.N
+        self._nblocks = K.block_count(N, float(self._a["nl_ref"][K.R_L2]), self.r_list)
         self._istart, self._joffsets, self._jentries = grain_pair_csr(
-            pi, pj, N, K.far_pairs(pi, pj, N))
+            pi, pj, N, K.far_pairs(pi, pj, N, self._nblocks))
 
     # -- state ----------------------------------------------------------------------------
     def state(self) -> State:
@@ -426,7 +430,7 @@ class DEMSimulation(Simulation):
                 a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
                 self._istart, a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
                 a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
-                self._jentries, self.consts, self.flags)
+                self._jentries, self.consts, self.flags, self._nblocks)
             self._steps += int(taken)
             if status == K.STATUS_FAILED:
                 raise RunFailure(

@@ -5,8 +5,10 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
 Deterministic reductions (always; no atomics, nothing summed in thread order): grains are
-split into NBLOCKS fixed blocks of consecutive indices (grains are stored in spatial cell
-order, see ``DEMSimulation._sort_grains``). The pair loop runs over grains i and their
+split into ``nblocks`` blocks of consecutive indices (grains are stored in spatial cell
+order, see ``DEMSimulation._sort_grains``); ``nblocks`` (:func:`block_count`) is fixed by N
+and the cell at each list build, never by the thread count, and grows with N so that large
+runs keep many threads busy. The pair loop runs over grains i and their
 (i, j > i) list segment; the reaction on i is summed in segment order in registers. The
 action on j is added to j's sum at once when j lies less than PHASES blocks after i's
 block; the loop runs in PHASES parallel sweeps over blocks b = c (mod PHASES), so blocks
@@ -84,13 +86,30 @@ N_CELL = 7
 # indices into the list reference vector
 (R_STEP, R_L2) = range(2)
 
-NBLOCKS = 32  # fixed reduction blocks (thread-count independent)
-# sweeps of the pair loop (see _pair_forces); divides NBLOCKS. A near pair's partner must lie
-# within PHASES - 1 blocks: with grains in cell order most partners sit one slab (N^(2/3)
-# grains) ahead, so 32 blocks in 4 sweeps leave ~4 % far pairs at N = 4000 - 16000. Measured
-# 2 threads / 1 thread: 1.63-1.76 (dry) against 1.57-1.68 with 64 blocks in 8 sweeps
-# (fewer parallel launches per step); at most NBLOCKS / PHASES = 8 threads are kept busy.
+# Sweeps of the pair loop (see _pair_forces). A near pair's partner must lie within
+# PHASES - 1 blocks; grains are stored in cell order (slabs along 2 major), so most partners
+# sit at most one slab of N / n_slabs grains ahead.
 PHASES = 4
+# Fewest blocks per sweep (load balance on a few threads; 32 blocks, as before, for N <~ 3500).
+MIN_BLOCKS_PER_SWEEP = 8
+
+
+def block_count(N: int, L2: float, r_list: float) -> int:
+    """Number of reduction blocks of the deterministic schedule, a function of the state
+    only (N and the cell edge L2 at the last list build, and the list reach), never of the
+    thread count: results are bitwise identical on any number of threads.
+
+    Blocks are as small as the near-pair rule allows: a block holds at least
+    slab / (PHASES - 1) grains, slab = N / n_slabs the grains of one cell slab along 2
+    (n_slabs = floor(L2 / r_list), as in the spatial sort), so a partner one slab ahead is
+    near. The parallel width of a sweep is then ~ n_slabs (PHASES - 1) / PHASES: 9 blocks
+    per sweep at N = 4000, 15 at 16000, 18 at 32000 (dense, Phi ~ 0.58), against a fixed 8
+    (32 blocks) before. At least MIN_BLOCKS_PER_SWEEP per sweep, at most N / 2 blocks."""
+    n_slabs = max(1, int(L2 / r_list))
+    slab = N / n_slabs
+    b_min = max(1.0, math.ceil(slab / (PHASES - 1)))
+    per_sweep = max(MIN_BLOCKS_PER_SWEEP, int(N // (b_min * PHASES)))
+    return int(max(PHASES, min(PHASES * per_sweep, PHASES * max(1, N // (2 * PHASES)))))
 
 # Gear derivatives of a free grain (a rattler: no force) decay geometrically through the
 # subnormal range, b <- b (1 - dt/dt) ~ 1e-16 b per step, where every floating-point
@@ -162,9 +181,10 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
     h2 = 0.5 * dt * dt
     h3 = dt * dt * dt / 6.0
     hh = 0.5 * dt
-    for b in nb.prange(NBLOCKS):
-        lo = b * N // NBLOCKS
-        hi = (b + 1) * N // NBLOCKS
+    nblocks = kin22.shape[0]
+    for b in nb.prange(nblocks):
+        lo = b * N // nblocks
+        hi = (b + 1) * N // nblocks
         acc = 0.0
         for i in range(lo, hi):
             _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
@@ -187,7 +207,8 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     ``PHASES`` blocks after i's (near pair), else stored in ``pfw`` (M, 6) for the
     fixed-order gather of the corrector (far pair: the periodic wrap along 2, mostly).
     The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
-    vir22 (NBLOCKS,) partial sums of F_2 r_2; maxh (NBLOCKS,) largest overlap per block.
+    vir22 (nblocks,) partial sums of F_2 r_2; maxh (nblocks,) largest overlap per block (their
+    length is the schedule's block count).
 
     History is reset lazily (see :func:`_reset_stale_history`): ``seen[p]`` is the step
     ``k`` at which pair p was last within interaction range; a pair found in range whose
@@ -224,12 +245,13 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     shift = delta / L1
     L2d_over_L2 = L2d / L2
     N = s.shape[0]
+    nblocks = vir22.shape[0]  # the schedule's block count (block_count), a multiple of PHASES
     for c in range(PHASES):
-        for m in nb.prange(NBLOCKS // PHASES):
+        for m in nb.prange(nblocks // PHASES):
             b = m * PHASES + c
-            lo = b * N // NBLOCKS
-            hi = (b + 1) * N // NBLOCKS
-            near = (b + PHASES) * N // NBLOCKS  # j < near: j's block is a near target of b
+            lo = b * N // nblocks
+            hi = (b + 1) * N // nblocks
+            near = (b + PHASES) * N // nblocks  # j < near: j's block is a near target of b
             unear = np.uint64(min(near, N))
             # pass 1: branch vectors of all the block's list pairs in one flat loop (no
             # branches, long trip count; measured 1.07-1.10x dry, 1.24x wet on the step)
@@ -408,9 +430,10 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
     h2 = 0.5 * dt * dt
     h3 = dt * dt * dt / 6.0
     hh = 0.5 * dt
-    for b in nb.prange(NBLOCKS):
-        lo = b * N // NBLOCKS
-        hi = (b + 1) * N // NBLOCKS
+    nblocks = kin22.shape[0]
+    for b in nb.prange(nblocks):
+        lo = b * N // nblocks
+        hi = (b + 1) * N // nblocks
         dmax = 0.0
         acc = 0.0
         for i in range(lo, hi):
@@ -497,19 +520,19 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
 
 
 @nb.njit(cache=True)
-def far_pairs(pi, pj, N):
+def far_pairs(pi, pj, N, nblocks):
     """Mask of the pairs whose action on j is gathered by the corrector: j's block (of the
-    NBLOCKS fixed grain blocks) is PHASES or more blocks after i's (see :func:`_pair_forces`).
-    With grains in spatial cell order these are mostly the pairs across the periodic
-    boundary along 2 (a few per cent of the list)."""
+    ``nblocks`` grain blocks of :func:`block_count`) is PHASES or more blocks after i's (see
+    :func:`_pair_forces`). With grains in spatial cell order these are mostly the pairs
+    across the periodic boundary along 2 (a few per cent of the list)."""
     block = np.empty(N, np.int64)
-    for b in range(NBLOCKS):
-        for g in range(b * N // NBLOCKS, (b + 1) * N // NBLOCKS):
+    for b in range(nblocks):
+        for g in range(b * N // nblocks, (b + 1) * N // nblocks):
             block[g] = b
     M = pi.shape[0]
     far = np.empty(M, np.bool_)
     for p in range(M):
-        far[p] = pj[p] >= (block[pi[p]] + PHASES) * N // NBLOCKS
+        far[p] = pj[p] >= (block[pi[p]] + PHASES) * N // nblocks
     return far
 
 
@@ -529,7 +552,8 @@ def _cell_predict(cellv, dt, pressure_control):
 
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
-              istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags):
+              istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags,
+              nblocks):
     """Advance up to ``nsteps`` steps from step index ``step0``.
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
@@ -561,10 +585,10 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
     psd = np.empty_like(sd)
     pw = np.empty_like(w)
-    kin22 = np.zeros(NBLOCKS)
-    vir22 = np.zeros(NBLOCKS)
-    maxh = np.zeros(NBLOCKS)
-    maxd2 = np.zeros(NBLOCKS)
+    kin22 = np.zeros(nblocks)  # per-block partial sums of the fixed schedule (block_count)
+    vir22 = np.zeros(nblocks)
+    maxh = np.zeros(nblocks)
+    maxd2 = np.zeros(nblocks)
     L1 = cellv[K_L1]
     L3 = cellv[K_L3]
     hmax = 0.0
@@ -579,7 +603,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         hmax = 0.0
         kin = 0.0
         vir = 0.0
-        for b in range(NBLOCKS):
+        for b in range(nblocks):
             kin += kin22[b]
             vir += vir22[b]
             if maxh[b] > hmax:
@@ -605,7 +629,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
         dmax2 = 0.0
         kin_next = 0.0
-        for b in range(NBLOCKS):
+        for b in range(nblocks):
             kin_next += kin22[b]
             if maxd2[b] > dmax2:
                 dmax2 = maxd2[b]
