@@ -1,20 +1,25 @@
 """Linear solver for Xi u = b (SPEC §2.4): sparse Cholesky reused as a CG preconditioner.
 
-Choice (benchmarked on this project's 2-core machines, see docs/suspension.md):
+Choice (benchmarked on this project's 2-core machines, see docs/suspension.md and
+docs/benchmarks.md, "Sparse Cholesky back ends"):
 
-* ``cholmod`` (default when scikit-sparse is importable): CHOLMOD supernodal factorization
-  with its default fill-reducing ordering (better than plain AMD at N >= 1000; simplicial
-  is 2.5x slower at N = 500). The symbolic analysis is kept as long as the sparsity pattern
-  (pair list with skin) is unchanged; the numeric factor of one step preconditions a lean
-  PCG loop (numba mat-vec, one CHOLMOD solve per iteration) in later steps and is
-  refreshed once an iteration count exceeds ``refactor_iterations``.
-* ``splu`` (fallback when CHOLMOD is missing): scipy's SuperLU of the full symmetric matrix
-  (COLAMD ordering) used the same way.
+* ``cholmod`` (default when cvxopt imports; cvxopt and pymetis are normal dependencies, pip
+  wheels that bundle CHOLMOD, OpenBLAS and METIS): CHOLMOD supernodal factorization through
+  ``cvxopt.cholmod`` with a METIS nested-dissection ordering of the grain graph (pymetis;
+  AMD alone gives 1.4x the fill at N = 1372 and 1.7x at N = 4000). The symbolic analysis is
+  kept as long as the sparsity pattern (pair list with skin) is unchanged; the numeric factor
+  of one step preconditions a lean PCG loop (numba mat-vec, one CHOLMOD solve per iteration)
+  in later steps and is refreshed once an iteration count exceeds ``refactor_iterations``.
+  The bundled OpenBLAS is held to one thread (runs are parallel across processes).
+* ``splu`` (fallback when cvxopt is missing): scipy's SuperLU of the full symmetric matrix in
+  symmetric mode (diagonal pivots, minimum degree on A^T + A; 2.5x faster than COLAMD with
+  partial pivoting at N = 1372) used the same way.
 * ``direct``: scipy ``spsolve`` at every solve (slow; reference).
 
-Determinism: the preconditioner is a function of the matrix it was computed from. That
-matrix (its data array; the pattern follows from the pair list) is part of the engine
-state, so a restarted run rebuilds exactly the same factor and takes the same iterations.
+Determinism: the preconditioner is a function of the matrix it was computed from (METIS runs
+with its fixed default seed). That matrix (its data array; the pattern follows from the pair
+list) is part of the engine state, so a restarted run rebuilds exactly the same factor and
+takes the same iterations.
 """
 
 from __future__ import annotations
@@ -28,10 +33,40 @@ import scipy.sparse.linalg as spla
 from wetshear.errors import RunFailure
 from wetshear.suspension.resistance import sym_matvec
 
-try:  # optional: CHOLMOD through scikit-sparse
-    from sksparse import cholmod as _cholmod
+try:  # CHOLMOD through cvxopt's wheel (a normal dependency; scipy fallback without it)
+    from cvxopt import cholmod as _cholmod
+    from cvxopt import matrix as _cvx_matrix
+    from cvxopt import spmatrix as _cvx_spmatrix
 except Exception:  # pragma: no cover - depends on the installation
     _cholmod = None
+
+try:  # METIS nested dissection for CHOLMOD's ordering (AMD without it)
+    import pymetis as _pymetis
+except Exception:  # pragma: no cover - depends on the installation
+    _pymetis = None
+
+_blas_threads_set = False
+
+
+def _single_thread_blas() -> None:
+    """Hold the OpenBLAS bundled with cvxopt to one thread (best effort, once)."""
+    global _blas_threads_set
+    if _blas_threads_set or _cholmod is None:
+        return
+    _blas_threads_set = True
+    import ctypes
+    import glob
+    import os
+
+    import cvxopt
+
+    root = os.path.dirname(os.path.dirname(cvxopt.__file__))
+    for lib in glob.glob(os.path.join(root, "cvxopt.libs", "libopenblas*")) + \
+            glob.glob(os.path.join(os.path.dirname(cvxopt.__file__), ".dylibs", "libopenblas*")):
+        try:
+            ctypes.CDLL(lib).openblas_set_num_threads(1)
+        except (OSError, AttributeError):  # pragma: no cover - other builds
+            pass
 
 
 def cholmod_available() -> bool:
@@ -45,10 +80,79 @@ def resolve_backend(name: str) -> str:
     if name == "cholmod" and _cholmod is None:
         from wetshear.errors import InputError
 
-        raise InputError("scikit-sparse (CHOLMOD) is not installed", key="solver.backend",
+        raise InputError("cvxopt (CHOLMOD) is not installed", key="solver.backend",
                          value=name, allowed="auto | splu | direct",
-                         hint="run scripts/install_cholmod.sh or choose splu")
+                         hint="pip install cvxopt pymetis (declared dependencies), or choose splu")
     return name
+
+
+def nested_dissection(indptr: np.ndarray, indices: np.ndarray, n: int, block: int = 3) -> np.ndarray | None:
+    """Fill-reducing ordering: METIS nested dissection of the grain graph, dense rows last.
+
+    The unknowns are ``block`` (3) per grain, then a few coupled to (nearly) all others (the
+    cell strain rate under pressure control); METIS orders the compressed grain graph (9x
+    fewer edges than the dof graph) and the dense rows go last. ``None`` without pymetis."""
+    if _pymetis is None:
+        return None
+    pat = sp.csc_matrix((np.ones(indices.shape[0]), indices, indptr), shape=(n, n))
+    G = (pat + pat.T).tocsr()
+    deg = np.diff(G.indptr)
+    dense = deg > max(n // 10, 8 * float(np.median(deg)))
+    m = block * ((n - int(dense.sum())) // block)
+    if m == 0 or dense[:m].any():
+        return None
+    Q = sp.csr_matrix((np.ones(m), (np.arange(m), np.arange(m) // block)), shape=(m, m // block))
+    H = (Q.T @ G[:m, :m] @ Q).tocsr()
+    H.setdiag(0)
+    H.eliminate_zeros()
+    if H.nnz == 0:
+        return None
+    H.sort_indices()
+    xadj, adjncy = H.indptr.astype(np.int64), H.indices.astype(np.int64)
+    if hasattr(_pymetis, "CSRAdjacency"):  # pymetis >= 2025.2
+        order = _pymetis.nested_dissection(_pymetis.CSRAdjacency(xadj, adjncy))
+    else:
+        order = _pymetis.nested_dissection(xadj=xadj, adjncy=adjncy)
+    part = np.asarray(order[0], dtype=np.int64)
+    perm = (block * part[:, None] + np.arange(block)).ravel()
+    return np.concatenate([perm, np.arange(m, n)])
+
+
+def _cvx_int(a: np.ndarray):
+    """An integer cvxopt matrix (cvxopt reads the C ``long`` buffer format only)."""
+    try:
+        return _cvx_matrix(np.ascontiguousarray(a, dtype=np.int_))
+    except TypeError:  # pragma: no cover - platforms where int_ is not C long
+        return _cvx_matrix(np.asarray(a).tolist())
+
+
+class _Cholmod:
+    """CHOLMOD (cvxopt) supernodal L L^T of a fixed lower-triangle pattern."""
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, n: int):
+        _single_thread_blas()
+        cols = np.repeat(np.arange(n), np.diff(indptr))
+        self.A = _cvx_spmatrix(1.0, _cvx_int(indices), _cvx_int(cols), (n, n))
+        # cvxopt stores the entries column by column, rows sorted: map our data onto them
+        ccs_rows = np.asarray(self.A.CCS[1]).ravel()
+        order = np.lexsort((indices, cols))
+        self.order = None if np.array_equal(order, np.arange(order.shape[0])) else order
+        if not np.array_equal(ccs_rows, indices if self.order is None else indices[order]):
+            raise RuntimeError("cvxopt changed the sparsity pattern (duplicate entries?)")
+        _cholmod.options["supernodal"] = 2
+        p = nested_dissection(indptr, indices, n)
+        self.F = (_cholmod.symbolic(self.A, p=_cvx_int(p), uplo="L") if p is not None
+                  else _cholmod.symbolic(self.A, uplo="L"))
+
+    def factorize(self, data: np.ndarray) -> None:
+        self.A.V = _cvx_matrix(data if self.order is None else data[self.order])
+        _cholmod.options["supernodal"] = 2
+        _cholmod.numeric(self.A, self.F)
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        B = _cvx_matrix(r)
+        _cholmod.solve(self.F, B)
+        return np.asarray(B).ravel()
 
 
 class PreconditionedSolver:
@@ -102,21 +206,22 @@ class PreconditionedSolver:
 
     def factorize(self, data: np.ndarray) -> None:
         t0 = time.perf_counter()
-        A = self._lower(data)
         if self.backend == "cholmod":
             if self._symbolic is None:
-                self._symbolic = _cholmod.analyze(A, mode="supernodal", ordering_method="default")
+                self._symbolic = _Cholmod(self.indptr, self.indices, self.n)
                 self.counts["analyses"] += 1
             try:
-                self._symbolic.cholesky_inplace(A)
-            except _cholmod.CholmodNotPositiveDefiniteError as exc:
+                self._symbolic.factorize(data)
+            except ArithmeticError as exc:
                 raise RunFailure("the resistance matrix is not positive definite "
                                  "(a grain without neighbours and no Stokes drag?)") from exc
-            self.factor = self._symbolic.solve_A
+            self.factor = self._symbolic.solve
         else:
+            A = self._lower(data)
             full = (A + A.T - sp.diags(A.diagonal())).tocsc()
             if self.backend == "splu":
-                lu = spla.splu(full, permc_spec="COLAMD")
+                lu = spla.splu(full, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                               options={"SymmetricMode": True})
                 self.factor = lu.solve
             else:
                 self.factor = None
