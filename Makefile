@@ -39,6 +39,7 @@ figures: setup
 
 lint: setup
 	$(VENV)/bin/ruff check wetshear tests scripts
+	$(VENV)/bin/lint-imports
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -116,7 +116,7 @@ def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = sim.steps - n0
     try:
-        from wetshear.analysis.blocking import blocking
+        from wetshear.statistics.blocking import blocking
 
         err = float(blocking(np.array(etas)).err)
     except Exception:  # the statistics module is optional here

@@ -28,10 +28,10 @@ import time
 
 import numpy as np
 
-from wetshear.analysis.blocking import blocking
 from wetshear.dem.engine import DEMSimulation
 from wetshear.dem.params import DEMParams
 from wetshear.errors import RunFailure
+from wetshear.statistics.blocking import blocking
 
 
 def oscillation_index(x: np.ndarray) -> tuple[float, float]:

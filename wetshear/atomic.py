@@ -1,6 +1,7 @@
 """Crash-safe file writes: a reader sees the old file or the new one, never a torn one.
 
-Every file of a run folder is written through :func:`write_bytes` (temporary file in the
+Every file wetshear writes (run folders, ``dataset.nc``, ``fits.nc``/``fits.json``, figures)
+is written through :func:`write_bytes` (temporary file in the
 same directory, ``fsync``, ``os.replace``, ``fsync`` of the directory), so that a SIGKILL or a
 power loss at any instant leaves either the previous version or the complete new version.
 Writers that need a path of their own (``xarray.Dataset.to_netcdf``, ``savefig``) use
@@ -85,6 +86,31 @@ def fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def _new_file_mode() -> int:
+    """The mode ``open()`` gives a new file (0o666 less the umask): ``mkstemp`` makes its
+    temporary files 0o600, which would leave every written file unreadable to the group."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _mkstemp(path: Path) -> tuple[int, str]:
+    """A temporary file beside ``path`` with the mode of a newly created file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.fchmod(fd, _new_file_mode())
+    except OSError:
+        pass
+    return fd, tmp
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path | str, mkdir: bool = True) -> Iterator[Path]:
     """A temporary path beside ``path`` to write to; on leaving the block without an
@@ -95,7 +121,7 @@ def atomic_path(path: Path | str, mkdir: bool = True) -> Iterator[Path]:
     try:
         if mkdir:
             path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        fd, tmp_name = _mkstemp(path)
         os.close(fd)
     except OSError as exc:
         raise WriteError(path, exc) from exc
@@ -126,7 +152,7 @@ def write_bytes(path: Path, data: bytes) -> None:
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        fd, tmp = _mkstemp(path)
     except OSError as exc:
         raise WriteError(path, exc) from exc
     try:

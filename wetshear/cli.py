@@ -158,7 +158,7 @@ def bench(ctx, engine, N, threads, Pstar, Vi, steps, as_json):
             raise click.UsageError(f"--{name} applies to --engine {owner} only, not to "
                                    f"--engine {engine}", ctx=ctx)
     if engine == "dem":
-        from wetshear.dem.bench import bench_command
+        from wetshear.bench.dem import bench_command
 
         bench_command(N=N, threads=threads, Pstar=float("inf") if Pstar is None else Pstar,
                       steps=steps, as_json=as_json)

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from wetshear.analysis.show import format_value, show_command, write_plots
-from wetshear.analysis.steady import summarize
+from wetshear.analysis.show import format_value, show_command
 from wetshear.cli import main
 from wetshear.errors import InputError
+from wetshear.plots.run import write_plots
+from wetshear.statistics.steady import summarize
 
 
 def synthetic_series(n=3000, seed=0):

@@ -5,9 +5,9 @@ import math
 
 from click.testing import CliRunner
 
+from wetshear.atomic import decode_inf
 from wetshear.campaign.expand import load_campaign
 from wetshear.cli import main
-from wetshear.execution.atomic import decode_inf
 
 CAMPAIGN = """\
 name: listing

@@ -28,8 +28,8 @@ import math
 import numpy as np
 import pytest
 
-from wetshear.analysis.blocking import blocking
 from wetshear.bench.dem import peer_state_path
+from wetshear.statistics.blocking import blocking
 
 LAMMPS_MU = (0.418, 0.423)
 LAMMPS_PHI = (0.5764, 0.5766)

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wetshear.analysis.blocking import blocking
 from wetshear.dem import kernel as K
 from wetshear.dem.engine import DEMSimulation
 from wetshear.dem.params import DEMParams
 from wetshear.errors import RunFailure
+from wetshear.statistics.blocking import blocking
 
 
 def _fresh(params: DEMParams, seed: int = 1) -> DEMSimulation:

@@ -71,7 +71,7 @@ def test_stress_control_at_the_largest_I_from_a_fresh_packing(warm_kernels, Psta
     """I = 0.562 (the first run of every chapter-2 chain), fresh dense packing, N = 500:
     the cell reaches a steady state (issue 10 §1): sigma_22/P averages to 1 within its
     error bar and 1 %-level accuracy, and L2 fluctuates by a few per cent only."""
-    from wetshear.analysis.blocking import blocking
+    from wetshear.statistics.blocking import blocking
 
     sim = DEMSimulation(DEMParams(N=500, I=0.562, Pstar=Pstar))
     sim.initialize(1)
@@ -86,7 +86,7 @@ def test_stress_control_at_the_largest_I_from_a_fresh_packing(warm_kernels, Psta
 @pytest.mark.slow
 def test_halving_the_time_step_at_the_largest_I(warm_kernels):
     """dt-halving at I = 0.562 (issue 10 §1): mu* and Phi within 3 combined errors."""
-    from wetshear.analysis.blocking import blocking
+    from wetshear.statistics.blocking import blocking
 
     base = DEMParams(N=500, I=0.562)
     sim = DEMSimulation(base)

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
+from wetshear import atomic
+from wetshear.atomic import WriteError, read_json, write_json
 from wetshear.campaign.expand import load_campaign
-from wetshear.execution import atomic
-from wetshear.execution.atomic import WriteError, read_json, write_json
 from wetshear.execution.commands import run_state
 from wetshear.execution.runner import execute_run, plan, run_store
 

@@ -147,6 +147,6 @@ def test_rel_error_stops_a_run_early_and_stays_done(tmp_path, toy_env):
     assert execute_run(tmp_path, run)["outcome"] == "done"
     status = run_store(tmp_path, "toyrun").status()
     assert status["stopped_by"] == "rel_error" and 4.0 <= status["strain"] < 40.0
-    assert plan(tmp_path, dataclasses.replace(run, stop=dataclasses.replace(run.stop, strain=80.0))) == "done"
+    assert plan(tmp_path, dataclasses.replace(run, stop=run.stop.model_copy(update={"strain": 80.0}))) == "done"
     result = run_store(tmp_path, "toyrun").result()
     assert result["values"]["mu"]["err"] < 0.02 * abs(result["values"]["mu"]["mean"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wetshear.execution.atomic import read_json, write_json
+from wetshear.atomic import read_json, write_json
 from wetshear.execution.checkpoint import CheckpointSet, CorruptCheckpoint, decode, encode
 from wetshear.execution.store import RunStore
 

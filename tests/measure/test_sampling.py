@@ -7,7 +7,6 @@ import json
 
 import numpy as np
 
-from wetshear.analysis.steady import summarize
 from wetshear.measure.configuration import Configuration
 from wetshear.measure.sampling import (
     MICROSTRUCTURE_SHAPES,
@@ -15,6 +14,7 @@ from wetshear.measure.sampling import (
     microstructure_measures,
     scalar_measures,
 )
+from wetshear.statistics.steady import summarize
 
 from .helpers import random_configuration
 

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from wetshear.analysis.commands import run_timeseries
 from wetshear.analysis.fits import fit_campaign
 from wetshear.analysis.merge import merge_campaign
 from wetshear.plots.figures import FIGURES, FigureContext, make_figures
@@ -62,7 +63,7 @@ def test_every_dem_figure_is_written_as_png_and_pdf(tmp_path):
     ds = merge_campaign(c)
     fits = fit_campaign(ds)
     out = tmp_path / "figures"
-    written = make_figures(ds, fits, out, runs_dir=c.output / "runs")
+    written = make_figures(ds, fits, out, timeseries=run_timeseries(c.output / "runs"))
     names = {p.stem for p in written}
     for expected in ("mu_I", "Phi_I", "quasistatic_Pstar", "yield_locus", "coordination",
                      "stress_shares", "normal_stress_differences", "anisotropy", "profiles",

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from wetshear.analysis.blocking import blocking, blocking_columns
+from wetshear.statistics.blocking import blocking, blocking_columns
 
 
 def ar1(phi: float, n: int, seed: int) -> np.ndarray:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from wetshear.analysis.steady import mser_truncation, relative_error_reached, summarize
+from wetshear.statistics.steady import mser_truncation, relative_error_reached, summarize
 
 
 def noise(n, phi, sd, rng):

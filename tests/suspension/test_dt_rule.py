@@ -6,7 +6,7 @@ import pickle
 import numpy as np
 import pytest
 
-from wetshear.analysis.blocking import blocking
+from wetshear.statistics.blocking import blocking
 from wetshear.suspension import resistance as rs
 from wetshear.suspension.engine import LIMITERS, SuspensionSimulation
 from wetshear.suspension.params import SuspensionParams

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from wetshear.analysis.blocking import blocking
+from wetshear.statistics.blocking import blocking
 from wetshear.suspension.engine import SuspensionSimulation
 from wetshear.suspension.params import SuspensionParams
 

@@ -10,6 +10,7 @@ import click
 import xarray as xr
 
 from wetshear.errors import InputError
+from wetshear.execution.store import RunStore
 
 log = logging.getLogger("wetshear.analysis")
 
@@ -21,6 +22,14 @@ def merge_to_file(campaign) -> tuple[xr.Dataset, Path]:
     ds = merge_campaign(campaign)
     path = write_dataset(ds, Path(campaign.output) / DATASET_NAME)
     return ds, path
+
+
+def run_timeseries(runs_dir: Path):
+    """``run_id -> time series`` of the run folders in ``runs_dir`` (what the figures read)."""
+    def timeseries(run_id: str) -> dict:
+        return RunStore(Path(runs_dir) / run_id).timeseries()
+
+    return timeseries
 
 
 def _state_counts(ds: xr.Dataset) -> str:
@@ -96,7 +105,7 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
         from wetshear.plots.figures import make_figures
 
         isotropic = _isotropic_dataset(ds, outdir)
-        written = make_figures(ds, fits, outdir / "figures", runs_dir=outdir / "runs",
-                               isotropic=isotropic)
+        written = make_figures(ds, fits, outdir / "figures",
+                               timeseries=run_timeseries(outdir / "runs"), isotropic=isotropic)
         click.echo(f"{len(written) // 2} figures -> {outdir / 'figures'}")
     return fits

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -48,6 +47,14 @@ from typing import Callable, Sequence
 import numpy as np
 import xarray as xr
 from scipy.optimize import curve_fit
+
+from wetshear.analysis.merge import (
+    apply_cf,
+    auxiliary_to_labels,
+    labels_to_auxiliary,
+    netcdf_encoding,
+)
+from wetshear.atomic import atomic_path, dumps, jsonable, write_bytes
 
 log = logging.getLogger(__name__)
 
@@ -513,8 +520,6 @@ def fit_campaign(ds: xr.Dataset, include_localized: bool = False) -> dict[str, x
 
 # -- output ----------------------------------------------------------------------------------
 def _jsonable(v):
-    from wetshear.execution.atomic import jsonable
-
     return jsonable(v)
 
 
@@ -554,34 +559,24 @@ def fits_to_json(fits: dict[str, xr.Dataset]) -> dict:
 
 def write_fits(fits: dict[str, xr.Dataset], outdir: Path, provenance: dict | None = None) -> tuple[Path, Path]:
     """``fits.nc`` (root group = the rate-law fits, other fits in netCDF groups of their
-    name) and ``fits.json``; both written atomically (temporary file + ``os.replace``)."""
+    name) and ``fits.json``; both written atomically (:mod:`wetshear.atomic`: temporary file,
+    fsync, ``os.replace``, fsync of the folder)."""
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
     prov = {f"provenance_{k}": str(v) for k, v in (provenance or {}).items()}
     nc, js = outdir / "fits.nc", outdir / "fits.json"
-    tmp = outdir / f".fits.nc.{os.getpid()}.tmp"
-    from wetshear.analysis.merge import apply_cf, labels_to_auxiliary, netcdf_encoding
-    from wetshear.execution.atomic import dumps
-
     history = f"{(provenance or {}).get('time_utc', '')} wetshear analyse (fits)"
-    try:
-        root = fits.get("rate", xr.Dataset())
-        root = root.assign_attrs({**root.attrs, **prov, "groups": ",".join(k for k in fits if k != "rate"),
-                                  "title": "wetshear constitutive fits (SPEC 1.10, 2.6)"})
-        root = labels_to_auxiliary(apply_cf(root, history=history))
+    root = fits.get("rate", xr.Dataset())
+    root = root.assign_attrs({**root.attrs, **prov, "groups": ",".join(k for k in fits if k != "rate"),
+                              "title": "wetshear constitutive fits (SPEC 1.10, 2.6)"})
+    root = labels_to_auxiliary(apply_cf(root, history=history))
+    with atomic_path(nc) as tmp:
         root.to_netcdf(tmp, mode="w", engine="netcdf4", encoding=netcdf_encoding(root))
         for group, fds in fits.items():
             if group != "rate":
                 fds = labels_to_auxiliary(apply_cf(fds.copy(), history=history))
                 fds.to_netcdf(tmp, mode="a", group=group, engine="netcdf4",
                               encoding=netcdf_encoding(fds))
-        os.replace(tmp, nc)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    tmpj = outdir / f".fits.json.{os.getpid()}.tmp"
-    tmpj.write_text(dumps({"provenance": provenance or {}, **fits_to_json(fits)}))
-    os.replace(tmpj, js)
+    write_bytes(js, dumps({"provenance": provenance or {}, **fits_to_json(fits)}).encode())
     return nc, js
 
 
@@ -591,8 +586,6 @@ def open_fits(path: Path, group: str | None = None) -> xr.Dataset:
     index again, so that ``open_fits(p)["value"].sel(param="mu0")`` works. With plain xarray,
     the parameter names are the label variable ``param_label(param)``
     (``ds.set_xindex("param_label")`` selects by them)."""
-    from wetshear.analysis.merge import auxiliary_to_labels
-
     with xr.open_dataset(path, group=group, engine="netcdf4") as ds:
         return auxiliary_to_labels(ds.load())
 

@@ -55,7 +55,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import re
 from pathlib import Path
 from typing import Any, Iterable
@@ -63,8 +62,8 @@ from typing import Any, Iterable
 import numpy as np
 import xarray as xr
 
+from wetshear.atomic import atomic_path, dumps_strict
 from wetshear.campaign.spec import Campaign, RunSpec
-from wetshear.execution.atomic import dumps_strict
 from wetshear.provenance import provenance
 
 log = logging.getLogger(__name__)
@@ -519,17 +518,69 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     """
     coords = _coords_of(campaign)
     b = _Builder(coords)
-    run_id = np.full(b.shape, "", dtype=object)
-    state = np.full(b.shape, "excluded", dtype=object)
-    strain = np.full(b.shape, np.nan)
-    localized = np.full(b.shape, np.nan)
-    transient = np.full(b.shape, np.nan)
-    n_samples = np.full(b.shape, np.nan)
-    wall = np.full(b.shape, np.nan)
-    vi = np.full(b.shape, np.nan)
-    derived: dict[str, np.ndarray] = {}
-    engines = set()
-    n_done = 0
+    runs = _read_runs(campaign, coords, b)
+    _derive_eta_r(b, runs.vi)
+    renamed = _rename_measured_axes(b, coords)
+    coords = {renamed.get(k, k): v for k, v in coords.items()}
+    data = _scalar_variables(b)
+    data.update(b.microstructure_variables())
+    data.update(runs.variables(b.dims))
+    data.update(runs.derived_variables(b.dims, data))
+    axis_of = {renamed.get(a, a): a for a in _coords_of(campaign)}
+    ds = xr.Dataset(data, coords=_coordinates(coords, renamed, axis_of))
+    return _finish_dataset(ds, campaign, renamed, axis_of, runs)
+
+
+class _RunColumns:
+    """The per-run variables (run id, state, strain, flags, derived control parameters)
+    over the campaign grid, filled by :func:`_read_runs`."""
+
+    def __init__(self, shape: tuple[int, ...]):
+        self.shape = shape
+        self.run_id = np.full(shape, "", dtype=object)
+        self.state = np.full(shape, "excluded", dtype=object)
+        self.strain = np.full(shape, np.nan)
+        self.localized = np.full(shape, np.nan)
+        self.transient = np.full(shape, np.nan)
+        self.n_samples = np.full(shape, np.nan)
+        self.wall = np.full(shape, np.nan)
+        self.vi = np.full(shape, np.nan)
+        self.derived: dict[str, np.ndarray] = {}
+        self.engines: set[str] = set()
+        self.n_done = 0
+
+    def variables(self, dims: tuple[str, ...]) -> dict[str, xr.DataArray]:
+        return {
+            "run_id": xr.DataArray(self.run_id.astype(str), dims=dims,
+                                   attrs={"long_name": "run id"}),
+            "state": xr.DataArray(self.state.astype(str), dims=dims, attrs={
+                "long_name": "run state (pending/running/done/failed/localized/excluded)"}),
+            "strain": xr.DataArray(self.strain, dims=dims,
+                                   attrs={"long_name": "strain done", "units": "1"}),
+            "localized": xr.DataArray(self.localized, dims=dims, attrs={
+                "long_name": "flow localized (<Delta>_t > 0.05, SPEC 1.8): 1 yes, 0 no, NaN unknown",
+                "units": "1"}),
+            "transient_strain": xr.DataArray(self.transient, dims=dims, attrs={
+                "long_name": "strain discarded as transient", "units": "1"}),
+            "n_samples": xr.DataArray(self.n_samples, dims=dims, attrs={
+                "long_name": "samples in the steady-state average", "units": "1"}),
+            "wall_time": xr.DataArray(self.wall, dims=dims,
+                                      attrs={"long_name": "wall time", "units": "s"}),
+        }
+
+    def derived_variables(self, dims: tuple[str, ...], taken) -> dict[str, xr.DataArray]:
+        out = {}
+        for name, arr in self.derived.items():
+            if name in taken:  # an axis or a measured variable of that name wins
+                continue
+            long_name, units = DERIVED_VARIABLES.get(name, (name.replace("_", " "), "1"))
+            out[name] = xr.DataArray(arr, dims=dims, attrs={"long_name": long_name, "units": units})
+        return out
+
+
+def _read_runs(campaign: Campaign, coords: dict[str, np.ndarray], b: _Builder) -> _RunColumns:
+    """Read every run folder into ``b`` (its averaged values) and the per-run columns."""
+    cols = _RunColumns(b.shape)
     for run in campaign.runs:
         try:
             pos = _position(coords, run)
@@ -537,46 +588,56 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
             log.warning("run %s has axis value %r outside the campaign axes; skipped",
                         run.run_id, exc.args[0])
             continue
-        engines.add(run.engine)
+        cols.engines.add(run.engine)
         info = read_run(campaign.run_dir(run))
-        run_id[pos] = run.run_id
-        state[pos] = info["state"]
-        strain[pos] = info["strain"]
-        wall[pos] = info["wall_time"]
+        cols.run_id[pos] = run.run_id
+        cols.state[pos] = info["state"]
+        cols.strain[pos] = info["strain"]
+        cols.wall[pos] = info["wall_time"]
         # eta/eta0 = mu*/Vi holds only when sigma_22 = P is imposed (pressure control)
         if run.params.get("control", "pressure") == "pressure":
-            vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
+            cols.vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
         result = info["result"]
         for name, value in _derived_of(run, result).items():
-            derived.setdefault(name, np.full(b.shape, np.nan))[pos] = _as_float(value)
+            cols.derived.setdefault(name, np.full(b.shape, np.nan))[pos] = _as_float(value)
         if result is None:
             continue
-        n_done += 1
-        if not math.isfinite(strain[pos]):
-            strain[pos] = _as_float(result.get("strain"))
+        cols.n_done += 1
+        if not math.isfinite(cols.strain[pos]):
+            cols.strain[pos] = _as_float(result.get("strain"))
         loc = bool(result.get("localized", False)) or info["state"] == "localized"
-        localized[pos] = float(loc)
+        cols.localized[pos] = float(loc)
         steady = result.get("steady") or {}
-        transient[pos] = _as_float(steady.get("transient_strain"))
-        n_samples[pos] = _as_float(steady.get("n_samples"))
+        cols.transient[pos] = _as_float(steady.get("transient_strain"))
+        cols.n_samples[pos] = _as_float(steady.get("n_samples"))
         b.add_result(pos, result)
+    return cols
 
-    # suspensions: eta/eta0 = sigma_12/(eta0 gamma_dot) = mu*/Vi in units eta0 = P = 1 (T1.67)
+
+def _derive_eta_r(b: _Builder, vi: np.ndarray) -> None:
+    """Suspensions: eta/eta0 = sigma_12/(eta0 gamma_dot) = mu*/Vi in units eta0 = P = 1
+    (T1.67), when the engine does not give it."""
     if "eta_r" not in b.scalars and "mu" in b.scalars and np.isfinite(vi).any():
         b.scalars["eta_r"] = b.scalars["mu"] / vi
         b.scalars["eta_r_err"] = b.scalars.get("mu_err", np.full(b.shape, np.nan)) / vi
         b.attrs["eta_r"] = {"long_name": STABLE_VARIABLES["eta_r"][0] + " (derived at merge)",
                             "units": "1"}
 
-    # An axis named like a measured variable (the friction coefficient `mu` versus mu*, the
-    # imposed `Phi` of fixed-volume runs versus the measured Phi) becomes the dimension
-    # `<axis>_param`: the stable variable names always mean the measured quantities.
+
+def _rename_measured_axes(b: _Builder, coords: dict[str, np.ndarray]) -> dict[str, str]:
+    """An axis named like a measured variable (the friction coefficient `mu` versus mu*,
+    the imposed `Phi` of fixed-volume runs versus the measured Phi) becomes the dimension
+    `<axis>_param`: the stable variable names always mean the measured quantities."""
     measured = set(b.scalars) | set(STABLE_VARIABLES) | set(b.micro) | set(RUN_VARIABLES)
     renamed = {a: f"{a}_param" for a in coords if a in measured}
     b.dims = tuple(renamed.get(d, d) for d in b.dims)
-    coords = {renamed.get(k, k): v for k, v in coords.items()}
+    return renamed
+
+
+def _scalar_variables(b: _Builder) -> dict[str, xr.DataArray]:
+    """Every averaged scalar with ``_err`` / ``_plateau``, and the stable names
+    (:data:`STABLE_VARIABLES`, NaN when no run provides them)."""
     data: dict[str, xr.DataArray] = {}
-    dims = b.dims
     names = list(b.scalars)
     for name in STABLE_VARIABLES:
         if name not in b.scalars:
@@ -596,47 +657,41 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
         else:
             attrs.setdefault("long_name", default_long)
             attrs.setdefault("units", default_units)
-        data[name] = xr.DataArray(arr, dims=dims, attrs=attrs)
-    data.update(b.microstructure_variables())
-    data["run_id"] = xr.DataArray(run_id.astype(str), dims=dims, attrs={"long_name": "run id"})
-    data["state"] = xr.DataArray(state.astype(str), dims=dims, attrs={
-        "long_name": "run state (pending/running/done/failed/localized/excluded)"})
-    data["strain"] = xr.DataArray(strain, dims=dims, attrs={"long_name": "strain done", "units": "1"})
-    data["localized"] = xr.DataArray(localized, dims=dims, attrs={
-        "long_name": "flow localized (<Delta>_t > 0.05, SPEC 1.8): 1 yes, 0 no, NaN unknown",
-        "units": "1"})
-    data["transient_strain"] = xr.DataArray(transient, dims=dims, attrs={
-        "long_name": "strain discarded as transient", "units": "1"})
-    data["n_samples"] = xr.DataArray(n_samples, dims=dims, attrs={
-        "long_name": "samples in the steady-state average", "units": "1"})
-    data["wall_time"] = xr.DataArray(wall, dims=dims, attrs={"long_name": "wall time", "units": "s"})
-    for name, arr in derived.items():
-        if name in data:  # an axis or a measured variable of that name wins
-            continue
-        long_name, units = DERIVED_VARIABLES.get(name, (name.replace("_", " "), "1"))
-        data[name] = xr.DataArray(arr, dims=dims, attrs={"long_name": long_name, "units": units})
+        data[name] = xr.DataArray(arr, dims=b.dims, attrs=attrs)
+    return data
 
-    coord_attrs = {
-        "I": {"long_name": "inertial number I (T1.37)", "units": "1"},
-        "Pstar": {"long_name": "reduced pressure P* = P a^2/F0 (T1.38); inf = dry", "units": "1"},
-        "V": {"long_name": "meniscus volume V/a^3", "units": "1"},
-        "Vi": {"long_name": "viscous number eta0 gamma_dot / P (T1.66)", "units": "1"},
-        "seed": {"long_name": "random seed of the initial packing", "units": "1"},
-    }
+
+COORD_ATTRS = {
+    "I": {"long_name": "inertial number I (T1.37)", "units": "1"},
+    "Pstar": {"long_name": "reduced pressure P* = P a^2/F0 (T1.38); inf = dry", "units": "1"},
+    "V": {"long_name": "meniscus volume V/a^3", "units": "1"},
+    "Vi": {"long_name": "viscous number eta0 gamma_dot / P (T1.66)", "units": "1"},
+    "seed": {"long_name": "random seed of the initial packing", "units": "1"},
+}
+
+
+def _coordinates(coords: dict[str, np.ndarray], renamed: dict[str, str],
+                 axis_of: dict[str, str]) -> dict[str, xr.DataArray]:
+    """The axis coordinates with their attributes (``campaign_axis`` on each)."""
+    coord_attrs = {k: dict(v) for k, v in COORD_ATTRS.items()}
     for axis, dim in renamed.items():
         coord_attrs[dim] = {"long_name": f"campaign axis '{axis}' (engine parameter {axis})", "units": "1"}
-    axis_of = {renamed.get(a, a): a for a in _coords_of(campaign)}
     for dim, axis in axis_of.items():
         attrs = coord_attrs.setdefault(dim, {"long_name": f"campaign axis '{axis}'"})
         if coords[dim].dtype.kind in "fiu":
             attrs.setdefault("units", "1")
         if dim != "seed":
             attrs["campaign_axis"] = axis
-    ds = xr.Dataset(data, coords={k: xr.DataArray(v, dims=(k,), attrs=coord_attrs.get(k, {"units": "1"}))
-                                  for k, v in coords.items()})
+    return {k: xr.DataArray(v, dims=(k,), attrs=coord_attrs.get(k, {"units": "1"}))
+            for k, v in coords.items()}
+
+
+def _finish_dataset(ds: xr.Dataset, campaign: Campaign, renamed: dict[str, str],
+                    axis_of: dict[str, str], runs: _RunColumns) -> xr.Dataset:
+    """Global attributes, provenance and the CF layout."""
     ds.attrs["renamed_axes"] = json.dumps(renamed)
     ds.attrs["campaign_axes"] = json.dumps({cf_name(d): a for d, a in axis_of.items() if d != "seed"})
-    engine = campaign.engine or (sorted(engines)[0] if engines else "")
+    engine = campaign.engine or (sorted(runs.engines)[0] if runs.engines else "")
     ds.attrs.update({
         "title": f"wetshear campaign {campaign.name}",
         "campaign": campaign.name,
@@ -645,7 +700,7 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
 
         "sign_convention": "compressive stresses positive; 1 = flow, 2 = gradient, 3 = vorticity",
         "n_runs": len(campaign.runs),
-        "n_results": n_done,
+        "n_results": runs.n_done,
         "campaign_json": dumps_strict(campaign.raw),
     })
     prov = provenance()
@@ -674,20 +729,13 @@ def _derived_of(run: RunSpec, result: dict | None) -> dict[str, Any]:
 
 
 def write_dataset(ds: xr.Dataset, path: Path) -> Path:
-    """Write ``ds`` to ``path`` (netCDF4) atomically: temporary file in the same folder,
-    fsync, ``os.replace`` — a reader never sees a half-written dataset."""
+    """Write ``ds`` to ``path`` (netCDF4) atomically (:func:`wetshear.atomic.atomic_path`:
+    temporary file in the same folder, fsync, ``os.replace``, fsync of the folder) — a
+    reader never sees a half-written dataset."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        out = labels_to_auxiliary(encode_state(ds))
+    out = labels_to_auxiliary(encode_state(ds))
+    with atomic_path(path) as tmp:
         out.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=netcdf_encoding(out))
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 

@@ -5,7 +5,7 @@ The JSON form is a list of objects
 (``stop`` = ``{"strain", "rel_error", "min_strain"}``). The output is standard JSON:
 infinite values (dry runs, ``Pstar: .inf``) are the strings ``"inf"`` / ``"-inf"`` and NaN is
 ``null``, as in every JSON file wetshear writes
-(:func:`wetshear.execution.atomic.jsonable`).
+(:func:`wetshear.atomic.jsonable`).
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def expand_command(path: str | Path, as_json: bool = False) -> None:
     """Print the runs of the campaign at ``path`` (table, or a JSON list with ``as_json``)."""
     campaign = load_campaign(path)
     if as_json:
-        from wetshear.execution.atomic import dumps
+        from wetshear.atomic import dumps
 
         click.echo(dumps([run_record(campaign, r) for r in campaign.runs]))
         return

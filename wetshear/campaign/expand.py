@@ -63,14 +63,8 @@ from wetshear.campaign.schema import (
     model_keys,
     parse_campaign_file,
 )
-from wetshear.campaign.spec import (
-    Campaign,
-    CheckpointRule,
-    ExecutorSpec,
-    RunSpec,
-    SampleRule,
-    StopRule,
-)
+from wetshear.campaign.spec import Campaign, RunSpec, StopRule
+from wetshear.engine import engines, get_engine
 from wetshear.errors import InputError
 
 REL_TOL = 1e-9
@@ -391,37 +385,69 @@ def load_campaign(path: str | Path) -> Campaign:
     file = str(path)
     raw = read_yaml(path, file=file)
     cf = parse_campaign_file(raw, file=file)
+    model = _params_model(cf, file=file)
+    grid_axes, zip_groups = _axes_from(cf, model, file=file)
+    axes = {a.name: a for a in grid_axes}
+    axes.update({a.name: a for g in zip_groups for a in g})
+    seeds = _check_filters_and_seeds(cf, list(axes) + ["seed"], file=file)
 
-    from wetshear.engine import engines, get_engine
+    points = _grid_points(grid_axes, zip_groups, seeds)
+    points = [p for p in points if not _excluded(p, cf.exclude)]
+    for k, e in enumerate(cf.include):
+        points.extend(_included_points(e, ("include", k), grid_axes, zip_groups, seeds,
+                                       file=file))
+    base = copy.deepcopy(cf.base)
+    resolved = [_resolve(p, axes, base, model, file=file) for p in points]
+    axis_values = _axis_values(axes, resolved, points)
 
+    ids = _run_ids(cf, points, resolved, axes, axis_values, file=file)
+    inits: list[dict[str, Any]] = [{"packing": "random"} for _ in points]
+    afters: list[str | None] = [None for _ in points]
+    if cf.init.chain is not None:
+        _link_chain(cf, axes, grid_axes, resolved, points, ids, inits, afters, file=file)
+    stop = _checked_stop(cf, file=file)
+    runs = [RunSpec(run_id=rid, engine=cf.engine, params=params, seed=p.seed,
+                    axes=_axes_of(params, p.seed, axes, axis_values), init=init, stop=stop,
+                    sample=cf.sample, checkpoint=cf.checkpoint, deterministic=cf.deterministic,
+                    after=after)
+            for p, params, rid, init, after in zip(points, resolved, ids, inits, afters, strict=True)]
+    return Campaign(name=cf.name or path.stem, path=path.resolve(),
+                    output=_output_folder(cf, path), engine=cf.engine, axes=axis_values,
+                    runs=runs, executor=cf.executor, raw=raw)
+
+
+def _params_model(cf: CampaignFile, *, file: str) -> type[BaseModel]:
+    """The parameter model of the campaign's engine (an unknown engine is an input error)."""
     try:
         entry = get_engine(cf.engine)
     except InputError as exc:
         raise InputError("unknown engine", file=file, key="engine", value=cf.engine,
                          allowed=exc.allowed, hint=did_you_mean(cf.engine, engines())) from None
     try:
-        model = entry.load_params_model()
-    except ImportError as exc:  # an engine whose package is not installed or not written yet
+        return entry.load_params_model()
+    except ImportError as exc:  # an engine registered by WETSHEAR_EXTRA_ENGINES, not importable
         raise InputError(f"the parameters of engine '{cf.engine}' cannot be loaded "
                          f"({type(exc).__name__}: {exc})", file=file, key="engine") from None
 
-    grid_axes, zip_groups = _axes_from(cf, model, file=file)
-    axes = {a.name: a for a in grid_axes}
-    axes.update({a.name: a for g in zip_groups for a in g})
-    names = list(axes) + ["seed"]
 
+def _check_filters_and_seeds(cf: CampaignFile, names: list[str], *,
+                             file: str) -> list[tuple[int, tuple]]:
+    """Check ``exclude`` / ``include`` keys and the seeds; returns ``(seed, key path)``."""
     for k, e in enumerate(cf.exclude):
         _check_partial(e, ("exclude", k), names, file=file)
     for k, e in enumerate(cf.include):
         _check_partial(e, ("include", k), names, file=file)
-
     seeds = [(s, ("seeds", i)) for i, s in enumerate(cf.seeds)]
     for j in range(1, len(seeds)):
         if seeds[j][0] in cf.seeds[:j]:
             raise InputError("duplicate seed", file=file, key=format_key(seeds[j][1]),
                              value=seeds[j][0], hint="every run of a campaign must be different")
+    return seeds
 
-    # grid points: product of grid axes and zip groups, then seeds
+
+def _grid_points(grid_axes: list[Axis], zip_groups: list[list[Axis]],
+                 seeds: list[tuple[int, tuple]]) -> list[_Point]:
+    """The product of the grid axes and the zip groups (first axis slowest), then seeds."""
     factors: list[list[dict[str, tuple[Any, tuple]]]] = []
     for a in grid_axes:
         factors.append([{a.name: (v, loc)} for v, loc in zip(a.values, a.locs, strict=True)])
@@ -433,24 +459,21 @@ def load_campaign(path: str | Path) -> Campaign:
         values = {k: v for part in combo for k, v in part.items()}
         for seed, sloc in seeds:
             points.append(_Point(values, seed, sloc, ("grid",)))
+    return points
 
-    def excluded(point: _Point) -> bool:
-        for e in cf.exclude:
-            if all(any(values_match(point.seed if k == "seed" else point.values[k][0], v)
-                       for v in _as_list(want)) for k, want in e.items()):
-                return True
-        return False
 
-    points = [p for p in points if not excluded(p)]
+def _excluded(point: _Point, exclude: list[dict]) -> bool:
+    for e in exclude:
+        if all(any(values_match(point.seed if k == "seed" else point.values[k][0], v)
+                   for v in _as_list(want)) for k, want in e.items()):
+            return True
+    return False
 
-    for k, e in enumerate(cf.include):
-        points.extend(_included_points(e, ("include", k), grid_axes, zip_groups, seeds,
-                                       file=file))
 
-    base = copy.deepcopy(cf.base)
-    resolved = [_resolve(p, axes, base, model, file=file) for p in points]
-
-    # axis values (resolved, so "inf" and .inf, 1 and 1.0 are one value)
+def _axis_values(axes: dict[str, Axis], resolved: list[dict],
+                 points: list[_Point]) -> dict[str, list[Any]]:
+    """Axis name -> values in order of appearance (resolved, so "inf" and .inf, 1 and 1.0
+    are one value); ``seed`` when there are several seeds."""
     axis_values: dict[str, list[Any]] = {name: [] for name in axes}
     for params in resolved:
         for name, axis in axes.items():
@@ -460,13 +483,22 @@ def load_campaign(path: str | Path) -> Campaign:
     all_seeds = list(dict.fromkeys(p.seed for p in points))
     if len(all_seeds) > 1:
         axis_values["seed"] = all_seeds
+    return axis_values
 
-    def axes_of(params: dict, seed: int) -> dict[str, Any]:
-        out = {name: get_path(params, axis.path) for name, axis in axes.items()}
-        if "seed" in axis_values:
-            out["seed"] = seed
-        return out
 
+def _axes_of(params: dict, seed: int, axes: dict[str, Axis],
+             axis_values: dict[str, list[Any]]) -> dict[str, Any]:
+    """The values of the campaign axes of one run."""
+    out = {name: get_path(params, axis.path) for name, axis in axes.items()}
+    if "seed" in axis_values:
+        out["seed"] = seed
+    return out
+
+
+def _run_ids(cf: CampaignFile, points: list[_Point], resolved: list[dict],
+             axes: dict[str, Axis], axis_values: dict[str, list[Any]], *,
+             file: str) -> list[str]:
+    """The run ids (identity of a random-packing run); two equal runs are an input error."""
     ids = [run_id(cf.engine, params, p.seed, "random") for p, params in zip(points, resolved, strict=True)]
     first_of: dict[str, int] = {}
     for i, rid in enumerate(ids):
@@ -476,39 +508,27 @@ def load_campaign(path: str | Path) -> Campaign:
             raise InputError(f"two runs have the same parameters and seed (run {j + 1} and "
                              f"run {i + 1} of the expansion)", file=file,
                              key=format_key(origin) if origin != ("grid",) else "grid",
-                             value=axes_of(resolved[i], points[i].seed),
+                             value=_axes_of(resolved[i], points[i].seed, axes, axis_values),
                              hint="every run of a campaign must be different")
         first_of[rid] = i
+    return ids
 
-    inits: list[dict[str, Any]] = [{"packing": "random"} for _ in points]
-    afters: list[str | None] = [None for _ in points]
-    if cf.init.chain is not None:
-        _link_chain(cf, axes, grid_axes, resolved, points, ids, inits, afters, file=file)
 
-    stop = StopRule(strain=cf.stop.strain, rel_error=cf.stop.rel_error,
-                    min_strain=cf.stop.min_strain)
+def _checked_stop(cf: CampaignFile, *, file: str) -> StopRule:
+    stop = cf.stop
     if stop.min_strain is not None and stop.min_strain > stop.strain:
         raise InputError("min_strain must not exceed the target strain", file=file,
                          key="stop.min_strain", value=stop.min_strain,
                          allowed=f"0 <= min_strain <= stop.strain = {stop.strain:g}")
-    sample = SampleRule(every_strain=cf.sample.every_strain,
-                        microstructure_every_strain=cf.sample.microstructure_every_strain)
-    checkpoint = CheckpointRule(every_strain=cf.checkpoint.every_strain,
-                                every_seconds=cf.checkpoint.every_seconds)
-    runs = [RunSpec(run_id=rid, engine=cf.engine, params=params, seed=p.seed,
-                    axes=axes_of(params, p.seed), init=init, stop=stop, sample=sample,
-                    checkpoint=checkpoint, deterministic=cf.deterministic, after=after)
-            for p, params, rid, init, after in zip(points, resolved, ids, inits, afters, strict=True)]
+    return stop
 
-    name = cf.name or path.stem
-    output = Path(cf.output) if cf.output else Path("runs") / name
+
+def _output_folder(cf: CampaignFile, path: Path) -> Path:
+    """``output`` resolved against the campaign file's folder; default ``runs/<name>``."""
+    output = Path(cf.output) if cf.output else Path("runs") / (cf.name or path.stem)
     if not output.is_absolute():
         output = (path.resolve().parent / output).resolve()
-    executor = ExecutorSpec(kind=cf.executor.kind, jobs=cf.executor.jobs,
-                            scheduler=cf.executor.scheduler, cluster=cf.executor.cluster,
-                            options=dict(cf.executor.options))
-    return Campaign(name=name, path=path.resolve(), output=output, engine=cf.engine,
-                    axes=axis_values, runs=runs, executor=executor, raw=raw)
+    return output
 
 
 def _included_points(entry: dict, loc: tuple, grid_axes: list[Axis],

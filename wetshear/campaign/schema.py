@@ -36,8 +36,16 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
 
-class StopModel(_Strict):
-    """``stop:`` — target strain (required) and optional error-bar criterion."""
+class _Rule(_Strict):
+    """A block the runs carry (:class:`wetshear.campaign.spec.RunSpec`): immutable."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, frozen=True)
+
+
+class StopRule(_Rule):
+    """``stop:`` — when a run is done: ``strain`` reached (required), or (after the
+    transient and ``min_strain``) the blocking error bar of mu* below ``rel_error`` * mu*.
+    ``None`` = not used."""
 
     strain: float = Field(gt=0.0, allow_inf_nan=False,
                           description="target shear strain of every run")
@@ -47,15 +55,16 @@ class StopModel(_Strict):
                                      description="never stop on rel_error before this strain")
 
 
-class SampleModel(_Strict):
-    """``sample:`` — sampling intervals in strain units."""
+class SampleRule(_Rule):
+    """``sample:`` — scalar time-series and microstructure intervals, in strain units."""
 
     every_strain: float = Field(0.01, gt=0.0, allow_inf_nan=False)
     microstructure_every_strain: float = Field(0.5, gt=0.0, allow_inf_nan=False)
 
 
-class CheckpointModel(_Strict):
-    """``checkpoint:`` — checkpoint intervals (strain and wall-clock seconds)."""
+class CheckpointRule(_Rule):
+    """``checkpoint:`` — checkpoint at least every ``every_strain`` of strain and every
+    ``every_seconds`` of wall time (whichever comes first), always at the end of a run."""
 
     every_strain: float = Field(1.0, gt=0.0, allow_inf_nan=False)
     every_seconds: float = Field(300.0, gt=0.0, allow_inf_nan=False)
@@ -80,8 +89,11 @@ class InitModel(_Strict):
         return self
 
 
-class ExecutorModel(_Strict):
-    """``executor:`` — how runs are executed (overridable on the command line)."""
+class ExecutorSpec(_Rule):
+    """``executor:`` — how runs are executed (overridable on the command line): ``kind`` =
+    local | dask; ``jobs`` = concurrent runs (local); ``scheduler`` = Dask scheduler address;
+    ``cluster`` = e.g. ``slurm``; ``options`` = extra keyword arguments for the cluster
+    object."""
 
     kind: Literal["local", "dask"] = "local"
     jobs: StrictInt | None = Field(None, ge=1)
@@ -106,11 +118,11 @@ class CampaignFile(_Strict):
     exclude: list[dict[str, Any]] = Field(default_factory=list)
     include: list[dict[str, Any]] = Field(default_factory=list)
     seeds: list[StrictInt] = Field(default_factory=lambda: [1], min_length=1)
-    stop: StopModel
-    sample: SampleModel = Field(default_factory=SampleModel)
-    checkpoint: CheckpointModel = Field(default_factory=CheckpointModel)
+    stop: StopRule
+    sample: SampleRule = Field(default_factory=SampleRule)
+    checkpoint: CheckpointRule = Field(default_factory=CheckpointRule)
     init: InitModel = Field(default_factory=InitModel)
-    executor: ExecutorModel = Field(default_factory=ExecutorModel)
+    executor: ExecutorSpec = Field(default_factory=ExecutorSpec)
     deterministic: StrictBool = True
 
     @model_validator(mode="after")

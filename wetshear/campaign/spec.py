@@ -1,41 +1,21 @@
 """The contract between the campaign layer (what to run) and the execution layer (running it).
 
 ``wetshear.campaign`` turns a YAML file into a :class:`Campaign` holding a list of
-:class:`RunSpec`; ``wetshear.execution`` only consumes these objects.
+:class:`RunSpec`; ``wetshear.execution`` only consumes these objects. The blocks a run
+carries (:class:`StopRule`, :class:`SampleRule`, :class:`CheckpointRule`) and the
+campaign's :class:`ExecutorSpec` are the validated pydantic models of the campaign file
+(:mod:`wetshear.campaign.schema`), the one parameter model.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from wetshear.campaign.schema import CheckpointRule, ExecutorSpec, SampleRule, StopRule
 
-@dataclass(frozen=True)
-class StopRule:
-    """When a run is done: ``strain`` reached, or (after the transient and ``min_strain``)
-    the blocking error bar of mu* below ``rel_error`` * mu*. ``None`` = not used."""
-
-    strain: float
-    rel_error: float | None = None
-    min_strain: float | None = None
-
-
-@dataclass(frozen=True)
-class SampleRule:
-    """Scalar time-series interval and microstructure interval, in strain units."""
-
-    every_strain: float = 0.01
-    microstructure_every_strain: float = 0.5
-
-
-@dataclass(frozen=True)
-class CheckpointRule:
-    """Checkpoint at least every ``every_strain`` of strain and every ``every_seconds`` of
-    wall time (whichever comes first), always at the end of a run."""
-
-    every_strain: float = 1.0
-    every_seconds: float = 300.0
+__all__ = ["Campaign", "CheckpointRule", "ExecutorSpec", "RunSpec", "SampleRule", "StopRule"]
 
 
 @dataclass(frozen=True)
@@ -73,19 +53,6 @@ class RunSpec:
     checkpoint: CheckpointRule
     deterministic: bool = True
     after: str | None = None
-
-
-@dataclass(frozen=True)
-class ExecutorSpec:
-    """How to execute: ``kind`` = local | dask; ``jobs`` = concurrent runs (local);
-    ``scheduler`` = Dask scheduler address; ``cluster`` = e.g. ``slurm``; ``options`` =
-    extra keyword arguments for the cluster object."""
-
-    kind: str = "local"
-    jobs: int | None = None
-    scheduler: str | None = None
-    cluster: str | None = None
-    options: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from wetshear.execution.atomic import npz_bytes, npz_load, write_bytes
+from wetshear.atomic import npz_bytes, npz_load, write_bytes
 
 MAGIC = b"WETSHEAR-CKPT-1\n"
 KEEP = 2  # newest + previous

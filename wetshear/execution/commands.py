@@ -165,7 +165,7 @@ def status_command(path: str | Path, as_json: bool = False) -> None:
 
     orphans = orphan_report(campaign)
     if as_json:
-        from wetshear.execution.atomic import dumps
+        from wetshear.atomic import dumps
 
         click.echo(dumps(records))
     else:

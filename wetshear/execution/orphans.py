@@ -31,9 +31,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wetshear.atomic import write_json
 from wetshear.campaign.spec import Campaign, RunSpec
 from wetshear.errors import InputError
-from wetshear.execution.atomic import write_json
 from wetshear.execution.store import RunStore
 
 MISSING = "(absent)"

@@ -9,7 +9,7 @@ operations fired by triggers on a fixed strain grid:
                      ``checkpoint.every_seconds`` of wall time, at the end, and when asked
                      to stop (SIGINT / SIGTERM / the parent's stop file)
 * stop               at ``stop.strain``, or at a strain-grid checkpoint once
-                     ``analysis.steady.relative_error_reached`` says the error bar of mu* is
+                     ``statistics.steady.relative_error_reached`` says the error bar of mu* is
                      below ``stop.rel_error`` (after ``stop.min_strain``)
 
 The event strains are multiples of the intervals (integer trigger indices are kept in the
@@ -30,16 +30,19 @@ import socket
 import threading
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from wetshear.atomic import DISK_FULL, WriteError, describe_oserror
 from wetshear.campaign.spec import RunSpec
 from wetshear.errors import RunFailure
-from wetshear.execution.atomic import DISK_FULL, WriteError, describe_oserror
 from wetshear.execution.lock import LockBlocked, LockBusy, RunLock
 from wetshear.execution.store import RunStore, concat_samples
+from wetshear.provenance import provenance
+from wetshear.statistics.steady import relative_error_reached, summarize
 
 PROGRESS_SECONDS = 1.0  # how often the worker refreshes progress.json
 
@@ -69,8 +72,6 @@ def run_store(output: Path, run_id: str) -> RunStore:
 
 
 def params_record(run: RunSpec) -> dict[str, Any]:
-    from wetshear.provenance import provenance
-
     return {"run_id": run.run_id, "engine": run.engine, "params": run.params, "seed": run.seed,
             "axes": run.axes, "init": run.init, "after": run.after,
             "deterministic": run.deterministic, "provenance": provenance()}
@@ -246,6 +247,24 @@ def _unwritable(outcome: dict, path: Path, exc: OSError) -> dict:
     return outcome
 
 
+@dataclass
+class _Triggers:
+    """The strain grid of each operation (``dx``: interval, ``inf`` when off) and the
+    index of its next event (``k``); keys ``sample``, ``microstructure``, ``checkpoint``."""
+
+    dx: dict[str, float]
+    k: dict[str, int]
+
+    def next_strain(self, stop_strain: float) -> float:
+        return min(*(self.k[name] * self.dx[name] for name in self.k), stop_strain)
+
+    def due(self, name: str, strain: float) -> bool:
+        return self.k[name] * self.dx[name] <= strain
+
+    def advance(self, name: str, strain: float) -> None:
+        self.k[name] = _next_index(self.k[name], self.dx[name], strain)
+
+
 class _Session:
     """One process advancing one run (the body of :func:`execute_run`)."""
 
@@ -289,10 +308,41 @@ class _Session:
     def _stop_requested(self) -> bool:
         return _STOP.is_set() or (self.stop_file is not None and self.stop_file.exists())
 
-    # -- the loop -------------------------------------------------------------------------
+    # -- the run: set-up, then the trigger loop -------------------------------------------
     def run(self) -> None:
-        run, store, log = self.run_spec, self.store, self.log
-        status = store.status()
+        """Skip a finished run, else set up (resume, chain or start) and run the trigger
+        loop to the stop rule; a run whose final checkpoint exists is only finished."""
+        status = self.store.status()
+        result_lost = self._result_lost(status)
+        if (status.get("state") == "done" and not result_lost
+                and not _needs_extension(status, self.run_spec)):
+            self.outcome.update(outcome="skipped", strain=status.get("strain"))
+            return
+        ckpt = self.store.latest_checkpoint(
+            on_corrupt=lambda p, why: self._warn(
+                "checkpoint %s is corrupt (%s): kept as %s.corrupt, resuming from the previous one",
+                p.name, why, p.name),
+            quarantine=True)
+        start_state = None
+        if ckpt is None and self.run_spec.after:
+            start_state = self._predecessor_state()
+            if start_state is None:
+                self.outcome.update(outcome="waiting", reason=f"waiting for {self.run_spec.after}")
+                return
+        triggers = self._set_up(ckpt, start_state, status)
+        if ckpt is not None and self.book.get("stopped_by") and (
+                status.get("state") != "done" or result_lost):
+            # the run reached its stop rule and wrote its final checkpoint, but not its
+            # result / status (e.g. the disk was full): only finish it
+            self._finish(self.book["stopped_by"])
+            return
+        stopped_by = self._trigger_loop(triggers)
+        if stopped_by is not None:
+            self._finish(stopped_by)
+
+    def _result_lost(self, status: dict) -> bool:
+        """A done run without a readable ``result.json`` (a corrupt one is kept aside)."""
+        store = self.store
         result_lost = status.get("state") == "done" and store.result() is None
         if result_lost and store.result_path.exists():
             aside = store.result_path.with_name("result.json.corrupt")
@@ -301,95 +351,74 @@ class _Session:
                        "checkpoint", aside.name)
         elif result_lost:
             self._warn("result.json is missing: rewritten from the final checkpoint")
-        if (status.get("state") == "done" and not result_lost
-                and not _needs_extension(status, run)):
-            self.outcome.update(outcome="skipped", strain=status.get("strain"))
-            return
-        ckpt = store.latest_checkpoint(
-            on_corrupt=lambda p, why: self._warn(
-                "checkpoint %s is corrupt (%s): kept as %s.corrupt, resuming from the previous one",
-                p.name, why, p.name),
-            quarantine=True)
-        start_state = None
-        if ckpt is None and run.after:
-            start_state = self._predecessor_state()
-            if start_state is None:
-                self.outcome.update(outcome="waiting", reason=f"waiting for {run.after}")
-                return
+        return result_lost
 
+    def _set_up(self, ckpt, start_state, status: dict) -> _Triggers:
+        """Threads, ``params.json``, the simulation (fresh or from ``ckpt``), the trigger
+        grids and the ``running`` status."""
+        run, store, log = self.run_spec, self.store, self.log
         self.threads = _set_threads(self.threads)
         if store.params() is None or ckpt is None:
             store.write_params(params_record(run))
         sim = self._make_simulation()
-        sample_dx = _interval(run.sample.every_strain)
-        ms_dx = _interval(run.sample.microstructure_every_strain)
-        ckpt_dx = _interval(run.checkpoint.every_strain)
-        every_seconds = _interval(run.checkpoint.every_seconds)
+        dx = {"sample": _interval(run.sample.every_strain),
+              "microstructure": _interval(run.sample.microstructure_every_strain),
+              "checkpoint": _interval(run.checkpoint.every_strain)}
         if ckpt is None:
             sim.initialize(run.seed, start=start_state)
             book = {"segments": {"timeseries": 0, "microstructure": 0}, "wall_seconds": 0.0,
                     "stopped_by": None}
-            k_s, k_m, k_c = 0, 0, 1
+            k = {"sample": 0, "microstructure": 0, "checkpoint": 1}
             log.info("initialized %s run (seed %d, %s), %d threads, host %s", run.engine,
                      run.seed, run.init, self.threads, socket.gethostname())
         else:
             sim.load_state(ckpt.state)
             book = ckpt.book
-            k_s = _resume_index(book, "sample", sample_dx, sim.strain, 0)
-            k_m = _resume_index(book, "microstructure", ms_dx, sim.strain, 0)
-            k_c = _resume_index(book, "checkpoint", ckpt_dx, sim.strain, 1)
+            k = {name: _resume_index(book, name, dx[name], sim.strain, first)
+                 for name, first in (("sample", 0), ("microstructure", 0), ("checkpoint", 1))}
             what = "extending" if status.get("state") == "done" else "resuming"
             log.info("%s from checkpoint %s at strain %.6g (step %d) to %.6g, %d threads, host %s",
                      what, ckpt.path.name, sim.strain, sim.steps, run.stop.strain, self.threads,
                      socket.gethostname())
-        from wetshear.provenance import provenance
-
         log.info("provenance: %s", provenance())
         self.sim, self.book = sim, book
         self.segments = dict(book["segments"])
         self.wall_before = float(book.get("wall_seconds", 0.0))
         self.t_session = time.monotonic()
         self.outcome["strain"] = sim.strain
-        stop_strain = float(run.stop.strain)
-        store.write_status("running", strain=sim.strain, target=stop_strain,
+        store.write_status("running", strain=sim.strain, target=float(run.stop.strain),
                            wall_seconds=self.wall_before, reason=None)
+        return _Triggers(dx, k)
 
+    def _trigger_loop(self, triggers: _Triggers) -> str | None:
+        """Advance to the next event, fire the due operations, checkpoint; returns what
+        stopped the run (``strain`` | ``rel_error``), ``None`` when it was interrupted."""
+        run, sim, store = self.run_spec, self.sim, self.store
+        stop_strain = float(run.stop.strain)
+        every_seconds = _interval(run.checkpoint.every_seconds)
         last_ckpt = last_progress = time.monotonic()
-        stopped_by = None
-        if ckpt is not None and book.get("stopped_by") and (
-                status.get("state") != "done" or result_lost):
-            # the run reached its stop rule and wrote its final checkpoint, but not its
-            # result / status (e.g. the disk was full): only finish it
-            self._finish(book["stopped_by"])
-            return
         while True:
-            s = sim.strain
-            if s >= stop_strain:
-                stopped_by = "strain"
-                break
-            sim.advance_to(min(k_s * sample_dx, k_m * ms_dx, k_c * ckpt_dx, stop_strain))
+            if sim.strain >= stop_strain:
+                return "strain"
+            sim.advance_to(triggers.next_strain(stop_strain))
             s = sim.strain
             self.outcome["strain"] = s
-            if k_s * sample_dx <= s:
+            if triggers.due("sample", s):
                 self._sample()
-                k_s = _next_index(k_s, sample_dx, s)
-            if k_m * ms_dx <= s:
+                triggers.advance("sample", s)
+            if triggers.due("microstructure", s):
                 self._sample_microstructure()
-                k_m = _next_index(k_m, ms_dx, s)
-            on_grid = k_c * ckpt_dx <= s
+                triggers.advance("microstructure", s)
+            on_grid = triggers.due("checkpoint", s)
             if on_grid:
-                k_c = _next_index(k_c, ckpt_dx, s)
-            indices = {"sample": k_s, "microstructure": k_m, "checkpoint": k_c}
-            intervals = {"sample": sample_dx, "microstructure": ms_dx, "checkpoint": ckpt_dx}
-            finished = s >= stop_strain
+                triggers.advance("checkpoint", s)
+            indices, intervals = dict(triggers.k), dict(triggers.dx)
             if on_grid and run.stop.rel_error is not None and self._error_small_enough():
-                stopped_by = "rel_error"
-                self._checkpoint(indices, intervals, stopped_by)
-                break
-            if finished:
-                stopped_by = "strain"
-                self._checkpoint(indices, intervals, stopped_by)
-                break
+                self._checkpoint(indices, intervals, "rel_error")
+                return "rel_error"
+            if s >= stop_strain:
+                self._checkpoint(indices, intervals, "strain")
+                return "strain"
             now = time.monotonic()
             if on_grid or now - last_ckpt >= every_seconds or self._stop_requested():
                 self._checkpoint(indices, intervals, None)
@@ -399,14 +428,14 @@ class _Session:
                 if self._stop_requested():
                     store.write_status("pending", strain=s, target=stop_strain,
                                        wall_seconds=self._wall(), reason="interrupted")
-                    log.info("interrupted at strain %.6g (step %d): checkpointed", s, sim.steps)
+                    self.log.info("interrupted at strain %.6g (step %d): checkpointed", s,
+                                  sim.steps)
                     self.outcome.update(outcome="interrupted", reason="interrupted")
                     self._progress(s, stop_strain)
-                    return
+                    return None
             if now - last_progress >= PROGRESS_SECONDS:
                 self._progress(s, stop_strain)
                 last_progress = now
-        self._finish(stopped_by)
 
     def _checkpointed_at(self, steps: int) -> bool:
         return int(self.book.get("steps", -1)) == steps
@@ -455,13 +484,6 @@ class _Session:
         self.log.info("checkpoint %s at strain %.6g (step %d)", path.name, sim.strain, sim.steps)
 
     def _error_small_enough(self) -> bool:
-        try:
-            from wetshear.analysis.steady import relative_error_reached
-        except ImportError:
-            if not getattr(self, "_told_no_analysis", False):
-                self._warn("stop.rel_error ignored: wetshear.analysis.steady is not available")
-                self._told_no_analysis = True
-            return False
         ts = self.store.timeseries()
         if self.ts_rows:
             more = _columns(self.ts_rows)
@@ -498,20 +520,13 @@ class _Session:
 
 def _result(store: RunStore, run: RunSpec, strain: float, log: logging.Logger,
             derived: dict | None = None) -> dict:
-    """``result.json``: ``analysis.steady.summarize`` of the samples plus the run fields
+    """``result.json``: ``statistics.steady.summarize`` of the samples plus the run fields
     (``derived``: the engine's derived control parameters, e.g. kappa0 and I_a)."""
-    from wetshear.provenance import provenance
-
     try:
-        from wetshear.analysis.steady import summarize
-    except ImportError:
-        summary = {"values": {}, "note": "wetshear.analysis.steady not available"}
-    else:
-        try:
-            summary = summarize(store.timeseries(), store.microstructure())
-        except Exception as exc:  # a bug in the analysis must not lose a finished run
-            log.error("summarize failed: %s\n%s", exc, traceback.format_exc())
-            summary = {"values": {}, "analysis_error": f"{type(exc).__name__}: {exc}"}
+        summary = summarize(store.timeseries(), store.microstructure())
+    except Exception as exc:  # a bug in the analysis must not lose a finished run
+        log.error("summarize failed: %s\n%s", exc, traceback.format_exc())
+        summary = {"values": {}, "analysis_error": f"{type(exc).__name__}: {exc}"}
     return {**summary, "run_id": run.run_id, "engine": run.engine, "params": run.params,
             "axes": run.axes, "seed": run.seed, "strain": strain, "state": "done",
             "derived": dict(derived or {}),

@@ -11,7 +11,7 @@ Layout of ``<output>/runs/<run_id>/``::
     checkpoints/         <seq>.ckpt, newest + previous (see :mod:`wetshear.execution.checkpoint`)
     timeseries/          <k>.npz: segment k of the scalar time series (one array per column)
     microstructure/      <k>.npz: segment k of the microstructure samples
-    result.json          steady-state summary (``analysis.steady.summarize`` + run fields)
+    result.json          steady-state summary (``statistics.steady.summarize`` + run fields)
 
 Crash safety of the samples: the samples taken since the last checkpoint are kept in memory;
 at a checkpoint they are written as the next segment (atomically), and only then the
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from wetshear.execution.atomic import npz_bytes, npz_load, read_json, write_bytes, write_json
+from wetshear.atomic import npz_bytes, npz_load, read_json, write_bytes, write_json
 from wetshear.execution.checkpoint import Checkpoint, CheckpointSet, CorruptCheckpoint
 
 log = logging.getLogger("wetshear.store")

@@ -4,7 +4,7 @@
   dataset (time-series columns, named as the dataset variables of PRODUCT.md).
 * :func:`microstructure_measures` — fixed-shape arrays sampled at the coarser
   microstructure interval; shapes in :data:`MICROSTRUCTURE_SHAPES`, coordinates from
-  :func:`microstructure_coords` (used by ``analysis.steady.summarize``).
+  :func:`microstructure_coords` (used by ``statistics.steady.summarize``).
 
 Both work on a :class:`wetshear.measure.configuration.Configuration` only (a saved one as
 well as a live one). The stress tensor itself (mu, N1, N2, sigma22_over_P) is the engine's

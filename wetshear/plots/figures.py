@@ -40,7 +40,8 @@ class FigureContext:
     ds : merged dataset (:func:`wetshear.analysis.merge.merge_campaign`).
     fits : fit groups (``rate``, ``quasistatic``, ``yield_locus``, ``divergence``), may be {}.
     outdir : folder the figures are written into.
-    runs_dir : ``<output>/runs`` (for time series), or None.
+    timeseries : ``run_id -> {column: array}``, a run's stored time series (the caller reads
+        run folders; plots/ only draws), or None.
     isotropic : optional dataset of the isotropic-viscosity campaign (``eta_r`` over ``Phi``).
     max_runs : at most this many runs in the per-run figures (profiles, pdfs).
     """
@@ -48,7 +49,7 @@ class FigureContext:
     ds: xr.Dataset
     fits: dict[str, xr.Dataset] = field(default_factory=dict)
     outdir: Path = Path("figures")
-    runs_dir: Path | None = None
+    timeseries: Callable[[str], dict] | None = None
     isotropic: xr.Dataset | None = None
     max_runs: int = 6
 
@@ -618,7 +619,7 @@ def fig_velocity_profiles(ctx):
     """Velocity (centre-of-mass frame) and solid-fraction profiles over x2/L2 for chosen
     runs (T2.3)."""
     ds = velocity_in_com_frame(ctx.ds)
-    return _curves_figure(FigureContext(ds, ctx.fits, ctx.outdir, ctx.runs_dir, ctx.isotropic, ctx.max_runs),
+    return _curves_figure(FigureContext(ds, ctx.fits, ctx.outdir, ctx.timeseries, ctx.isotropic, ctx.max_runs),
                           _matching(ds, r"(velocity|solid_fraction)_profile"), "profiles",
                           xlabel=r"$x_2/L_2$")
 
@@ -680,12 +681,8 @@ def fig_z_of_h(ctx):
 def fig_delta_gamma(ctx):
     """Delta(gamma) (T2.9) time series of chosen runs, read from their run folders."""
     ds = ctx.ds
-    if ctx.runs_dir is None or "run_id" not in ds:
+    if ctx.timeseries is None or "run_id" not in ds:
         return _skip("Delta_gamma", "no run folders")
-    try:
-        from wetshear.execution.store import RunStore
-    except ImportError:
-        return _skip("Delta_gamma", "run store unavailable")
     runs = chosen_runs(ds, ctx.max_runs)
     curves = []
     for sel in runs:
@@ -693,7 +690,7 @@ def fig_delta_gamma(ctx):
         if not rid:
             continue
         try:
-            ts = RunStore(Path(ctx.runs_dir) / rid).timeseries()
+            ts = ctx.timeseries(rid)
         except Exception as exc:  # a run being written, a corrupt segment: just skip it
             log.info("Delta_gamma: run %s unreadable (%s)", rid, exc)
             continue
@@ -803,10 +800,12 @@ FIGURES: list[Callable[[FigureContext], list[Path]]] = [
 
 
 def make_figures(ds: xr.Dataset, fits: dict[str, xr.Dataset] | None, outdir: Path, *,
-                 runs_dir: Path | None = None, isotropic: xr.Dataset | None = None) -> list[Path]:
+                 timeseries: Callable[[str], dict] | None = None,
+                 isotropic: xr.Dataset | None = None) -> list[Path]:
     """Draw every standard figure the data allow into ``outdir`` (PNG and PDF); returns the
-    files written. A figure that fails is logged and skipped (never fatal for the others)."""
-    ctx = FigureContext(ds, fits or {}, Path(outdir), runs_dir, isotropic)
+    files written. ``timeseries(run_id)``: a run's time series (for Delta(gamma)). A figure
+    that fails is logged and skipped (never fatal for the others)."""
+    ctx = FigureContext(ds, fits or {}, Path(outdir), timeseries, isotropic)
     written: list[Path] = []
     for f in FIGURES:
         try:

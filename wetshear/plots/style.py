@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from wetshear.atomic import atomic_path  # noqa: E402
+
 log = logging.getLogger("wetshear.plots")
 
 RC = {
@@ -107,10 +109,19 @@ def save(fig, outdir: Path, name: str) -> list[Path]:
     paths = []
     for ext in ("png", "pdf"):
         p = outdir / f"{name}.{ext}"
-        fig.savefig(p)
+        write_figure(fig, p)
         paths.append(p)
     plt.close(fig)
     return paths
+
+
+def write_figure(fig, path: Path, **savefig_kw) -> Path:
+    """``fig.savefig`` into ``path`` atomically (:func:`wetshear.atomic.atomic_path`: a
+    temporary file, fsync, rename, fsync of the folder); the format is ``path``'s suffix."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip("."), **savefig_kw)
+    return path
 
 
 def _tidy_log_ticks(ax) -> None:

@@ -16,7 +16,7 @@ Averages and errors
 -------------------
 Every scalar column except strain and time is averaged over the steady window; ``mu`` is
 the average of the instantaneous ratio (T1.45, 2.11), never a ratio of averages. Errors are
-Flyvbjerg–Petersen blocking errors (:mod:`wetshear.analysis.blocking`) with a per-column
+Flyvbjerg–Petersen blocking errors (:mod:`wetshear.statistics.blocking`) with a per-column
 ``plateau`` flag. ``steady.plateau_reached`` = a settled transient and a plateau for every
 key variable.
 
@@ -36,8 +36,9 @@ import warnings
 
 import numpy as np
 
-from wetshear.analysis.blocking import blocking, blocking_columns
 from wetshear.measure.catalog import describe, describe_microstructure
+from wetshear.measure.sampling import microstructure_coords
+from wetshear.statistics.blocking import blocking, blocking_columns
 
 KEY_COLUMNS = ("mu", "Phi")
 MSER_BATCH = 5
@@ -191,12 +192,6 @@ def summarize(timeseries: dict[str, np.ndarray],
 
 
 def _summarize_microstructure(micro: dict[str, np.ndarray], transient_strain):
-    try:
-        from wetshear.measure.sampling import microstructure_coords
-    except ImportError:  # pragma: no cover - measure package incomplete
-        def microstructure_coords():
-            return {}
-
     coords_all = microstructure_coords()
     strain = micro.get("strain")
     arrays = {k: np.asarray(v) for k, v in micro.items() if k not in NOT_AVERAGED}
