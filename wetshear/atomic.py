@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import io
 import json
 import os
@@ -86,9 +87,11 @@ def fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+@functools.cache
 def _new_file_mode() -> int:
-    """The mode ``open()`` gives a new file (0o666 less the umask): ``mkstemp`` makes its
-    temporary files 0o600, which would leave every written file unreadable to the group."""
+    """The mode ``open()`` gives a new file (0o666 less the umask, read once per process):
+    ``mkstemp`` makes its temporary files 0o600, which would leave every written file
+    unreadable to the group."""
     try:
         with open("/proc/self/status") as fh:
             for line in fh:
