@@ -22,6 +22,7 @@ checkpoints only change *when* state is saved, never what is computed.
 
 from __future__ import annotations
 
+import errno
 import logging
 import math
 import os
@@ -188,6 +189,12 @@ def execute_run(output: Path | str, run: RunSpec, threads: int = 1, *,
             logger.error("stopping without writing: %s", exc)
             outcome.update(outcome="lost", reason=str(exc))
         except OSError as exc:
+            if exc.errno == errno.ENOENT and not store.params_path.exists():
+                # the folder was moved away between the lock check and a write
+                reason = _folder_gone(store)
+                logger.error("stopping without writing: %s", reason)
+                outcome.update(outcome="lost", reason=reason)
+                return outcome
             if not isinstance(exc, WriteError):
                 exc = WriteError(getattr(exc, "filename", None) or store.run_dir, exc)
             status = store.status()
@@ -225,6 +232,11 @@ def execute_run(output: Path | str, run: RunSpec, threads: int = 1, *,
     finally:
         logger.removeHandler(handler)
         handler.close()
+
+
+def _folder_gone(store: RunStore) -> str:
+    return (f"the run folder {store.run_dir} was deleted or moved while the run was running; "
+            "it starts again from its last checkpoint there, or from scratch")
 
 
 def _best_effort(write, *args, **kw) -> None:
@@ -463,9 +475,7 @@ class _Session:
     def _checkpoint(self, indices: dict, intervals: dict, stopped_by: str | None) -> None:
         if not self.lock.still_held():
             if not self.store.params_path.exists():
-                raise LockLost(f"the run folder {self.store.run_dir} was deleted or moved "
-                               "while the run was running; it starts again from its last "
-                               "checkpoint there, or from scratch")
+                raise LockLost(_folder_gone(self.store))
             raise LockLost(f"lock {self.lock.path} is no longer ours")
         # Segments first, then the checkpoint that covers them (see store.py).
         for kind, rows in (("timeseries", self.ts_rows), ("microstructure", self.ms_rows)):
