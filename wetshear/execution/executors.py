@@ -45,9 +45,12 @@ SLURM with ``dask-jobqueue`` (``pip install 'wetshear[slurm]'``)::
     #   $ wetshear run campaign.yaml --executor dask --scheduler tcp://...:8786
     # (processes=1 with WETSHEAR_THREADS_PER_RUN=16 runs one 16-thread run per node)
 
-A job killed at its walltime loses at most one checkpoint interval; rerunning
-``wetshear run`` resumes (stale locks of dead jobs expire after
-``wetshear.execution.lock.STALE_SECONDS`` without heartbeat).
+A job killed at its walltime (or by ``scancel``) loses at most one checkpoint interval of
+the run it was advancing: Dask gives that run to another worker, or to the job that
+replaces the dead one (wetshear keeps ``jobs`` SLURM jobs alive, see :func:`_keep_jobs`), and
+it resumes from its last checkpoint in the same ``wetshear run`` (a lock left by a dead job
+on another node is taken over once stale, ``wetshear.execution.lock.STALE_SECONDS`` without
+heartbeat). Tested on a one-node SLURM in ``tests/execution/test_slurm.py``.
 """
 
 from __future__ import annotations
@@ -194,12 +197,37 @@ def _make_cluster(spec: ExecutorSpec):
         jobs = int(options.pop("jobs", 1))
         cluster = SLURMCluster(**options)
         cluster.scale(jobs=jobs)
+        _keep_jobs(cluster, jobs)
         return cluster
     from dask.distributed import LocalCluster
 
     options.setdefault("threads_per_worker", 1)
     options.setdefault("processes", True)
     return LocalCluster(**options)
+
+
+KEEP_JOBS_SECONDS = 10.0  # how often a SLURM cluster wetshear started re-checks its jobs
+
+
+def _keep_jobs(cluster, jobs: int, every: float = KEEP_JOBS_SECONDS) -> None:
+    """Replace the cluster's SLURM jobs that ended (walltime, ``scancel``, node failure).
+
+    ``SLURMCluster.scale(jobs=N)`` starts N jobs once; one that ends is not replaced, so
+    once all have ended the runs still queued in Dask have no worker and ``wetshear run``
+    waits for ever. Calling ``scale`` again makes the cluster start a new job for every
+    one that left (``SpecCluster._correct_state``, once the scheduler has dropped the dead
+    worker, ``distributed.deploy.lost-worker-timeout``). Runs on the cluster's event loop;
+    stopped when the cluster closes."""
+    from tornado.ioloop import PeriodicCallback
+
+    def check() -> None:
+        if cluster.status.name in ("closing", "closed"):
+            callback.stop()
+        else:
+            cluster.scale(jobs=jobs)
+
+    callback = PeriodicCallback(check, every * 1000.0)
+    cluster.loop.add_callback(callback.start)
 
 
 def make_executor(kind: str, *, jobs: int | None, n_runs: int, scheduler: str | None,
