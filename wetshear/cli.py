@@ -130,6 +130,54 @@ def show(run_dir, no_plots):
     show_command(run_dir, plots=not no_plots)
 
 
+@main.group(context_settings=CONTEXT)
+def orphans():
+    """Finished runs under a campaign's output folder that the campaign no longer names
+    (after an upgrade or an edit changed their parameters): list, adopt or archive them.
+    Nothing is ever deleted (docs/campaigns.md, 'Upgrades')."""
+
+
+@orphans.command("list")
+@click.argument("campaign", type=CAMPAIGN)
+def orphans_list(campaign):
+    """List the orphaned runs of CAMPAIGN with the parameters that differ."""
+    from wetshear.campaign.expand import load_campaign
+    from wetshear.execution.orphans import orphan_report
+
+    click.echo("\n".join(orphan_report(load_campaign(campaign), limit=10**9)) or "no orphaned runs")
+
+
+@orphans.command("adopt")
+@click.argument("campaign", type=CAMPAIGN)
+@click.argument("run_id")
+@click.option("--into", default=None,
+              help="Campaign run id to adopt it as (default: the closest run of the campaign).")
+def orphans_adopt(campaign, run_id, into):
+    """Make the orphaned run RUN_ID a run of CAMPAIGN (its old parameters are kept beside it)."""
+    from wetshear.campaign.expand import load_campaign
+    from wetshear.execution.orphans import adopt
+
+    click.echo(f"adopted {run_id} as {adopt(load_campaign(campaign), run_id, into)}")
+
+
+@orphans.command("archive")
+@click.argument("campaign", type=CAMPAIGN)
+@click.argument("run_id", required=False)
+@click.option("--all", "all_", is_flag=True, help="Archive every orphaned finished run.")
+def orphans_archive(campaign, run_id, all_):
+    """Move the orphaned run RUN_ID (or --all of them) to <output>/archive/."""
+    from wetshear.campaign.expand import load_campaign
+    from wetshear.errors import InputError
+    from wetshear.execution.orphans import archive, find_orphans
+
+    c = load_campaign(campaign)
+    ids = [o.run_id for o in find_orphans(c)] if all_ else [run_id] if run_id else []
+    if not ids:
+        raise InputError("name a run id or give --all", file=str(campaign))
+    for rid in ids:
+        click.echo(f"archived {rid} to {archive(c, rid)}")
+
+
 #: Options of ``bench`` that only one engine has.
 BENCH_ONLY = {"Pstar": "dem", "Vi": "suspension"}
 

@@ -19,7 +19,6 @@ from wetshear.campaign.expand import load_campaign
 from wetshear.cli import main
 from wetshear.execution.commands import run_state
 from wetshear.execution.orphans import find_orphans
-from wetshear.execution.orphans import main as orphans_main
 from wetshear.execution.runner import execute_run, run_store
 
 from .helpers import assert_same_run, counter_lines, toy_run
@@ -101,6 +100,11 @@ def test_version_that_added_a_parameter_resumes_an_interrupted_0_1_0_run(
     original.run_dir = FIXTURE  # read the committed fixture in place
     original.checkpoints.directory = FIXTURE / "checkpoints"
     assert_same_run(original, store)
+
+
+def orphans_main(args: list[str]) -> int:
+    """``wetshear orphans ARGS`` through the command line; its exit status."""
+    return CliRunner().invoke(main, ["orphans", *args]).exit_code
 
 
 def test_changed_default_lists_the_old_run_then_archive_or_adopt(tmp_path, toy_env,

@@ -7,7 +7,7 @@ name. ``wetshear status`` and ``wetshear run`` list them, each with the campaign
 closest to (same engine and seed, fewest differing parameters) and the parameters that
 differ. Then, by the user's decision:
 
-``python -m wetshear.execution.orphans adopt CAMPAIGN.yaml OLD_ID [--into NEW_ID]``
+``wetshear orphans adopt CAMPAIGN.yaml OLD_ID [--into NEW_ID]``
     The old folder becomes the campaign run ``NEW_ID`` (default: its closest run): it is
     renamed ``runs/NEW_ID``; ``params.json`` is rewritten for the new run with the old
     record kept under ``adopted_from`` (and as ``params.adopted-from-OLD_ID.json``);
@@ -15,9 +15,9 @@ differ. Then, by the user's decision:
     this run's physics (e.g. a parameter that did not exist yet and whose value reproduces
     the old behaviour): a later extension continues it with the new parameters. Refused
     when ``runs/NEW_ID`` already holds a run.
-``python -m wetshear.execution.orphans archive CAMPAIGN.yaml OLD_ID|--all``
+``wetshear orphans archive CAMPAIGN.yaml OLD_ID|--all``
     The folder moves to ``<output>/archive/OLD_ID`` (kept, no longer listed).
-``python -m wetshear.execution.orphans list CAMPAIGN.yaml``
+``wetshear orphans list CAMPAIGN.yaml``
     The list ``status`` prints.
 """
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -144,9 +143,9 @@ def orphan_report(campaign: Campaign, limit: int = 20) -> list[str]:
     lines += [f"  {o.describe()}" for o in orphans[:limit]]
     if len(orphans) > limit:
         lines.append(f"  ... and {len(orphans) - limit} more")
-    lines.append("  adopt one as a campaign run: python -m wetshear.execution.orphans adopt "
-                 f"{campaign.path} OLD_ID [--into NEW_ID]; or move it aside: python -m "
-                 f"wetshear.execution.orphans archive {campaign.path} OLD_ID (see "
+    lines.append("  adopt one as a campaign run: wetshear orphans adopt "
+                 f"{campaign.path} OLD_ID [--into NEW_ID]; or move it aside: wetshear orphans "
+                 f"archive {campaign.path} OLD_ID (see "
                  "docs/campaigns.md, 'Upgrades')")
     return lines
 
@@ -218,45 +217,3 @@ def archive(campaign: Campaign, old_id: str) -> Path:
         n += 1
     os.rename(orphan.path, dest)
     return dest
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    from wetshear.campaign.expand import load_campaign
-    from wetshear.errors import WetshearError
-
-    ap = argparse.ArgumentParser(prog="python -m wetshear.execution.orphans",
-                                 description="finished runs a campaign no longer names")
-    sub = ap.add_subparsers(dest="what", required=True)
-    sub.add_parser("list").add_argument("campaign")
-    p = sub.add_parser("adopt")
-    p.add_argument("campaign")
-    p.add_argument("run_id")
-    p.add_argument("--into")
-    p = sub.add_parser("archive")
-    p.add_argument("campaign")
-    p.add_argument("run_id", nargs="?")
-    p.add_argument("--all", action="store_true")
-    args = ap.parse_args(argv)
-    try:
-        campaign = load_campaign(args.campaign)
-        if args.what == "list":
-            print("\n".join(orphan_report(campaign, limit=10**9)) or "no orphaned runs")
-        elif args.what == "adopt":
-            print(f"adopted {args.run_id} as {adopt(campaign, args.run_id, args.into)}")
-        else:
-            ids = ([o.run_id for o in find_orphans(campaign)] if args.all
-                   else [args.run_id] if args.run_id else [])
-            if not ids:
-                raise InputError("name a run id or give --all")
-            for rid in ids:
-                print(f"archived {rid} to {archive(campaign, rid)}")
-    except WetshearError as exc:
-        print(f"wetshear: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
