@@ -1,0 +1,46 @@
+"""SIGKILL while dataset.nc is written (issue 12 §3): the file on disk is always either
+the previous dataset or the new one, complete, never half-written."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import xarray as xr
+
+from wetshear.analysis.merge import open_dataset, write_dataset
+
+WRITER = textwrap.dedent("""
+    import sys
+    import numpy as np, xarray as xr
+    from wetshear.analysis.merge import write_dataset
+    path, n = sys.argv[1], int(sys.argv[2])
+    big = np.arange(n, dtype=float)
+    k = 0
+    print("ready", flush=True)
+    while True:  # rewrite the dataset as fast as possible until killed
+        k += 1
+        write_dataset(xr.Dataset({"x": ("i", big + k), "k": ((), float(k))}), path)
+""")
+
+
+def test_a_killed_writer_leaves_a_complete_dataset(tmp_path):
+    path = tmp_path / "dataset.nc"
+    n = 200_000
+    write_dataset(xr.Dataset({"x": ("i", np.arange(n, dtype=float)), "k": ((), 0.0)}), path)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        proc = subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(n)],
+                                stdout=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(float(rng.uniform(0.2, 1.0)))
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        ds = open_dataset(path)  # never a truncated or half-written file
+        k = float(ds["k"])
+        np.testing.assert_array_equal(ds["x"].values, np.arange(n, dtype=float) + k)
