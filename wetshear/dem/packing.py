@@ -131,18 +131,9 @@ def _neighbour_pairs(pos, radius, L, cutoff_extra):
                 else:
                     # positions are wrapped into [0, L) before each build and candidates
                     # are within 2 cells: one image correction per component is exact
-                    if dx > half:
-                        dx -= L
-                    elif dx < -half:
-                        dx += L
-                    if dy > half:
-                        dy -= L
-                    elif dy < -half:
-                        dy += L
-                    if dz > half:
-                        dz -= L
-                    elif dz < -half:
-                        dz += L
+                    dx = _fold(dx, L, half)
+                    dy = _fold(dy, L, half)
+                    dz = _fold(dz, L, half)
                     cut = ri + radius[j]
                 if dx * dx + dy * dy + dz * dz < cut * cut:
                     if m == cap:
@@ -154,6 +145,16 @@ def _neighbour_pairs(pos, radius, L, cutoff_extra):
                     pairs[m, 1] = j
                     m += 1
     return pairs[:m].copy()
+
+
+@nb.njit(cache=True, inline="always")
+def _fold(d, L, half):
+    """One periodic image correction of a separation component (exact when |d| < 3L/2)."""
+    if d > half:
+        return d - L
+    if d < -half:
+        return d + L
+    return d
 
 
 @nb.njit(cache=True)
@@ -171,18 +172,9 @@ def _harmonic_forces(pos, radius, L, pairs, force):
         dz = pos[j, 2] - pos[i, 2]
         # positions drift by less than the skin from [0, L) between rebuilds: one image
         # correction per component is exact and cheaper than a rounding division
-        if dx > half:
-            dx -= L
-        elif dx < -half:
-            dx += L
-        if dy > half:
-            dy -= L
-        elif dy < -half:
-            dy += L
-        if dz > half:
-            dz -= L
-        elif dz < -half:
-            dz += L
+        dx = _fold(dx, L, half)
+        dy = _fold(dy, L, half)
+        dz = _fold(dz, L, half)
         sig = radius[i] + radius[j]
         r2 = dx * dx + dy * dy + dz * dz
         if r2 < sig * sig:
