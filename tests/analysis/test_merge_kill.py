@@ -44,3 +44,30 @@ def test_a_killed_writer_leaves_a_complete_dataset(tmp_path):
         ds = open_dataset(path)  # never a truncated or half-written file
         k = float(ds["k"])
         np.testing.assert_array_equal(ds["x"].values, np.arange(n, dtype=float) + k)
+
+
+def test_disk_full_while_writing_the_dataset_keeps_the_previous_one(tmp_path, monkeypatch):
+    """ENOSPC in the middle of writing dataset.nc (merge) or fits.nc (analyse): one
+    sentence naming the file and the full disk, the previous file intact."""
+    import errno
+
+    import pytest
+
+    from wetshear.atomic import WriteError
+
+    path = tmp_path / "dataset.nc"
+    old = xr.Dataset({"x": ("i", np.arange(10.0))})
+    write_dataset(old, path)
+
+    def full(self, target, *args, **kwargs):
+        with open(target, "wb") as fh:
+            fh.write(b"CDF\x01partial")  # half a file, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", full)
+    with pytest.raises(WriteError) as info:
+        write_dataset(xr.Dataset({"x": ("i", np.arange(20.0))}), path)
+    assert info.value.disk_full and str(path) in str(info.value)
+    monkeypatch.undo()
+    np.testing.assert_array_equal(open_dataset(path)["x"].values, np.arange(10.0))
+    assert [p.name for p in tmp_path.iterdir()] == ["dataset.nc"]  # no temporary left
