@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wetshear.atomic import dumps_strict
+
 PEER_DIR_ENV = "WETSHEAR_LAMMPS_BENCH_DIR"
 PEER_STATE = "steady_vc_phi0.5766.data.gz"
 BENCH_DT = 5.0e-4
@@ -249,7 +251,7 @@ def bench_command(N: int | None = None, threads: int = 1, Pstar: float = math.in
     (one JSON object with ``--json``, otherwise a few readable lines)."""
     result = run_benchmark(N=N, threads=threads, Pstar=Pstar, steps=steps, **options)
     if as_json:
-        print(json.dumps(result))
+        print(dumps_strict(result))  # standard JSON: inf as "inf"
     else:
         r = result
         wet = "dry" if r["Pstar"] == "inf" else f"P* = {r['Pstar']}"

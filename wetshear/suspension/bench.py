@@ -9,11 +9,11 @@ of the early transient; runs chained from a sheared state are the production fig
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
 
+from wetshear.atomic import dumps_strict
 from wetshear.suspension.engine import SuspensionSimulation
 from wetshear.suspension.params import SuspensionParams
 
@@ -63,7 +63,7 @@ def bench_command(N: int | None = None, threads: int = 1, Vi: float | None = Non
     params = SuspensionParams(N=N or 1372, Vi=Vi if Vi is not None else 0.01)
     rec = measure(params, steps=steps or 100, threads=threads)
     if as_json:
-        print(json.dumps(rec))
+        print(dumps_strict(rec))  # standard JSON: inf as "inf"
     else:
         ms = 1e3
         print(f"suspension engine, N = {rec['N']}, Vi = {rec['Vi']}, {rec['control']} control, "
