@@ -33,7 +33,7 @@ class SolverOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     backend: Literal["auto", "cholmod", "splu", "direct"] = Field(
-        "auto", description="auto = cholmod when scikit-sparse is installed, else splu")
+        "auto", description="auto = cholmod (CHOLMOD from the cvxopt wheel, METIS ordering from pymetis) when importable, else splu")
     rtol: float = Field(1e-7, gt=0.0, lt=1e-2,
                         description="CG stop: relative error of the velocities in the energy norm")
     refactor_iterations: int = Field(
