@@ -150,30 +150,12 @@ def atomic_path(path: Path | str, mkdir: bool = True) -> Iterator[Path]:
 
 
 def write_bytes(path: Path, data: bytes) -> None:
-    """Atomically replace ``path`` by ``data`` (tmp file, fsync, rename, fsync dir); raises
-    :class:`WriteError` (previous version intact) when that fails."""
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = _mkstemp(path)
-    except OSError as exc:
-        raise WriteError(path, exc) from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
+    """Atomically replace ``path`` by ``data`` (:func:`atomic_path`: tmp file, fsync,
+    rename, fsync dir); raises :class:`WriteError` (previous version intact) when that
+    fails."""
+    with atomic_path(path) as tmp:
+        with os.fdopen(os.open(tmp, os.O_WRONLY | os.O_TRUNC), "wb") as fh:
             fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        err = _as_write_error(path, exc)
-        if err is exc:
-            raise
-        raise err from exc
-    fsync_dir(path.parent)
 
 
 def jsonable(obj: Any) -> Any:
