@@ -248,6 +248,20 @@ def pair_forces(pi, pj, r, R, nrm, fc, vt, gamma_dot, epsdot):
     return fh, fcont
 
 
+@njit(cache=True, inline="always")
+def _xi_and_normal_change(d0, d1, d2, n0, n1, n2, g, gmin, dmean):
+    """Relative change of xi_N and change of the normal for a relative displacement (or
+    velocity) d of pair ij with normal n and gap g: (|n . d| / g_eff, |d_t| / |r|), g_eff = g
+    above g_min and 2 g_min - g on the tangent line (so that the first is |d xi_N| / xi_N
+    to first order), |r| = g + dmean (SPEC §2.4)."""
+    dn = d0 * n0 + d1 * n1 + d2 * n2
+    geff = g if g > gmin else 2.0 * gmin - g
+    t0 = d0 - dn * n0
+    t1 = d1 - dn * n1
+    t2 = d2 - dn * n2
+    return abs(dn) / geff, np.sqrt(t0 * t0 + t1 * t1 + t2 * t2) / (g + dmean)
+
+
 @njit(cache=True)
 def pair_rates(pi, pj, r, gap, diam, nrm, vt, gamma_dot, epsdot, g_min, g_max):
     """Largest relative rates of xi_N and of n among pairs within the cutoff (SPEC §2.4).
@@ -268,19 +282,10 @@ def pair_rates(pi, pj, r, gap, diam, nrm, vt, gamma_dot, epsdot, g_min, g_max):
         w0 = vt[j, 0] - vt[i, 0] + gamma_dot * y
         w1 = vt[j, 1] - vt[i, 1] - epsdot * y
         w2 = vt[j, 2] - vt[i, 2]
-        gdot = w0 * nrm[p, 0] + w1 * nrm[p, 1] + w2 * nrm[p, 2]
-        gmin = g_min * dmean
-        if g > gmin:
-            rate = abs(gdot) / g
-        else:
-            rate = abs(gdot) / (2.0 * gmin - g)
+        rate, rate_n = _xi_and_normal_change(w0, w1, w2, nrm[p, 0], nrm[p, 1], nrm[p, 2], g,
+                                             g_min * dmean, dmean)
         if rate > rx:
             rx = rate
-        t0 = w0 - gdot * nrm[p, 0]
-        t1 = w1 - gdot * nrm[p, 1]
-        t2 = w2 - gdot * nrm[p, 2]
-        dist = g + dmean
-        rate_n = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2) / dist
         if rate_n > rn:
             rn = rate_n
     return rx, rn
@@ -311,16 +316,10 @@ def step_error(pi, pj, r1, gap1, nrm1, r2, diam, vt1, e1, vt2, e2, gamma_dot, dt
         d0 = 0.5 * dt * ((vt2[j, 0] - vt2[i, 0] + gamma_dot * y2) - (vt1[j, 0] - vt1[i, 0] + gamma_dot * y1))
         d1 = 0.5 * dt * ((vt2[j, 1] - vt2[i, 1] - e2 * y2) - (vt1[j, 1] - vt1[i, 1] - e1 * y1))
         d2 = 0.5 * dt * ((vt2[j, 2] - vt2[i, 2]) - (vt1[j, 2] - vt1[i, 2]))
-        dg = d0 * nrm1[p, 0] + d1 * nrm1[p, 1] + d2 * nrm1[p, 2]
-        gmin = g_min * dmean
-        geff = g if g > gmin else 2.0 * gmin - g
-        x = abs(dg) / geff
+        x, xn = _xi_and_normal_change(d0, d1, d2, nrm1[p, 0], nrm1[p, 1], nrm1[p, 2], g,
+                                      g_min * dmean, dmean)
         if x > ex:
             ex = x
-        t0 = d0 - dg * nrm1[p, 0]
-        t1 = d1 - dg * nrm1[p, 1]
-        t2 = d2 - dg * nrm1[p, 2]
-        xn = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2) / (g + dmean)
         if xn > en:
             en = xn
     return ex, en
