@@ -13,8 +13,9 @@ from wetshear.suspension.params import SuspensionParams
 needs_cholmod = pytest.mark.skipif(not solver_mod.cholmod_available(), reason="cvxopt missing")
 
 
-def _velocities(backend, steps=4):
-    p = SuspensionParams(N=40, Vi=0.05, Phi=0.56, solver={"backend": backend, "rtol": 1e-10})
+def _velocities(backend, steps=4, dt_rule="error"):
+    p = SuspensionParams(N=40, Vi=0.05, Phi=0.56, dt_rule=dt_rule,
+                         solver={"backend": backend, "rtol": 1e-10})
     sim = SuspensionSimulation(p)
     sim.initialize(2)
     sim.advance_steps(steps)
@@ -72,7 +73,9 @@ def test_auto_backend_falls_back_to_scipy_without_cholmod(monkeypatch):
 
 @needs_cholmod
 def test_reused_factor_keeps_cg_iterations_low_and_is_refreshed(warm_kernels):
-    _, sim = _velocities("cholmod", steps=30)
+    # with the rate rule's short steps (at N = 40 the error rule's steps change the matrix
+    # enough to refresh the factor at nearly every step)
+    _, sim = _velocities("cholmod", steps=30, dt_rule="rate")
     c = sim._solver.counts
     # one factorization serves several steps, and no solve needed many iterations
     assert c["factorizations"] < c["solves"] / 4

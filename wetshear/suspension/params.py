@@ -68,12 +68,14 @@ class SuspensionParams(BaseModel):
     stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3)")
     x_obj: float = Field(0.01, gt=0.0, le=0.2, description="adaptive-dt target (SPEC §2.4)")
     dt_rule: Literal["error", "rate"] = Field(
-        "rate",
-        description="rate (SPEC §2.4 as before): x_obj bounds the first-order change of xi_N "
-                    "and n_ij over the step from their rates at t, and the strain per step; "
-                    "error (opt-in, ~7x fewer steps at Vi = 0.1, docs/suspension.md): x_obj "
-                    "bounds the change of xi_N and n_ij over a step that the Euler predictor misses (predictor-corrector discrepancy, steps rejected above "
-                    "x_obj), with the same strain and contact caps")
+        "error",
+        description="error (default): x_obj bounds the relative change of xi_N and of n_ij "
+                    "over a step that the Euler predictor misses (the predictor-corrector "
+                    "discrepancy; a step above x_obj is repeated shorter), with the strain "
+                    "cap, the contact cap and an a priori pass-through guard; 7-15x fewer "
+                    "steps than rate (docs/suspension.md). rate (SPEC §2.4 read literally): "
+                    "x_obj bounds the first-order change of xi_N and n_ij over the step from "
+                    "their rates at t, and the strain per step")
     min_gap: float = Field(0.01, ge=0.0, le=0.2, description="smallest gap of the initial packing / a")
     equilibrate_collisions: float = Field(
         0.0, ge=0.0, le=1000.0,
