@@ -9,6 +9,7 @@ import os
 import signal
 from collections import defaultdict
 
+import pytest
 from click.testing import CliRunner
 
 from wetshear.campaign.expand import load_campaign
@@ -115,8 +116,11 @@ def test_failing_run_is_isolated_and_run_exits_1(tmp_path, toy_env):
     assert "toy failure" in records[0.3]["reason"]
     assert {"run_id", "params", "axes", "state", "strain", "target", "wall_seconds", "mu",
             "mu_err", "Phi", "Phi_err"} <= set(records[0.3])
+    # steps per unit strain (planning): the toy takes 100 steps per unit strain
+    assert records["inf"]["steps_per_strain"] == pytest.approx(100.0)
     table = CliRunner().invoke(main, ["status", str(path)]).output
     assert "failed" in table and "done" in table and "fail_at_strain" in table
+    assert "steps/strain" in table.splitlines()[0] and " 100 " in table
 
 
 def test_dry_run_runs_nothing(tmp_path, toy_env):

@@ -79,11 +79,14 @@ def run_state(campaign_output: Path, run: RunSpec) -> dict[str, Any]:
     strain = float(status.get("strain", 0.0))
     verdict = inspect_lock(store.lock_path)
     note = None
+    steps = status.get("steps")
+    spu = steps / strain if steps and strain > 0 else None  # whole run so far
     if verdict.state == "held" and verdict.readable:
         if state != "done" or _extending(status, run):
             state = "running"
             p = store.progress()
             strain = float(p.get("strain", strain)) if p else strain
+            spu = (p or {}).get("steps_per_strain") or spu  # the last minute
             note = f"lock {verdict.reason}"
     elif verdict.state == "held":  # an unreadable record within its grace period
         if state != "done":
@@ -113,8 +116,10 @@ def run_state(campaign_output: Path, run: RunSpec) -> dict[str, Any]:
         state = "pending"  # stop.strain grew: will be extended
     mu, mu_err = _value(result, "mu")
     phi, phi_err = _value(result, "Phi")
+    steady_spu, _ = _value(result, "steps_per_strain")  # adaptive-dt engines: steady window
     return {"run_id": run.run_id, "params": run.params, "axes": run.axes, "state": state,
             "strain": strain, "target": run.stop.strain,
+            "steps_per_strain": steady_spu if steady_spu is not None else spu,
             "wall_seconds": status.get("wall_seconds"), "mu": mu, "mu_err": mu_err,
             "Phi": phi, "Phi_err": phi_err, "reason": status.get("reason"),
             "lock": {"state": verdict.state, "reason": verdict.reason or None}, "note": note}
@@ -131,6 +136,10 @@ def _pm(mean, err) -> str:
     return f"{mean:.4g} ± {err:.2g}" if err is not None else f"{mean:.4g}"
 
 
+def _rate(steps_per_strain) -> str:
+    return f"{steps_per_strain:.3g}" if steps_per_strain else "-"
+
+
 def _wall(seconds) -> str:
     if seconds is None:
         return "-"
@@ -141,11 +150,13 @@ def _wall(seconds) -> str:
 def status_table(campaign: Campaign, records: list[dict[str, Any]]) -> str:
     varying = [a for a, values in campaign.axes.items() if len(values) > 1]
     notes = any(r.get("note") for r in records)
-    header = ["run_id", *varying, "state", "strain", "wall", "mu*", "Phi"] + (["note"] if notes
-                                                                           else [])
+    rates = any(r.get("steps_per_strain") for r in records)
+    header = (["run_id", *varying, "state", "strain", "wall"] + (["steps/strain"] if rates else [])
+              + ["mu*", "Phi"] + (["note"] if notes else []))
     rows = [[r["run_id"], *(_fmt(r["axes"].get(a)) for a in varying), r["state"],
-             f"{r['strain']:.4g}/{r['target']:.4g}", _wall(r["wall_seconds"]),
-             _pm(r["mu"], r["mu_err"]), _pm(r["Phi"], r["Phi_err"])]
+             f"{r['strain']:.4g}/{r['target']:.4g}", _wall(r["wall_seconds"])]
+            + ([_rate(r.get("steps_per_strain"))] if rates else [])
+            + [_pm(r["mu"], r["mu_err"]), _pm(r["Phi"], r["Phi_err"])]
             + ([r.get("note") or ""] if notes else []) for r in records]
     widths = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(header)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(header, widths, strict=True)).rstrip()]

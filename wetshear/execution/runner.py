@@ -22,6 +22,7 @@ checkpoints only change *when* state is saved, never what is computed.
 
 from __future__ import annotations
 
+import collections
 import errno
 import logging
 import math
@@ -46,6 +47,7 @@ from wetshear.provenance import provenance
 from wetshear.statistics.steady import relative_error_reached, summarize
 
 PROGRESS_SECONDS = 1.0  # how often the worker refreshes progress.json
+RATE_WINDOW = 60  # progress updates over which progress.json's steps_per_strain is measured
 
 _STOP = threading.Event()
 
@@ -397,6 +399,7 @@ class _Session:
         self.segments = dict(book["segments"])
         self.wall_before = float(book.get("wall_seconds", 0.0))
         self.t_session = time.monotonic()
+        self._rate_marks: collections.deque = collections.deque(maxlen=RATE_WINDOW)
         self.outcome["strain"] = sim.strain
         store.write_status("running", strain=sim.strain, target=float(run.stop.strain),
                            wall_seconds=self.wall_before, reason=None)
@@ -504,10 +507,19 @@ class _Session:
 
     def _progress(self, strain: float, target: float) -> None:
         elapsed = time.monotonic() - self.t_session
+        steps = int(self.sim.steps)
+        # steps per unit strain over the last RATE_WINDOW progress updates (about a minute):
+        # what users plan campaigns with (adaptive-dt engines change it as the flow evolves)
+        marks = self._rate_marks
+        if not marks or strain > marks[-1][0]:
+            marks.append((strain, steps))
+        d_strain = marks[-1][0] - marks[0][0]
+        rate = (marks[-1][1] - marks[0][1]) / d_strain if d_strain > 0 else None
         try:
             self.store.write_progress(strain=strain, target=target, wall_seconds=self._wall(),
                                       session_seconds=elapsed, pid=os.getpid(),
-                                      host=socket.gethostname())
+                                      host=socket.gethostname(), steps=steps,
+                                      steps_per_strain=rate)
         except OSError:
             pass  # progress is for display only; the next checkpoint reports a full disk
 
