@@ -1,11 +1,16 @@
 #!/usr/bin/env python3
-"""``make bench`` (suspension part): issue 6's table for the ``suspension`` engine.
+"""``make bench`` (suspension part): issue 11's table for the ``suspension`` engine.
 
-N = 1372 at Vi = 0.01 and 0.001 (pressure control, fresh packing): time per step split
-into matrix build, factorization and solve, steps per unit strain and wall time per unit
-strain; then the cost per step against N (500, 1372, 4000, rate control at Phi = 0.55)
-and its exponent. Numbers from a fresh packing are transient-phase numbers; see
-docs/benchmarks.md for the steady-window ones.
+1. Steady state, pressure control, N = 1372 (the study's size), chained as a campaign
+   chains: a fresh packing sheared at Vi = 0.1 (and, separately, at 0.01, then 1e-3, then
+   5e-4), each Vi timed over a strain window after a settling strain: steps per unit
+   strain, CPU minutes per unit strain, time split per step, limiter shares.
+2. The cost per step against N (500, 1372, 4000; rate control at Phi = 0.55) and its
+   exponent.
+
+One core (the engine has no threaded part: cvxopt's bundled OpenBLAS is single-threaded).
+Settling strains are short at the low Vi (0.2 and 0.1), so those windows still carry some
+compaction; docs/benchmarks.md gives the campaign's steady-window figures next to them.
 
     python scripts/bench_suspension.py [--quick] [--json out.json]
 """
@@ -16,37 +21,46 @@ import argparse
 import json
 from pathlib import Path
 
-from wetshear.suspension.bench import measure, scaling
-from wetshear.suspension.params import SuspensionParams
+from wetshear.suspension.bench import scaling, steady_chain
+
+
+def _print(rows) -> None:
+    print(f"{'N':>5} {'Vi':>7} {'window':>13} {'steps/strain':>13} {'ms/step':>8} {'build':>6} "
+          f"{'factor':>6} {'solve':>6} {'CG it':>6} {'cpu min/strain':>15} {'Phi':>6} {'mu*':>6}")
+    for r in rows:
+        sp = r["split_seconds_per_step"]
+        w = r["strain_window"]
+        print(f"{r['N']:>5} {r['Vi']:>7g} {w[0]:6.2f}-{w[1]:<6.2f} {r['steps_per_unit_strain']:>13.0f} "
+              f"{1e3 * r['cpu_seconds_per_step']:>8.2f} {1e3 * sp['build']:>6.2f} "
+              f"{1e3 * sp['factorize']:>6.2f} {1e3 * sp['solve']:>6.2f} "
+              f"{r['cg_iterations_per_solve']:>6.1f} {r['cpu_minutes_per_unit_strain']:>15.2f} "
+              f"{r['Phi']:>6.3f} {r['mu']:>6.3f}", flush=True)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="fewer steps, N <= 1372 (noisy)")
-    ap.add_argument("--steps", type=int, default=None)
+    ap.add_argument("--quick", action="store_true", help="N = 500, short windows (noisy)")
     ap.add_argument("--json", type=Path)
-    ap.add_argument("--dt-rule", choices=("rate", "error"), default="rate",
-                    help="adaptive-dt rule (SuspensionParams.dt_rule)")
+    ap.add_argument("--dt-rule", choices=("rate", "error"), default="error",
+                    help="adaptive-dt rule (SuspensionParams.dt_rule; default: the engine's)")
     args = ap.parse_args(argv)
-    steps = args.steps or (30 if args.quick else 100)
-    rows = [measure(SuspensionParams(N=1372, Vi=vi, dt_rule=args.dt_rule), steps=steps)
-            for vi in (0.01, 0.001)]
-    print(f"{'N':>5} {'Vi':>7} {'ms/step':>8} {'build':>6} {'factor':>6} {'solve':>6} "
-          f"{'CG it':>6} {'steps/strain':>13} {'s/strain':>9}")
-    for r in rows:
-        print(f"{r['N']:>5} {r['Vi']:>7g} {1e3 * r['seconds_per_step']:>8.2f} "
-              f"{1e3 * r['build_seconds_per_step']:>6.2f} {1e3 * r['factorize_seconds_per_step']:>6.2f} "
-              f"{1e3 * r['solve_seconds_per_step']:>6.2f} {r['cg_iterations_per_solve']:>6.1f} "
-              f"{r['steps_per_unit_strain']:>13.0f} {r['seconds_per_unit_strain']:>9.1f}")
+    N = 500 if args.quick else 1372
+    f = 0.5 if args.quick else 1.0
+    kw = {"dt_rule": args.dt_rule}
+    rows = steady_chain(N, [(0.1, 1.0 * f, 0.3 * f)], **kw)
+    rows += steady_chain(N, [(0.01, 1.5 * f, 0.3 * f), (1e-3, 0.2 * f, 0.2 * f),
+                             (5e-4, 0.1 * f, 0.1 * f)], **kw)
+    print("steady state, pressure control, chained (CPU time):")
+    _print(rows)
     Ns = (500, 1372) if args.quick else (500, 1372, 4000)
-    sc = scaling(Ns, control="rate", Phi=0.55, Vi=0.01)
+    sc = scaling(Ns, control="rate", Phi=0.55, Vi=0.01, **kw)
     print("\ncost per step against N (rate control, Phi = 0.55):")
     for r in sc:
         print(f"  N = {r['N']:>5}: {1e3 * r['seconds_per_step']:8.2f} ms/step")
     print(f"  seconds per step ~ N^{sc[0]['cost_exponent']:.2f}")
     if args.json:
-        args.json.write_text(json.dumps({"pressure": rows, "scaling": sc}, indent=1))
+        args.json.write_text(json.dumps({"steady": rows, "scaling": sc}, indent=1))
     return 0
 
 

@@ -132,17 +132,19 @@ def _window(params, start, strain, n=100):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("rule", ["rate", "error"])
-def test_halving_x_obj_changes_mu_phi_eta_less_than_their_error_bars(rule):
-    # N = 300, Vi = 0.1, pressure control: shear a fresh packing to strain 1, then run the
-    # same start for strain 1 at x_obj and x_obj/2
-    base = dict(N=300, Vi=0.1, dt_rule=rule)
-    pre = SuspensionSimulation(SuspensionParams(**base, x_obj=0.04))
+@pytest.mark.parametrize(("Vi", "rule"), [(0.1, "rate"), (0.1, "error"), (1e-3, "error")])
+def test_halving_x_obj_changes_mu_phi_eta_less_than_their_error_bars(Vi, rule):
+    # N = 300, pressure control: shear a fresh packing to strain 1 (at Vi = 0.01 for the
+    # low-Vi case, so that its window starts near its steady state), then run the same
+    # start for strain 1 at x_obj and x_obj/2
+    base = dict(N=300, dt_rule=rule)
+    pre = SuspensionSimulation(SuspensionParams(**base, Vi=max(Vi, 0.01), x_obj=0.04))
     pre.initialize(1)
     pre.advance_to(1.0)
     start = pre.state()
-    full, n_full = _window(SuspensionParams(**base), start, 1.0)
-    half, n_half = _window(SuspensionParams(**base, x_obj=0.005), start, 1.0)
+    full, n_full = _window(SuspensionParams(**base, Vi=Vi), start, 1.0)
+    half, n_half = _window(SuspensionParams(**base, Vi=Vi, x_obj=0.005), start, 1.0)
+    print(f"Vi = {Vi}, {rule}: steps/strain {n_full:.0f} / {n_half:.0f}; x_obj, x_obj/2:", full, half)
     assert n_half > 1.3 * n_full
     for c in ("mu", "Phi", "eta_r"):
         (a, ea), (b, eb) = full[c], half[c]

@@ -57,6 +57,50 @@ def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: i
     }
 
 
+def measure_strain(sim: SuspensionSimulation, strain: float) -> dict:
+    """Advance ``sim`` by ``strain`` and time it: steps and seconds per unit strain (wall
+    and CPU; minutes per unit strain is what a campaign pays), time split per step."""
+    for k in sim.timers:
+        sim.timers[k] = 0.0
+    n0, s0, c0 = sim.steps, sim.strain, dict(sim._solver.counts)
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    sim.advance_to(s0 + strain)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    steps, dstrain = sim.steps - n0, sim.strain - s0
+    counts = {k: sim._solver.counts[k] - c0[k] for k in c0}
+    row = sim.sample()
+    info = sim.info()
+    return {
+        "N": sim.params.N, "Vi": sim.params.Vi, "control": sim.params.control,
+        "dt_rule": sim.params.dt_rule, "strain_window": [s0, sim.strain], "steps": steps,
+        "steps_per_unit_strain": steps / dstrain,
+        "seconds_per_step": wall / steps, "cpu_seconds_per_step": cpu / steps,
+        "seconds_per_unit_strain": wall / dstrain, "cpu_minutes_per_unit_strain": cpu / dstrain / 60.0,
+        "split_seconds_per_step": {k: v / steps for k, v in sim.timers.items()},
+        "cg_iterations_per_solve": counts["iterations"] / max(counts["solves"], 1),
+        "factorizations_per_step": counts["factorizations"] / steps,
+        "dt_shares": info["dt_shares"], "Phi": row["Phi"], "mu": row["mu"], "eta_r": row["eta_r"],
+    }
+
+
+def steady_chain(N: int, schedule, seed: int = 1, **kw) -> list[dict]:
+    """Campaign-style chain from a fresh packing: for each ``(Vi, settle, window)`` start
+    from the previous state, shear ``settle`` strain units, then time ``window`` of them
+    (:func:`measure_strain`). The first settle should be long enough to leave the
+    compaction transient of the fresh packing (~1 strain unit)."""
+    out, state = [], None
+    for vi, settle, window in schedule:
+        sim = SuspensionSimulation(SuspensionParams(N=N, Vi=vi, **kw))
+        sim.initialize(seed, start=state)
+        if settle > 0:
+            sim.advance_to(settle)
+        rec = measure_strain(sim, window)
+        rec["settle_strain"] = settle
+        out.append(rec)
+        state = sim.state()
+    return out
+
+
 def bench_command(N: int | None = None, threads: int = 1, Vi: float | None = None,
                   steps: int | None = None, as_json: bool = False) -> dict:
     """CLI entry: N = 1372, Vi = 0.01 (pressure control, fresh packing at Phi = 0.58) by default."""
