@@ -569,16 +569,22 @@ def _curves_figure(ctx: FigureContext, names: list[str], fname: str, *, xlabel: 
     fig, axs = new_figure(ncols=min(len(names), 3), nrows=math.ceil(len(names) / 3))
     for k, name in enumerate(names):
         ax = axs[k // 3, k % 3]
+        positive = False
+        xname = name
         for sel, c in zip(runs, colors(len(runs)), strict=False):
             y = ds[name].sel(sel).values
             if not np.isfinite(y).any():
                 continue
+            positive |= bool(np.any(np.isfinite(y) & (y > 0)))
             x, xname = _curve_coordinate(ds, name, sel)
             if x.shape != y.shape:
                 x = np.arange(y.size)
             ax.plot(x, y, "-", color=c, label=series_label(sel))
-        if ylog:
+        if ylog and positive:
             ax.set_yscale("log")
+        elif ylog:  # e.g. bridge ages of a suspension: nothing to show on a log axis
+            ax.text(0.5, 0.5, "no positive values", transform=ax.transAxes, ha="center",
+                    va="center", fontsize=7)
         if xlog:
             ax.set_xscale("log")
         ax.set_xlabel(xlabel or label(xname))
