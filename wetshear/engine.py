@@ -56,6 +56,10 @@ class Simulation(abc.ABC):
     #: bridge exists) can be NaN; the statistics drop NaN samples column by column.
     finite_columns: ClassVar[tuple[str, ...] | None] = None
 
+    #: Whether the engine has a threaded part (``threads`` > 1 can make it faster). Runs
+    #: of an engine without one log that their extra threads stay idle.
+    uses_threads: ClassVar[bool] = True
+
     def __init__(self, params: Any, *, threads: int = 1, deterministic: bool = True):
         self.params = params
         self.threads = int(threads)

@@ -375,6 +375,10 @@ class _Session:
         if store.params() is None or ckpt is None:
             store.write_params(params_record(run))
         sim = self._make_simulation()
+        if self.threads > 1 and not getattr(sim, "uses_threads", True):
+            log.info("the %s engine is single-threaded: %d of this run's %d threads stay idle "
+                     "(use more concurrent runs instead)", run.engine, self.threads - 1,
+                     self.threads)
         dx = {"sample": _interval(run.sample.every_strain),
               "microstructure": _interval(run.sample.microstructure_every_strain),
               "checkpoint": _interval(run.checkpoint.every_strain)}

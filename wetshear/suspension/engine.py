@@ -71,6 +71,9 @@ class SuspensionSimulation(Simulation):
 
     name = "suspension"
     finite_columns = ("mu", "Phi", "sigma11", "sigma22", "sigma33", "sigma12", "eta_r")
+    # CHOLMOD (54 % of a step) runs on cvxopt's single-threaded OpenBLAS; the numba parts
+    # are serial too (docs/benchmarks.md, "Threads"): one core per run, parallel runs instead
+    uses_threads = False
 
     def __init__(self, params: SuspensionParams, *, threads: int = 1, deterministic: bool = True):
         super().__init__(params, threads=threads, deterministic=deterministic)
