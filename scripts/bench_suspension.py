@@ -25,6 +25,7 @@ from wetshear.suspension.bench import scaling, steady_chain
 
 
 def _print(rows) -> None:
+    print("(ms/step: CPU time; build, factor, solve: wall-clock ms per step)")
     print(f"{'N':>5} {'Vi':>7} {'window':>13} {'steps/strain':>13} {'ms/step':>8} {'build':>6} "
           f"{'factor':>6} {'solve':>6} {'CG it':>6} {'cpu min/strain':>15} {'Phi':>6} {'mu*':>6}")
     for r in rows:
