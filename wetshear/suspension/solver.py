@@ -29,6 +29,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit
 
 from wetshear.errors import RunFailure
 from wetshear.suspension.resistance import sym_matvec
@@ -281,7 +282,12 @@ class PreconditionedSolver:
         return x
 
     def _pcg(self, data, b, x0):
-        """Preconditioned conjugate gradients; returns (x, iterations) or (x, -1)."""
+        """Preconditioned conjugate gradients; returns (x, iterations) or (x, -1).
+
+        The vector work is in numba loops, not numpy's BLAS: numpy's OpenBLAS threads its
+        dot products from n ~ 1e4 unknowns (N ~ 3300 grains) on, which made an N = 4000
+        step 2.3x slower while another run kept the second core busy (as in every campaign
+        with one run per core), and would make the sums depend on its thread count."""
         n = b.shape[0]
         indptr, indices = self.indptr, self.indices
         Ap = np.empty(n)
@@ -294,24 +300,45 @@ class PreconditionedSolver:
         sym_matvec(indptr, indices, data, x, Ap)
         r = b - Ap
         z = self.factor(r)
-        rz = r @ z
+        rz = _dot(r, z)
         rtol2 = self.rtol * self.rtol
-        if rz <= rtol2 * abs(b @ x):
+        if rz <= rtol2 * abs(_dot(b, x)):
             return x, 0
         p = z.copy()
         for it in range(1, self.max_iterations + 1):
             sym_matvec(indptr, indices, data, p, Ap)
-            pAp = p @ Ap
+            pAp = _dot(p, Ap)
             if not pAp > 0.0:
                 return x, -1
-            alpha = rz / pAp
-            x += alpha * p
-            r -= alpha * Ap
+            _cg_update(rz / pAp, p, Ap, x, r)
             z = self.factor(r)
-            rz_new = r @ z
-            if rz_new <= rtol2 * abs(b @ x):
+            rz_new = _dot(r, z)
+            if rz_new <= rtol2 * abs(_dot(b, x)):
                 return x, it
-            p *= rz_new / rz
-            p += z
+            _cg_direction(rz_new / rz, z, p)
             rz = rz_new
         return x, -1
+
+
+@njit(cache=True)
+def _dot(a, b):
+    """a . b, summed in index order (single-threaded, reproducible)."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def _cg_update(alpha, p, Ap, x, r):
+    """x += alpha p; r -= alpha Ap (in place)."""
+    for i in range(x.shape[0]):
+        x[i] += alpha * p[i]
+        r[i] -= alpha * Ap[i]
+
+
+@njit(cache=True)
+def _cg_direction(beta, z, p):
+    """p = z + beta p (in place)."""
+    for i in range(p.shape[0]):
+        p[i] = z[i] + beta * p[i]
