@@ -86,17 +86,33 @@ def test_figures_skip_cleanly_without_their_variables(tmp_path, caplog):
     assert "viscosity" in caplog.text
 
 
-def test_suspension_figures(tmp_path):
+def test_suspension_figures(tmp_path, monkeypatch):
     c = make_campaign(tmp_path, {"Vi": [0.0005, 0.001, 0.005, 0.01, 0.05, 0.1]}, engine="suspension")
     for run in c.runs:
         Vi = run.axes["Vi"]
         write_run(c, run, {"mu": (0.1 + 1.5 * Vi**0.5, 0.002),
                            "Phi": (1 / (1 / 0.64 + 0.5 * Vi**0.5), 0.0005),
-                           "sigma12_contact_share": (0.5, 0.02), "z_c": (3.0, 0.1)})
+                           "sigma12_contact_share": (0.5, 0.02), "z_c": (3.0, 0.1)},
+                  localized=Vi == 0.0005)
     ds = merge_campaign(c)
     written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
     names = {p.stem for p in written}
     assert {"mu_Vi", "Phi_Vi", "viscosity_Phi", "suspension_structure"} <= names
+    # the localized run (left out of the fits) is drawn apart, with open squares
+    from wetshear.plots import figures as figmod
+
+    captured = []
+    real_save = figmod.save
+
+    def save(fig, *a, **k):
+        captured.append([t.get_text() for ax in fig.axes if ax.get_legend()
+                         for t in ax.get_legend().get_texts()])
+        return real_save(fig, *a, **k)
+
+    monkeypatch.setattr(figmod, "save", save)
+    figmod.fig_mu_rate(FigureContext(ds, fit_campaign(ds), tmp_path / "one"))
+    texts = captured[0]
+    assert "localized (not fitted)" in texts
 
 
 def test_isotropic_viscosity_campaign_figure(tmp_path):

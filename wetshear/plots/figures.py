@@ -150,6 +150,15 @@ def errorbar(ax, x, y, e, color, lbl, marker="o"):
                 color=color, ms=3.5, lw=0.8, label=lbl, mfc="white" if marker != "o" else color)
 
 
+def _localized_along(ds: xr.Dataset, sel: dict, x: str) -> np.ndarray:
+    """Boolean mask along axis ``x`` of the runs at ``sel`` flagged localized (any seed)."""
+    if "localized" not in ds:
+        return np.zeros(ds.sizes[x], bool)
+    da = ds["localized"].sel({k: v for k, v in sel.items() if k in ds["localized"].dims})
+    other = [d for d in da.dims if d != x]
+    return (da.fillna(0) > 0).any(dim=other).values if other else (da.fillna(0) > 0).values
+
+
 def _fit_params(fits: xr.Dataset | None, sel: dict, params: list[str]):
     """Fitted values of ``params`` at the group point ``sel`` (None when absent or NaN)."""
     if fits is None or "value" not in fits:
@@ -180,8 +189,14 @@ def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] 
     ax = axs[0, 0]
     groups = list(series(ds, var, x))
     fit = ctx.fits.get("rate")
+    marked = False
     for (sel, xv, y, e), c in zip(groups, colors(len(groups)), strict=False):
-        errorbar(ax, xv, y, e, c, series_label(sel))
+        loc = _localized_along(ds, sel, x)
+        errorbar(ax, xv, np.where(loc, np.nan, y), e, c, series_label(sel))
+        if loc.any():  # left out of the fits (analyse --include-localized uses them)
+            errorbar(ax, xv, np.where(loc, y, np.nan), e, c,
+                     None if marked else "localized (not fitted)", marker="s")
+            marked = True
         p = _fit_params(fit, sel, fit_params) if fit_params else None
         if p is not None and model is not None:
             xs = np.geomspace(np.nanmin(xv[np.isfinite(y)]), np.nanmax(xv[np.isfinite(y)]), 100)
@@ -191,7 +206,7 @@ def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] 
         ax.set_yscale("log")
     ax.set_xlabel(label(x))
     ax.set_ylabel(label(var, units_of(ds[var])))
-    if len(groups) > 1:
+    if len(groups) > 1 or marked:
         ax.legend(loc="best")
     return save(fig, ctx.outdir, fname)
 
