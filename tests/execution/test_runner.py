@@ -150,3 +150,21 @@ def test_rel_error_stops_a_run_early_and_stays_done(tmp_path, toy_env):
     assert plan(tmp_path, dataclasses.replace(run, stop=run.stop.model_copy(update={"strain": 80.0}))) == "done"
     result = run_store(tmp_path, "toyrun").result()
     assert result["values"]["mu"]["err"] < 0.02 * abs(result["values"]["mu"]["mean"])
+
+
+def test_local_workers_get_the_runs_share_of_blas_threads(monkeypatch):
+    # numpy's OpenBLAS reads its thread count when it loads (in the worker): each of `jobs`
+    # workers gets the run's threads, not one per core, unless the user chose a value
+    import os
+
+    from wetshear.execution.executors import LocalExecutor
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")  # a user's choice is kept
+    ex = LocalExecutor(jobs=2, threads=1)
+    try:
+        env = {v: ex._pool.submit(os.getenv, v).result(timeout=120)
+               for v in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    finally:
+        ex.close()
+    assert env == {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "3"}

@@ -95,6 +95,12 @@ class LocalExecutor:
         self._pool = self._new_pool()
 
     def _new_pool(self) -> ProcessPoolExecutor:
+        # BLAS libraries read their thread count when they load, in the worker: give them
+        # the run's share (unless the user set it), so that numpy's OpenBLAS does not run
+        # `cores` threads in each of `jobs` workers (it threads large dot products and
+        # products; an oversubscribed N = 4000 suspension step ran 2.3x slower)
+        for var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, str(self.threads))
         return ProcessPoolExecutor(max_workers=self.jobs,
                                    mp_context=multiprocessing.get_context("spawn"),
                                    initializer=_init_local_worker)
