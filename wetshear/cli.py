@@ -94,7 +94,7 @@ def run(campaign, jobs, executor, scheduler, only, dry_run):
 @click.argument("campaign", type=CAMPAIGN)
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 def status(campaign, as_json):
-    """Table of the runs of CAMPAIGN: state, strain, mu*, Phi."""
+    """Table of the runs of CAMPAIGN: state, strain, wall time, steps per unit strain, mu*, Phi."""
     from wetshear.execution.commands import status_command
 
     status_command(campaign, as_json=as_json)
