@@ -758,11 +758,16 @@ def fig_viscosity(ctx):
         y, x = pick(eta).values.ravel(), pick(phi).values.ravel()
         ye = pick(eerr).values.ravel() if eerr is not None else np.zeros_like(y)
         xe = pick(perr).values.ravel() if perr is not None else np.zeros_like(x)
+        loc = _localized_along(ds, sel, "Vi")
         ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
         tag = ", ".join(f"{k}={v}" for k, v in sel.items())
-        ax.errorbar(x[ok], y[ok], yerr=np.nan_to_num(ye[ok]), xerr=np.nan_to_num(xe[ok]),
-                    fmt="o", color=color, ms=3.5,
-                    label="sheared, pressure imposed" + (f" ({tag})" if tag else ""))
+        for keep, fmt, mfc, text in ((ok & ~loc, "o", color, "sheared, pressure imposed"),
+                                     (ok & loc, "s", "white", "localized (not fitted)")):
+            if keep.any():
+                ax.errorbar(x[keep], y[keep], yerr=np.nan_to_num(ye[keep]),
+                            xerr=np.nan_to_num(xe[keep]), fmt=fmt, color=color, ms=3.5,
+                            mfc=mfc, label=text + (f" ({tag})" if tag else ""))
+        ok &= ~loc  # the fitted curve spans the points it was fitted to
         p = _fit_params(ctx.fits.get("divergence"), sel, ["A", "Phi_star", "alpha_eta"])
         if p is not None and ok.any() and p[1] > x[ok].min() - 0.02 + 1e-3:
             xs = np.linspace(x[ok].min() - 0.02, min(p[1] - 1e-3, x[ok].max() + 0.01), 100)
