@@ -60,7 +60,7 @@ def test_dense_sheared_sample_has_no_pass_through(warm_kernels, control):
         row = sim.sample()
         assert row["max_overlap"] < 1e-3
     if control == "pressure":
-        assert row["sigma22_over_P"] == pytest.approx(1.0, abs=1e-6)
+        assert row["sigma22_over_P"] == pytest.approx(1.0, abs=sim.params.solver.constraint_rtol)
         assert 0.0 < row["mu"] < 1.0
     assert row["eta_r"] > 1.0
 

@@ -137,3 +137,26 @@ def test_cholmod_without_pymetis_uses_amd(monkeypatch):
     s.factorize(data)
     b = np.ones(A.shape[0])
     np.testing.assert_allclose(A @ s.factor(b), b, atol=1e-10)
+
+
+def test_pressure_control_holds_sigma22_to_the_constraint_tolerance(warm_kernels):
+    # the energy-norm stop (rtol) alone let sigma_22/P drift by up to 2 % at rtol = 1e-4;
+    # the cell-balance row has its own stop, constraint_rtol, relative to P Omega
+    p = SuspensionParams(N=100, Vi=0.05, Phi=0.56)
+    assert p.solver.rtol >= 1e-5  # a loose energy-norm tolerance is what makes this matter
+    sim = SuspensionSimulation(p)
+    sim.initialize(3)
+    worst = 0.0
+    for _ in range(15):
+        sim.advance_steps(4)
+        worst = max(worst, abs(sim.sample()["sigma22_over_P"] - 1.0))
+    assert worst <= 1.01 * p.solver.constraint_rtol
+    # without the row stop the same run misses P by far more
+    loose = SuspensionSimulation(SuspensionParams(N=100, Vi=0.05, Phi=0.56,
+                                                 solver={"constraint_rtol": 5e-3}))
+    loose.initialize(3)
+    worst_loose = 0.0
+    for _ in range(15):
+        loose.advance_steps(4)
+        worst_loose = max(worst_loose, abs(loose.sample()["sigma22_over_P"] - 1.0))
+    assert worst_loose > 10 * worst

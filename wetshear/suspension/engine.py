@@ -85,8 +85,10 @@ class SuspensionSimulation(Simulation):
         self.reach = float(p.g_max + p.solver.skin)
         self.external_force: np.ndarray | None = None  # (N, 3) test/extension hook
         self.timers = {"build": 0.0, "factorize": 0.0, "solve": 0.0, "other": 0.0}
-        self._solver = PreconditionedSolver(resolve_backend(p.solver.backend), p.solver.rtol,
-                                            refactor_threshold(p), p.solver.max_iterations)
+        self._solver = PreconditionedSolver(
+            resolve_backend(p.solver.backend), p.solver.rtol, refactor_threshold(p),
+            p.solver.max_iterations, constraint_rows=[3 * p.N] if self.pressure else [],
+            constraint_rtol=p.solver.constraint_rtol)
         self._cache = None
         self.last_dt = 0.0
 
@@ -238,12 +240,14 @@ class SuspensionSimulation(Simulation):
                                   r, gap, R, nrm, self._diag_ptr, self._pair_ptr, self._eps_ptr,
                                   self._drag, self.kn, self.gamma_dot, P_omega, self.gauge, f_ext)
         self.timers["build"] += _time.perf_counter() - t0
-        return {"r": r, "gap": gap, "R": R, "nrm": nrm, "xi": xin, "data": data, "b": b, "fc": fc}
+        return {"r": r, "gap": gap, "R": R, "nrm": nrm, "xi": xin, "data": data, "b": b, "fc": fc,
+                "P_omega": P_omega}
 
     def _solve(self, sysm, x0, update=True):
         s = self._solver
         f0, s0 = s.timers["factorize"], s.timers["solve"]
-        u = s.solve(sysm["data"], sysm["b"], x0, update=update)
+        # (the cell-balance row is held to constraint_rtol of P Omega: sigma_22 = P to that)
+        u = s.solve(sysm["data"], sysm["b"], x0, update=update, row_scale=sysm["P_omega"])
         self.timers["factorize"] += s.timers["factorize"] - f0
         self.timers["solve"] += s.timers["solve"] - s0
         if not np.all(np.isfinite(u)):

@@ -34,13 +34,22 @@ class SolverOptions(BaseModel):
 
     backend: Literal["auto", "cholmod", "splu", "direct"] = Field(
         "auto", description="auto = cholmod (CHOLMOD from the cvxopt wheel, METIS ordering from pymetis) when importable, else splu")
-    rtol: float = Field(1e-7, gt=0.0, lt=1e-2,
-                        description="CG stop: relative error of the velocities in the energy norm")
+    rtol: float = Field(1e-4, gt=0.0, lt=1e-2,
+                        description="CG stop: relative error of the velocities in the energy "
+                                    "norm (1e-7 before issue 11's second round; 1e-4 leaves "
+                                    "mu*, Phi, eta_r unchanged and costs ~20 % less, "
+                                    "docs/benchmarks.md)")
     refactor_iterations: int = Field(
         0, ge=0,
         description="refactorize once a preconditioned CG solve needs more iterations; "
                     "0 = automatic, round(8 (N/500)^(1/3)) (factor / iteration cost grows ~N^(2/3))")
     max_iterations: int = Field(200, ge=5, description="CG iterations before a forced refactor")
+    constraint_rtol: float = Field(
+        1e-5, gt=0.0, lt=1e-2, json_schema_extra={"identity_neutral": 1e-5},
+        description="CG stop, pressure control: the residual of the cell balance "
+                    "(sigma_22 = P row) relative to its right-hand side, i.e. sigma_22/P "
+                    "to this precision (the energy-norm stop alone does not bound it; "
+                    "neutral for run ids: at the former rtol = 1e-7 the row already met it)")
     skin: float = Field(0.1, gt=0.0, le=1.0,
                         description="pair-list skin beyond g_max (units of the pair mean diameter)")
     contact_stability: float = Field(

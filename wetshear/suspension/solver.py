@@ -176,8 +176,13 @@ class PreconditionedSolver:
     """
 
     def __init__(self, backend: str, rtol: float = 1e-7, refactor_iterations: int = 8,
-                 max_iterations: int = 200):
+                 max_iterations: int = 200, constraint_rows=(), constraint_rtol: float = 1e-7):
         self.backend = backend
+        # rows whose residual must be small on its own (the cell balance sigma_22 = P under
+        # pressure control): the energy-norm stop does not bound them
+        self.constraint_rows = np.asarray(constraint_rows, dtype=np.int64)
+        self.constraint_rtol = float(constraint_rtol)
+        self._row_scale = 0.0  # scale of the constraint rows' residual (0: |b_k|)
         self.rtol = float(rtol)
         self.refactor_iterations = int(refactor_iterations)
         self.max_iterations = int(max_iterations)
@@ -240,7 +245,7 @@ class PreconditionedSolver:
 
     # -- solve ---------------------------------------------------------------------------------
     def solve(self, data: np.ndarray, b: np.ndarray, x0: np.ndarray | None = None,
-              update: bool = True) -> np.ndarray:
+              update: bool = True, row_scale: float = 0.0) -> np.ndarray:
         """Solve A u = b (A given by its lower-triangle data on the current pattern).
 
         ``update=False`` solves without touching the refresh schedule or the factor
@@ -261,6 +266,7 @@ class PreconditionedSolver:
         elif update and self.needs_refactor:
             self.factorize(data)
         t0 = time.perf_counter()
+        self._row_scale = float(row_scale)
         x, iters = self._pcg(data, b, x0)
         if iters < 0:
             # no convergence with the old factor: refresh and retry (always converges)
@@ -302,7 +308,8 @@ class PreconditionedSolver:
         z = self.factor(r)
         rz = _dot(r, z)
         rtol2 = self.rtol * self.rtol
-        if rz <= rtol2 * abs(_dot(b, x)):
+        rows, ctol, scale = self.constraint_rows, self.constraint_rtol, self._row_scale
+        if rz <= rtol2 * abs(_dot(b, x)) and _rows_converged(r, b, rows, ctol, scale):
             return x, 0
         p = z.copy()
         for it in range(1, self.max_iterations + 1):
@@ -313,11 +320,21 @@ class PreconditionedSolver:
             _cg_update(rz / pAp, p, Ap, x, r)
             z = self.factor(r)
             rz_new = _dot(r, z)
-            if rz_new <= rtol2 * abs(_dot(b, x)):
+            if rz_new <= rtol2 * abs(_dot(b, x)) and _rows_converged(r, b, rows, ctol, scale):
                 return x, it
             _cg_direction(rz_new / rz, z, p)
             rz = rz_new
         return x, -1
+
+
+@njit(cache=True)
+def _rows_converged(r, b, rows, ctol, scale):
+    """|r_k| <= ctol * scale (|b_k| when scale is 0) for every listed row k."""
+    for q in range(rows.shape[0]):
+        k = rows[q]
+        if abs(r[k]) > ctol * (scale if scale > 0.0 else abs(b[k])):
+            return False
+    return True
 
 
 @njit(cache=True)
