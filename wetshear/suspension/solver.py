@@ -173,6 +173,10 @@ class PreconditionedSolver:
     max_iterations : int
         A solve that does not converge in this many iterations is repeated with a fresh
         factor (then converges in one or two).
+    constraint_rows, constraint_rtol : sequence of int, float
+        Rows whose residual must also fall below ``constraint_rtol`` times the
+        ``row_scale`` given to :meth:`solve` (``|b_k|`` without one): the cell balance
+        sigma_22 = P under pressure control, which the energy-norm stop does not bound.
     """
 
     def __init__(self, backend: str, rtol: float = 1e-7, refactor_iterations: int = 8,
