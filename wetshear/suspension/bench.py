@@ -18,6 +18,21 @@ from wetshear.suspension.engine import SuspensionSimulation
 from wetshear.suspension.params import SuspensionParams
 
 
+def _timed(sim: SuspensionSimulation, advance) -> dict:
+    """Run ``advance()`` on ``sim`` with its timers and solver counters zeroed: wall and CPU
+    seconds, steps, strain, solver counts and the time split per step over that span."""
+    for k in sim.timers:
+        sim.timers[k] = 0.0
+    n0, s0, c0 = sim.steps, sim.strain, dict(sim._solver.counts)
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    advance()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    steps = sim.steps - n0
+    return {"wall": wall, "cpu": cpu, "steps": steps, "dstrain": sim.strain - s0,
+            "counts": {k: sim._solver.counts[k] - c0[k] for k in c0},
+            "split": {k: v / steps for k, v in sim.timers.items()}}
+
+
 def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: int = 20,
             start=None, threads: int = 1) -> dict:
     """Run ``warmup`` + ``steps`` steps and return the timing record (seconds, per step)."""
@@ -26,17 +41,8 @@ def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: i
     sim.initialize(seed, start=start)
     t_init = time.perf_counter() - t0
     sim.advance_steps(warmup)
-    for k in sim.timers:
-        sim.timers[k] = 0.0
-    s0 = sim.strain
-    c0 = dict(sim._solver.counts)
-    t0, c0cpu = time.perf_counter(), time.process_time()
-    sim.advance_steps(steps)
-    wall = time.perf_counter() - t0
-    cpu = time.process_time() - c0cpu
-    dstrain = sim.strain - s0
-    counts = {k: sim._solver.counts[k] - c0[k] for k in c0}
-    split = {k: v / steps for k, v in sim.timers.items()}
+    t = _timed(sim, lambda: sim.advance_steps(steps))
+    wall, cpu, dstrain, counts, split = t["wall"], t["cpu"], t["dstrain"], t["counts"], t["split"]
     per_step = wall / steps
     steps_per_strain = steps / dstrain if dstrain > 0 else float("inf")
     row = sim.sample()
@@ -60,14 +66,9 @@ def measure(params: SuspensionParams, seed: int = 1, steps: int = 200, warmup: i
 def measure_strain(sim: SuspensionSimulation, strain: float) -> dict:
     """Advance ``sim`` by ``strain`` and time it: steps and seconds per unit strain (wall
     and CPU; minutes per unit strain is what a campaign pays), time split per step."""
-    for k in sim.timers:
-        sim.timers[k] = 0.0
-    n0, s0, c0 = sim.steps, sim.strain, dict(sim._solver.counts)
-    t0, cpu0 = time.perf_counter(), time.process_time()
-    sim.advance_to(s0 + strain)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
-    steps, dstrain = sim.steps - n0, sim.strain - s0
-    counts = {k: sim._solver.counts[k] - c0[k] for k in c0}
+    s0 = sim.strain
+    t = _timed(sim, lambda: sim.advance_to(s0 + strain))
+    wall, cpu, steps, dstrain, counts = t["wall"], t["cpu"], t["steps"], t["dstrain"], t["counts"]
     row = sim.sample()
     info = sim.info()
     return {
@@ -76,7 +77,7 @@ def measure_strain(sim: SuspensionSimulation, strain: float) -> dict:
         "steps_per_unit_strain": steps / dstrain,
         "seconds_per_step": wall / steps, "cpu_seconds_per_step": cpu / steps,
         "seconds_per_unit_strain": wall / dstrain, "cpu_minutes_per_unit_strain": cpu / dstrain / 60.0,
-        "split_seconds_per_step": {k: v / steps for k, v in sim.timers.items()},
+        "split_seconds_per_step": t["split"],
         "cg_iterations_per_solve": counts["iterations"] / max(counts["solves"], 1),
         "factorizations_per_step": counts["factorizations"] / steps,
         "dt_shares": info["dt_shares"], "Phi": row["Phi"], "mu": row["mu"], "eta_r": row["eta_r"],

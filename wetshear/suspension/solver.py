@@ -182,11 +182,8 @@ class PreconditionedSolver:
     def __init__(self, backend: str, rtol: float = 1e-7, refactor_iterations: int = 8,
                  max_iterations: int = 200, constraint_rows=(), constraint_rtol: float = 1e-7):
         self.backend = backend
-        # rows whose residual must be small on its own (the cell balance sigma_22 = P under
-        # pressure control): the energy-norm stop does not bound them
         self.constraint_rows = np.asarray(constraint_rows, dtype=np.int64)
         self.constraint_rtol = float(constraint_rtol)
-        self._row_scale = 0.0  # scale of the constraint rows' residual (0: |b_k|)
         self.rtol = float(rtol)
         self.refactor_iterations = int(refactor_iterations)
         self.max_iterations = int(max_iterations)
@@ -270,14 +267,13 @@ class PreconditionedSolver:
         elif update and self.needs_refactor:
             self.factorize(data)
         t0 = time.perf_counter()
-        self._row_scale = float(row_scale)
-        x, iters = self._pcg(data, b, x0)
+        x, iters = self._pcg(data, b, x0, row_scale)
         if iters < 0:
             # no convergence with the old factor: refresh and retry (always converges)
             if not update:
                 saved = (self.factor, self.factor_data, self.needs_refactor)
             self.factorize(data)
-            x, iters = self._pcg(data, b, x)
+            x, iters = self._pcg(data, b, x, row_scale)
             if not update:
                 self.factor, self.factor_data, self.needs_refactor = saved
             if iters < 0:
@@ -291,7 +287,7 @@ class PreconditionedSolver:
                 self.needs_refactor = True
         return x
 
-    def _pcg(self, data, b, x0):
+    def _pcg(self, data, b, x0, row_scale=0.0):
         """Preconditioned conjugate gradients; returns (x, iterations) or (x, -1).
 
         The vector work is in numba loops, not numpy's BLAS: numpy's OpenBLAS threads its
@@ -312,7 +308,7 @@ class PreconditionedSolver:
         z = self.factor(r)
         rz = _dot(r, z)
         rtol2 = self.rtol * self.rtol
-        rows, ctol, scale = self.constraint_rows, self.constraint_rtol, self._row_scale
+        rows, ctol, scale = self.constraint_rows, self.constraint_rtol, float(row_scale)
         if rz <= rtol2 * abs(_dot(b, x)) and _rows_converged(r, b, rows, ctol, scale):
             return x, 0
         p = z.copy()
