@@ -50,7 +50,10 @@ def model_time(pair_work: np.ndarray, grain_work: np.ndarray, P: int, c_pair: fl
     return t
 
 
-def block_work(sim: DEMSimulation, nblocks: int) -> tuple[np.ndarray, np.ndarray, float]:
+def block_work(sim: DEMSimulation, nblocks: int,
+               balanced: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
+    """Pairs in range per pair-loop block (blocks of :func:`kernel.pair_blocks`, or equal
+    grain counts with ``balanced=False``), grains per corrector block, far fraction."""
     a = sim._a
     s = a["s"]
     L1, L2, L3 = a["cell"][K.K_L1], a["cell"][K.K_L2], a["cell"][K.K_L3]
@@ -61,10 +64,11 @@ def block_work(sim: DEMSimulation, nblocks: int) -> tuple[np.ndarray, np.ndarray
     in_range = r < 1.0 + sim.reach
     N = s.shape[0]
     edges = np.arange(nblocks + 1) * N // nblocks
-    block_of = np.searchsorted(edges, pi, side="right") - 1
+    bounds = K.pair_blocks(pi, N, nblocks) if balanced else edges
+    block_of = np.searchsorted(bounds, pi, side="right") - 1
     pair_work = np.bincount(block_of[in_range], minlength=nblocks).astype(float)
     grain_work = np.diff(edges).astype(float)
-    far = K.far_pairs(pi, pj, N, nblocks)
+    far = K.far_pairs(pi, pj, bounds)
     return pair_work, grain_work, float(far[in_range].mean())
 
 
@@ -112,14 +116,14 @@ def main(argv=None) -> int:
     print(f"N = {N}, L2 = {k * box[1]:.1f} a, blocks = {nblocks} ({nblocks // K.PHASES} per sweep), "
           f"far pairs in range {100 * far:.1f} %, pair work per block min/max "
           f"{pw.min():.0f}/{pw.max():.0f}")
-    old_pw, old_gw, old_far = block_work(sim, 32)
+    old_pw, old_gw, old_far = block_work(sim, 32, balanced=False)
     old_t1 = model_time(old_pw, old_gw, 1, c_pair, c_grain)
-    print(f"{'P':>3} {'speed-up (block_count)':>24} {'speed-up (32 fixed blocks)':>28}")
+    print(f"{'P':>3} {'speed-up (block_count, balanced)':>34} {'speed-up (32 equal blocks)':>28}")
     for P in (1, 2, 4, 8, 16, 24, 32, 64):
         s_new = t1 / model_time(pw, gw, P, c_pair, c_grain)
         s_old = old_t1 / model_time(old_pw, old_gw, P, c_pair, c_grain)
-        print(f"{P:>3} {s_new:>24.2f} {s_old:>28.2f}")
-    print(f"(32 fixed blocks: far pairs in range {100 * old_far:.1f} %)")
+        print(f"{P:>3} {s_new:>34.2f} {s_old:>28.2f}")
+    print(f"(32 equal blocks: far pairs in range {100 * old_far:.1f} %)")
     return 0
 
 

@@ -174,7 +174,7 @@ def test_one_and_two_threads_give_the_same_bits_with_near_and_far_pairs(sheared_
     for sim in sims:
         sim.load_state(sheared_wet.state())
         a = sim._a
-        far = K.far_pairs(a["pair_i"], a["pair_j"], sim.params.N, sim._nblocks)
+        far = K.far_pairs(a["pair_i"], a["pair_j"], sim._pair_bounds)
         assert 0 < far.sum() < far.size
         sim.advance_steps(600)
     assert sims[0].rebuilds >= 1

@@ -10,6 +10,8 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
+
 from wetshear.dem import kernel as K
 
 SCRIPT = textwrap.dedent("""
@@ -61,3 +63,35 @@ def test_state_is_bitwise_identical_on_1_2_3_and_8_threads(warm_kernels):
     # the schedule (not the threads) fixes the summation order: another block count gives
     # other rounding, so the test would see an order that depended on the threads
     assert digests[0] != digests[16 * K.PHASES]
+
+
+def test_block_count_is_fixed_by_the_state_and_splits_sweeps_evenly():
+    for N, L2 in ((1000, 10.4), (4000, 16.6), (32000, 33.0)):
+        n = K.block_count(N, L2, 1.2)
+        assert n % (K.PHASES * K.SWEEP_MULTIPLE) == 0
+        assert n >= K.PHASES * K.MIN_BLOCKS_PER_SWEEP
+    # wider cells give wider sweeps (no fixed thread cap)
+    assert K.block_count(32000, 33.0, 1.2) > K.block_count(4000, 16.6, 1.2)
+
+
+def test_pair_blocks_balance_the_list_work_and_far_pairs_follow_the_bounds():
+    """Pair-loop blocks: consecutive grains covering 0..N, each with (1 + list pairs) per
+    grain within one grain's cost of the equal share, however the pairs are spread; a pair
+    is far exactly when j lies PHASES or more blocks after i's block."""
+    rng = np.random.default_rng(3)
+    N, nblocks = 500, 32
+    per_grain = rng.integers(0, 12, N)
+    per_grain[:60] += 20  # a crowded first slab, as with the periodic wrap along 2
+    pi = np.repeat(np.arange(N), per_grain)
+    pj = np.minimum(N - 1, pi + 1 + rng.integers(0, 200, pi.size))
+    bounds = K.pair_blocks(pi, N, nblocks)
+    assert bounds[0] == 0 and bounds[-1] == N and np.all(np.diff(bounds) >= 0)
+    cost = 1 + per_grain
+    work = np.array([cost[bounds[b]:bounds[b + 1]].sum() for b in range(nblocks)])
+    share = cost.sum() / nblocks
+    assert np.all(np.abs(work - share) <= 2 * cost.max())
+    far = K.far_pairs(pi, pj, bounds)
+    block = np.searchsorted(bounds, np.arange(N), side="right") - 1
+    expect = pj >= bounds[np.minimum(block[pi] + K.PHASES, nblocks)]
+    np.testing.assert_array_equal(far, expect)
+    assert 0 < far.sum() < far.size

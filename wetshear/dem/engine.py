@@ -343,8 +343,9 @@ class DEMSimulation(Simulation):
         gets the same schedule) and the CSR lists of the pair loop and the far-pair gather."""
         pi, pj, N = self._a["pair_i"], self._a["pair_j"], self.params.N
         self._nblocks = K.block_count(N, float(self._a["nl_ref"][K.R_L2]), self.r_list)
+        self._pair_bounds = K.pair_blocks(pi, N, self._nblocks)
         self._istart, self._joffsets, self._jentries = grain_pair_csr(
-            pi, pj, N, K.far_pairs(pi, pj, N, self._nblocks))
+            pi, pj, N, K.far_pairs(pi, pj, self._pair_bounds))
 
     # -- state ----------------------------------------------------------------------------
     def state(self) -> State:
@@ -430,7 +431,7 @@ class DEMSimulation(Simulation):
                 a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
                 self._istart, a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
                 a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
-                self._jentries, self.consts, self.flags, self._nblocks)
+                self._jentries, self.consts, self.flags, self._pair_bounds)
             self._steps += int(taken)
             if status == K.STATUS_FAILED:
                 raise RunFailure(

@@ -8,7 +8,8 @@ Deterministic reductions (always; no atomics, nothing summed in thread order): g
 split into ``nblocks`` blocks of consecutive indices (grains are stored in spatial cell
 order, see ``DEMSimulation._sort_grains``); ``nblocks`` (:func:`block_count`) is fixed by N
 and the cell at each list build, never by the thread count, and grows with N so that large
-runs keep many threads busy. The pair loop runs over grains i and their
+runs keep many threads busy. The predictor and corrector use blocks of equal grain counts,
+the pair loop blocks of equal work (``bounds``, :func:`pair_blocks`, fixed by the list). The pair loop runs over grains i and their
 (i, j > i) list segment; the reaction on i is summed in segment order in registers. The
 action on j is added to j's sum at once when j lies less than PHASES blocks after i's
 block; the loop runs in PHASES parallel sweeps over blocks b = c (mod PHASES), so blocks
@@ -92,6 +93,11 @@ N_CELL = 7
 PHASES = 4
 # Fewest blocks per sweep (load balance on a few threads; 32 blocks, as before, for N <~ 3500).
 MIN_BLOCKS_PER_SWEEP = 8
+# Blocks per sweep are rounded down to a multiple of SWEEP_MULTIPLE, so that a sweep
+# splits evenly over 2, 4 (and, from 16 blocks, 8 and 16) threads: 9 blocks on 2 threads run
+# as 5 + 4, at most 1.8x. (Modelled at N = 32000: 16 blocks per sweep give 15.0x on 16
+# threads and 17.6x on 64; the unrounded 19 give 9.8x and 19.5x.)
+SWEEP_MULTIPLE = 4
 
 
 def block_count(N: int, L2: float, r_list: float) -> int:
@@ -102,14 +108,47 @@ def block_count(N: int, L2: float, r_list: float) -> int:
     Blocks are as small as the near-pair rule allows: a block holds at least
     slab / (PHASES - 1) grains, slab = N / n_slabs the grains of one cell slab along 2
     (n_slabs = floor(L2 / r_list), as in the spatial sort), so a partner one slab ahead is
-    near. The parallel width of a sweep is then ~ n_slabs (PHASES - 1) / PHASES: 9 blocks
-    per sweep at N = 4000, 15 at 16000, 18 at 32000 (dense, Phi ~ 0.58), against a fixed 8
-    (32 blocks) before. At least MIN_BLOCKS_PER_SWEEP per sweep, at most N / 2 blocks."""
+    near. The parallel width of a sweep is then ~ n_slabs (PHASES - 1) / PHASES, rounded
+    down to a multiple of SWEEP_MULTIPLE: 8 blocks per sweep at N = 4000, 16 at 32000
+    (dense, Phi ~ 0.58). At least MIN_BLOCKS_PER_SWEEP per sweep, at most N / 2 blocks.
+    The pair loop's blocks have equal work, not equal grain counts (:func:`pair_blocks`)."""
     n_slabs = max(1, int(L2 / r_list))
     slab = N / n_slabs
     b_min = max(1.0, math.ceil(slab / (PHASES - 1)))
-    per_sweep = max(MIN_BLOCKS_PER_SWEEP, int(N // (b_min * PHASES)))
+    widest = int(N // (b_min * PHASES))
+    per_sweep = max(MIN_BLOCKS_PER_SWEEP, SWEEP_MULTIPLE * (widest // SWEEP_MULTIPLE))
     return int(max(PHASES, min(PHASES * per_sweep, PHASES * max(1, N // (2 * PHASES)))))
+
+@nb.njit(cache=True)
+def pair_blocks(pi, N, nblocks):
+    """Grain boundaries (nblocks + 1,) of the pair-loop blocks: consecutive grains, each
+    block with about the same work, 1 + (its list pairs) per grain, so that the blocks
+    of a sweep take the same time. A function of the list (built from the state at each
+    rebuild) and of :func:`block_count`, never of the thread count.
+
+    Equal grain counts gave blocks of 239 to 760 list pairs at N = 4000 (the first cell
+    slab holds the pairs across the periodic boundary along 2 as well as its own), which
+    capped the 2-thread speed-up of the pair loop at ~1.7 by load imbalance alone."""
+    M = pi.shape[0]
+    cost = np.ones(N, np.int64)
+    for p in range(M):
+        cost[pi[p]] += 1
+    total = N + M
+    bounds = np.empty(nblocks + 1, np.int64)
+    bounds[0] = 0
+    b = 1
+    acc = 0
+    for g in range(N):
+        acc += cost[g]
+        # the first grain after which the cumulated work reaches b / nblocks of the total
+        while b < nblocks and acc * nblocks >= b * total:
+            bounds[b] = g + 1
+            b += 1
+    while b <= nblocks:
+        bounds[b] = N
+        b += 1
+    return bounds
+
 
 # Gear derivatives of a free grain (a rattler: no force) decay geometrically through the
 # subnormal range, b <- b (1 - dt/dt) ~ 1e-16 b per step, where every floating-point
@@ -195,7 +234,7 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
-                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, geo, r2s):
+                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, geo, r2s, bounds):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
     Loops over grains i (fixed blocks) and their list segment ``istart[i]:istart[i+1]``
@@ -244,15 +283,14 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     ximg = image_velocity_x(1.0, gd, L2)  # 1-velocity of the upper image
     shift = delta / L1
     L2d_over_L2 = L2d / L2
-    N = s.shape[0]
     nblocks = vir22.shape[0]  # the schedule's block count (block_count), a multiple of PHASES
     for c in range(PHASES):
         for m in nb.prange(nblocks // PHASES):
             b = m * PHASES + c
-            lo = b * N // nblocks
-            hi = (b + 1) * N // nblocks
-            near = (b + PHASES) * N // nblocks  # j < near: j's block is a near target of b
-            unear = np.uint64(min(near, N))
+            lo = bounds[b]
+            hi = bounds[b + 1]
+            # j < near: j's block is a near target of b
+            unear = np.uint64(bounds[min(b + PHASES, nblocks)])
             # pass 1: branch vectors of all the block's list pairs in one flat loop (no
             # branches, long trip count; measured 1.07-1.10x dry, 1.24x wet on the step)
             acc = 0.0
@@ -520,19 +558,21 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
 
 
 @nb.njit(cache=True)
-def far_pairs(pi, pj, N, nblocks):
+def far_pairs(pi, pj, bounds):
     """Mask of the pairs whose action on j is gathered by the corrector: j's block (of the
-    ``nblocks`` grain blocks of :func:`block_count`) is PHASES or more blocks after i's (see
+    pair-loop blocks ``bounds``, :func:`pair_blocks`) is PHASES or more blocks after i's (see
     :func:`_pair_forces`). With grains in spatial cell order these are mostly the pairs
     across the periodic boundary along 2 (a few per cent of the list)."""
+    nblocks = bounds.shape[0] - 1
+    N = bounds[nblocks]
     block = np.empty(N, np.int64)
     for b in range(nblocks):
-        for g in range(b * N // nblocks, (b + 1) * N // nblocks):
+        for g in range(bounds[b], bounds[b + 1]):
             block[g] = b
     M = pi.shape[0]
     far = np.empty(M, np.bool_)
     for p in range(M):
-        far[p] = pj[p] >= (block[pi[p]] + PHASES) * N // nblocks
+        far[p] = pj[p] >= bounds[min(block[pi[p]] + PHASES, nblocks)]
     return far
 
 
@@ -553,7 +593,7 @@ def _cell_predict(cellv, dt, pressure_control):
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
               istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags,
-              nblocks):
+              bounds):
     """Advance up to ``nsteps`` steps from step index ``step0``.
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
@@ -561,6 +601,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     """
     N = s.shape[0]
     M = pj.shape[0]
+    nblocks = bounds.shape[0] - 1  # block_count; pair-loop blocks: bounds
     dt = consts[C_DT]
     gd = consts[C_GAMMA_DOT]
     mass = consts[C_MASS]
@@ -599,7 +640,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
         # --- forces at the predicted state
         _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
-                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, geo, r2s)
+                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, geo, r2s, bounds)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
