@@ -194,9 +194,12 @@ def _rotate(vec, axis, angle):
 
 
 @pytest.mark.parametrize("axis", [(0, 0, 1), (1, 0, 0), (1, 1, 1)])
-def test_rigidly_rotated_bonded_pair_keeps_its_forces_in_its_frame(pair_probe, axis):
+@pytest.mark.parametrize("Omega", [0.5, 8.0])
+def test_rigidly_rotated_bonded_pair_keeps_its_forces_in_its_frame(pair_probe, axis, Omega):
     """A pair in contact with a loaded spring, rotated rigidly (positions, velocities and
-    spins of a rigid body), keeps |T| and N and the spring's direction in the body frame."""
+    spins of a rigid body), keeps |T| and N and the spring's direction in the body frame.
+    Omega = 8 turns the pair by more than 1e-3 rad per step: the SIMD contact batch hands
+    such pairs to the exact objective rotation (its series holds below that)."""
     probe = pair_probe(_probe_params(mu=0.3, zeta=0.5))
     c = np.array([10.0, 10.0, 10.0])
     h = 1e-3
@@ -204,7 +207,7 @@ def test_rigidly_rotated_bonded_pair_keeps_its_forces_in_its_frame(pair_probe, a
     for _ in range(10):  # load the spring (stick) by a small tangential motion along z
         f_start, sp_start = probe.step(c - half, c + half + np.array([0, 0, 0]), v1=(0, 0, 1e-3))
     f_start, sp_start = probe.step(c - half, c + half)
-    Omega = 0.5
+    assert Omega * probe.dt > 1e-3 or Omega < 1.0
     axis_u = np.asarray(axis, float) / np.linalg.norm(axis)
     wvec = Omega * axis_u
     angle = 0.0
@@ -217,4 +220,38 @@ def test_rigidly_rotated_bonded_pair_keeps_its_forces_in_its_frame(pair_probe, a
     back = _rotate(sp, axis_u, -angle)
     assert np.linalg.norm(sp) == pytest.approx(np.linalg.norm(sp_start), rel=1e-9)
     assert np.linalg.norm(f) == pytest.approx(np.linalg.norm(f_start), rel=1e-6)
-    np.testing.assert_allclose(back, sp_start, atol=1e-3 * np.linalg.norm(sp_start))
+    # the spring follows the body frame to first order in the rotation per step
+    tol = max(1e-3, Omega * probe.dt)
+    np.testing.assert_allclose(back, sp_start, atol=tol * np.linalg.norm(sp_start))
+
+
+def test_contact_batch_series_rotation_is_the_exact_one_where_it_claims_to_hold():
+    """The branch-free contact law of the SIMD batch (series objective rotation) gives the
+    exact law's bits to rounding wherever it does not flag the pair for the exact path, and
+    flags every pair whose normal or spin turns by 1e-3 rad or more per step."""
+    from wetshear.dem import kernel as K
+
+    rng = np.random.default_rng(7)
+    dt = 1e-3
+    flagged = 0
+    for scale in (1e-4, 1e-2, 1.0, 10.0):
+        for _ in range(200):
+            n = rng.normal(size=3)
+            n /= np.linalg.norm(n)
+            d = n * (1 - rng.uniform(0, 2e-3))
+            v = rng.normal(size=3) * 1e-2
+            ws = rng.normal(size=3) * scale
+            t = rng.normal(size=3) * 1e-4
+            t += n * (t @ n) * rng.uniform(0, 1) * min(1.0, scale)  # spring off the plane
+            args = (*d, *v, *ws, *t, rng.uniform(0, 0.05), -0.1, 1.0, 1 / math.sqrt(2),
+                    8400**1.5, 100.0, 0.8, 0.3, dt, True)
+            series = K._contact(*args, False)
+            exact = K._contact(*args, True)
+            spin = 0.5 * dt * (ws @ (d / np.linalg.norm(d)))
+            if abs(spin) >= 1e-3:
+                assert series[-1]
+            if series[-1]:
+                flagged += 1
+                continue
+            np.testing.assert_allclose(series[:-1], exact[:-1], rtol=1e-12, atol=1e-300)
+    assert flagged > 0

@@ -44,17 +44,17 @@ from __future__ import annotations
 
 import math
 
+import llvmlite.binding as _llvm
 import numba as nb
 import numpy as np
 
 from wetshear.dem.capillary import bridge_update, capillary_force
 from wetshear.dem.contact import (
     clamp_viscous,
-    coulomb_projection,
-    elata_berryman_factor,
     hertz_normal,
     mindlin_increment,
     objective_rotation,
+    objective_rotation_series,
     zeta_damping,
 )
 from wetshear.space.lees_edwards import (
@@ -64,6 +64,15 @@ from wetshear.space.lees_edwards import (
     nearest_image_wrapped,
     wrap,
 )
+
+# The contact batch (_contact_batch) reads and writes 26 rows of one work array: LLVM's loop
+# vectoriser needs a runtime overlap check per pair of rows, more than its default limit of
+# 8, and so leaves the loop scalar. These options raise that limit for this process (set
+# before anything here is compiled; they only allow more vectorisation, never change a
+# result). Measured: the batch 2.2-2.6x faster per slot (1000 slots in cache).
+LLVM_OPTIONS = ("-runtime-memory-check-threshold=512", "-vectorize-memory-check-threshold=512")
+for _opt in LLVM_OPTIONS:
+    _llvm.set_option("wetshear", _opt)
 
 # fastmath without nnan/ninf: the failure test relies on NaN comparisons.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -232,19 +241,159 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
         kin22[b] = acc
 
 
+# Rows of the pair-loop work array ``work`` (N_WORK, M) (see _pair_forces), indexed by the
+# slot q of a pair within interaction range (its block's pairs are compacted into
+# act[istart[lo]:q1]): pass 1 writes the branch vector and image row, the gather the
+# relative velocity, the spin sum, the history and the capillary force, the contact batch
+# the forces, torques, new history, overlap and the exact-path flag.
+(W_DX, W_DY, W_DZ, W_NIMG, W_VX, W_VY, W_VZ, W_WX, W_WY, W_WZ, W_T0, W_T1, W_T2, W_HP,
+ W_FCAP, W_FX, W_FY, W_FZ, W_MX, W_MY, W_MZ, W_T0N, W_T1N, W_T2N, W_HPN, W_H,
+ W_EXACT) = range(27)
+N_WORK = 27
+
+
+def pair_work(M: int):
+    """Work arrays of :func:`_pair_forces` for a list of M pairs: (act (M,), work (N_WORK, M))."""
+    return np.empty(M, np.int64), np.empty((N_WORK, M))
+
+
+@nb.njit(cache=True, inline="always")
+def _contact(dx, dy, dz, vx, vy, vz, wsx, wsy, wsz, t0, t1, t2, hp, fcap,
+             a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp, exact):
+    """Contact law of one pair in range (SPEC §1.2): branch vector d = r_j - r_i, relative
+    velocity v of j's image w.r.t. i (centres), ws = omega_i + omega_j, stored spring
+    (t0, t1, t2) and sqrt(h) of the last step ``hp``, capillary force ``fcap``.
+
+    Written without data-dependent branches (selects), so that :func:`_contact_batch`
+    vectorises it; out of contact (h <= 0) every contact term is computed on h = 0 and
+    discarded. ``exact``: the objective rotation's exact form (:func:`objective_rotation`)
+    instead of its series (:func:`objective_rotation_series`, whose flag says where the
+    exact form is needed). Returns (force exerted by i on j (3), -(r/2) n x T (3), new
+    spring (3), new sqrt(h) history, overlap h, needs_exact)."""
+    r = math.sqrt(dx * dx + dy * dy + dz * dz)
+    inv = 1.0 / r
+    nx = dx * inv
+    ny = dy * inv
+    nz = dz * inv
+    h = a - r
+    # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
+    # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
+    # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
+    lever = 0.5 * r
+    ox = lever * wsx
+    oy = lever * wsy
+    oz = lever * wsz
+    vx -= oy * nz - oz * ny
+    vy -= oz * nx - ox * nz
+    vz -= ox * ny - oy * nx
+    vn = vx * nx + vy * ny + vz * nz
+    contact = h > 0.0
+    hc = h if contact else 0.0
+    Ne, KN, sh = hertz_normal(hc, sqrt_aeff, Et)
+    Nv = zeta_damping(sh, -vn, damp, sqrt_aeff)
+    Nv = -Ne if (clamp and Ne + Nv < 0.0) else Nv  # clamp_viscous, as a select
+    # objectivity: rotate with the normal, spin with the mean spin about it
+    spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
+    if exact:
+        tx, ty, tz = objective_rotation(t0, t1, t2, nx, ny, nz, spin)
+        need = False
+    else:
+        tx, ty, tz, need = objective_rotation_series(t0, t1, t2, nx, ny, nz, spin)
+    f = sh / hp if (hp > 0.0 and sh < hp) else 1.0  # elata_berryman_factor, as a select
+    tx *= f
+    ty *= f
+    tz *= f
+    tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN, vx - vn * nx, vy - vn * ny,
+                                   vz - vn * nz, dt)
+    # coulomb_projection, as a select (|T| <= mu N_e)
+    lim = mu * Ne
+    tt = tx * tx + ty * ty + tz * tz
+    g = lim / math.sqrt(tt) if tt > lim * lim else 1.0
+    tx = tx * g if contact else 0.0
+    ty = ty * g if contact else 0.0
+    tz = tz * g if contact else 0.0
+    fn = fcap + ((Ne + Nv) if contact else 0.0)
+    return (fn * nx + tx, fn * ny + ty, fn * nz + tz,
+            lever * (ny * tz - nz * ty), lever * (nz * tx - nx * tz), lever * (nx * ty - ny * tx),
+            tx, ty, tz, sh if contact else 0.0, h, need and contact)
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp):
+    """:func:`_contact` over the slots q0 <= q < q1 of one block, rows of ``work`` in,
+    rows out (structure of arrays, unsigned slot index, no indirection: the loop compiles
+    to SIMD code, see :data:`LLVM_OPTIONS`). The exact-path flag row is 1.0 where the
+    series rotation does not hold (:func:`_pair_forces` redoes those pairs exactly)."""
+    for q_ in range(q0, q1):
+        q = np.uint64(q_)
+        fx, fy, fz, mx, my, mz, tx, ty, tz, hn, h, need = _contact(
+            work[W_DX, q], work[W_DY, q], work[W_DZ, q], work[W_VX, q], work[W_VY, q],
+            work[W_VZ, q], work[W_WX, q], work[W_WY, q], work[W_WZ, q], work[W_T0, q],
+            work[W_T1, q], work[W_T2, q], work[W_HP, q], work[W_FCAP, q], a, sqrt_aeff, Et,
+            damp, kt_ratio, mu, dt, clamp, False)
+        work[W_FX, q] = fx
+        work[W_FY, q] = fy
+        work[W_FZ, q] = fz
+        work[W_MX, q] = mx
+        work[W_MY, q] = my
+        work[W_MZ, q] = mz
+        work[W_T0N, q] = tx
+        work[W_T1N, q] = ty
+        work[W_T2N, q] = tz
+        work[W_HPN, q] = hn
+        work[W_H, q] = h
+        work[W_EXACT, q] = 1.0 if need else 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift):
+    """Branch vector and image row of list pair p_ into slot q of the work array; returns
+    its squared length."""
+    p = np.uint64(p_)
+    i = np.uint64(pi[p])
+    j = np.uint64(pj[p])
+    dx, dy, dz, nimg = nearest_image_wrapped(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1],
+                                             s[j, 2], L1, L2, L3, shift)
+    act[q] = p_
+    work[W_DX, q] = dx
+    work[W_DY, q] = dy
+    work[W_DZ, q] = dz
+    work[W_NIMG, q] = nimg
+    return dx * dx + dy * dy + dz * dz
+
+
+@nb.njit(cache=True, inline="always")
+def _slot_copy(q, qb, act, work):
+    """Slot q's pair, branch vector and image row into slot qb as well."""
+    act[qb] = act[q]
+    work[W_DX, qb] = work[W_DX, q]
+    work[W_DY, qb] = work[W_DY, q]
+    work[W_DZ, qb] = work[W_DZ, q]
+    work[W_NIMG, qb] = work[W_NIMG, q]
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
-                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, geo, r2s, bounds):
+                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, bounds):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
-    Loops over grains i (fixed blocks) and their list segment ``istart[i]:istart[i+1]``
-    (pairs (i, pj[p]), j > i), in two passes per block: the branch vectors of all the
-    block's pairs into the work arrays ``geo`` (M, 4) = (dx, dy, dz, image row) and ``r2s``
-    (M,) (``pi`` (M,): first member of each pair), then the forces of the pairs in range. The reaction on i is summed in registers in segment order
-    into ``own`` (N, 6) = (force on i, -torque on i); the action on j (force exerted by i
-    on j, (r/2) n x T) is added to ``own[j]`` at once when j's block is less than
-    ``PHASES`` blocks after i's (near pair), else stored in ``pfw`` (M, 6) for the
-    fixed-order gather of the corrector (far pair: the periodic wrap along 2, mostly).
+    Per block of grains (fixed blocks), over its pairs (i, pj[p]), j > i, i.e. the list
+    segments ``istart[lo]:istart[hi]``, in four passes:
+
+    1. branch vectors and nearest images of all the block's list pairs, in one flat loop;
+       the pairs within interaction range are compacted, without branches, into
+       ``act[q0:q1]`` (q0 = istart[lo]; pair order kept) and their branch vector and image
+       row into the slots q0..q1 of ``work`` (N_WORK, M) (rows ``W_*``);
+    2. gather (slot order): relative velocity, spin sum and history of each pair in range
+       into ``work``; capillary bridge state and force (wet);
+    3. the contact law of every slot, :func:`_contact_batch` (SIMD);
+    4. scatter (slot order): the pairs whose objective rotation needs the exact form are
+       redone with it; history, birth times and the forces: the reaction on i is added to
+       ``own[i]`` (N, 6) = (force on i, -torque on i), the action on j (force exerted by i
+       on j, (r/2) n x T) to ``own[j]`` when j's block is less than ``PHASES`` blocks after
+       i's (near pair), else stored in ``pfw`` (M, 6) for the fixed-order gather of the
+       corrector (far pair: the periodic wrap along 2, mostly).
+
     The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
     vir22 (nblocks,) partial sums of F_2 r_2; maxh (nblocks,) largest overlap per block (their
     length is the schedule's block count).
@@ -257,7 +406,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     Schedule: ``PHASES`` parallel sweeps; sweep c runs the blocks b = c (mod PHASES), whose
     near targets (blocks b .. b + PHASES - 1) are disjoint, so no two threads ever add to
     the same grain and every grain's sum is accumulated in an order fixed by the schedule,
-    not by the thread count.
+    not by the thread count (the slots, and so the SIMD batches, are fixed by the blocks).
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
@@ -280,6 +429,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     wet = law != 0
     rint = a + reach
     rint2 = rint * rint
+    a2 = a * a
     ximg = image_velocity_x(1.0, gd, L2)  # 1-velocity of the upper image
     shift = delta / L1
     L2d_over_L2 = L2d / L2
@@ -291,155 +441,173 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
             hi = bounds[b + 1]
             # j < near: j's block is a near target of b
             unear = np.uint64(bounds[min(b + PHASES, nblocks)])
-            # pass 1: branch vectors of all the block's list pairs in one flat loop (no
-            # branches, long trip count; measured 1.07-1.10x dry, 1.24x wet on the step)
-            acc = 0.0
+            q0 = istart[lo]
+            acc = 0.0  # virial F_2 r_2 of the block's pairs
             hmax = 0.0
-            for p_ in range(istart[lo], istart[hi]):
-                p = np.uint64(p_)
+            # pass 1: branch vectors of all the block's list pairs in one flat loop, and two
+            # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
+            # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
+            # upwards from q0, the other pairs in range (a < r <= a + reach: wet only, the
+            # bridges without contact) downwards from istart[hi] - 1
+            q = q0
+            qb = istart[hi] - 1
+            if wet:
+                for p_ in range(istart[lo], istart[hi]):
+                    r2 = _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift)
+                    _slot_copy(q, qb, act, work)
+                    # integer arithmetic, not "and" (a branch per pair); both slots hold
+                    # the same pair when q == qb
+                    beyond = np.int64(r2 > a2)
+                    q += 1 - beyond
+                    qb -= beyond * np.int64(r2 <= rint2)
+            else:
+                # dry: reach = 0, only the first class
+                for p_ in range(istart[lo], istart[hi]):
+                    r2 = _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift)
+                    q += 0 if r2 > a2 else 1
+            q1 = q
+            # bridges without contact (wet): capillary force only, contact history reset
+            for q_ in range(qb + 1, istart[hi]):
+                q = np.uint64(q_)
+                p = np.uint64(act[q])
                 i = np.uint64(pi[p])
                 j = np.uint64(pj[p])
-                dx, dy, dz, nimg = nearest_image_wrapped(s[i, 0], s[i, 1], s[i, 2],
-                                                         s[j, 0], s[j, 1], s[j, 2], L1, L2, L3,
-                                                         shift)
-                geo[p, 0] = dx
-                geo[p, 1] = dy
-                geo[p, 2] = dz
-                geo[p, 3] = nimg
-                r2s[p] = dx * dx + dy * dy + dz * dz
-            # pass 2: forces of the pairs within interaction range
-            for i in range(lo, hi):
-                # grain i's data in registers (the compiler cannot prove the pair-array stores
-                # do not alias them, so it would reload them for every pair)
-                vxi = L1 * sd[i, 0]
-                vyi = L2 * sd[i, 1]
-                vzi = L3 * sd[i, 2]
-                wxi = w[i, 0]
-                wyi = w[i, 1]
-                wzi = w[i, 2]
-                ufx = 0.0
-                ufy = 0.0
-                ufz = 0.0
-                uwx = 0.0
-                uwy = 0.0
-                uwz = 0.0
-                for p_ in range(istart[i], istart[i + 1]):
-                    # unsigned indices: no negative-index wraparound code on every access
-                    # (measured 1.04x on the step)
-                    p = np.uint64(p_)
-                    j = np.uint64(pj[p])
-                    r2 = r2s[p]
-                    if r2 > rint2:
-                        # out of range: no contact, no bridge; its history is reset when it next
-                        # comes into range or when run_steps returns (SPEC §1.2–1.3)
-                        continue
-                    if seen[p] != k - 1:
-                        _fresh(p, spring, bridge, cbirth, bbirth, hprev)
-                    seen[p] = k
-                    dx = geo[p, 0]
-                    dy = geo[p, 1]
-                    dz = geo[p, 2]
-                    nimg = geo[p, 3]
-                    r = math.sqrt(r2)
-                    inv = 1.0 / r
-                    nx = dx * inv
-                    ny = dy * inv
-                    nz = dz * inv
-                    g = r - a
-                    h = -g
-                    # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-                    vx = L1 * sd[j, 0] - vxi + nimg * ximg
-                    vy = L2 * sd[j, 1] - vyi + L2d_over_L2 * dy
-                    vz = L3 * sd[j, 2] - vzi
-                    # contact-point velocity: subtract (l_i w_i + l_j w_j) x n with the lever arm
-                    # l = R - h/2 = r/2 (equal spheres: the contact point is mid-overlap), so that a
-                    # rigidly rotating bonded pair has no relative contact-point motion (objectivity)
-                    lever = 0.5 * r
-                    wsx = wxi + w[j, 0]
-                    wsy = wyi + w[j, 1]
-                    wsz = wzi + w[j, 2]
-                    ox = lever * wsx
-                    oy = lever * wsy
-                    oz = lever * wsz
-                    vx -= oy * nz - oz * ny
-                    vy -= oz * nx - ox * nz
-                    vz -= ox * ny - oy * nx
-                    vn = vx * nx + vy * ny + vz * nz
-                    # capillary bridge (state update then force)
-                    fcap = 0.0
-                    if wet:
-                        alive_old = bridge[p]
-                        alive = bridge_update(rule, alive_old, g, D0)
-                        if alive and not alive_old:
-                            bbirth[p] = t_now
-                        elif not alive:
-                            bbirth[p] = -1.0
-                        bridge[p] = alive
-                        if alive:
-                            fcap = capillary_force(law, g, F0, c1, c2, c3)
-                    fn = fcap
-                    tx = 0.0
-                    ty = 0.0
-                    tz = 0.0
-                    if h > 0.0:
-                        if h > hmax:
-                            hmax = h
-                        Ne, KN, sh = hertz_normal(h, sqrt_aeff, Et)
-                        Nv = clamp_viscous(Ne, zeta_damping(sh, -vn, damp, sqrt_aeff), clamp)
-                        fn += Ne + Nv
-                        if cbirth[p] < 0.0:
-                            cbirth[p] = t_now
-                        # objectivity: rotate with the normal, spin with the mean spin about it
-                        spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
-                        tx, ty, tz = objective_rotation(spring[p, 0], spring[p, 1], spring[p, 2],
-                                                        nx, ny, nz, spin)
-                        f = elata_berryman_factor(sh, hprev[p])
-                        tx *= f
-                        ty *= f
-                        tz *= f
-                        tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN,
-                                                       vx - vn * nx, vy - vn * ny, vz - vn * nz, dt)
-                        tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
-                        hprev[p] = sh
-                    else:
-                        cbirth[p] = -1.0
-                        hprev[p] = 0.0
-                    spring[p, 0] = tx
-                    spring[p, 1] = ty
-                    spring[p, 2] = tz
-                    fx = fn * nx + tx
-                    fy = fn * ny + ty
-                    fz = fn * nz + tz
-                    wx = lever * (ny * tz - nz * ty)
-                    wy = lever * (nz * tx - nx * tz)
-                    wz = lever * (nx * ty - ny * tx)
-                    if j < unear:
-                        own[j, 0] += fx
-                        own[j, 1] += fy
-                        own[j, 2] += fz
-                        own[j, 3] += wx
-                        own[j, 4] += wy
-                        own[j, 5] += wz
-                    else:
-                        pfw[p, 0] = fx
-                        pfw[p, 1] = fy
-                        pfw[p, 2] = fz
-                        pfw[p, 3] = wx
-                        pfw[p, 4] = wy
-                        pfw[p, 5] = wz
-                    ufx -= fx
-                    ufy -= fy
-                    ufz -= fz
-                    uwx += wx
-                    uwy += wy
-                    uwz += wz
-                    acc += fy * dy
-                own[i, 0] += ufx
-                own[i, 1] += ufy
-                own[i, 2] += ufz
-                own[i, 3] += uwx
-                own[i, 4] += uwy
-                own[i, 5] += uwz
+                if seen[p] != k - 1:
+                    _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+                seen[p] = k
+                dx = work[W_DX, q]
+                dy = work[W_DY, q]
+                dz = work[W_DZ, q]
+                r = math.sqrt(dx * dx + dy * dy + dz * dz)
+                g = r - a
+                alive_old = bridge[p]
+                alive = bridge_update(rule, alive_old, g, D0)
+                if alive and not alive_old:
+                    bbirth[p] = t_now
+                elif not alive:
+                    bbirth[p] = -1.0
+                bridge[p] = alive
+                fcap = capillary_force(law, g, F0, c1, c2, c3) if alive else 0.0
+                cbirth[p] = -1.0
+                hprev[p] = 0.0
+                spring[p, 0] = 0.0
+                spring[p, 1] = 0.0
+                spring[p, 2] = 0.0
+                inv = 1.0 / r
+                fx = fcap * (dx * inv)
+                fy = fcap * (dy * inv)
+                fz = fcap * (dz * inv)
+                if j < unear:
+                    own[j, 0] += fx
+                    own[j, 1] += fy
+                    own[j, 2] += fz
+                else:
+                    pfw[p, 0] = fx
+                    pfw[p, 1] = fy
+                    pfw[p, 2] = fz
+                    pfw[p, 3] = 0.0
+                    pfw[p, 4] = 0.0
+                    pfw[p, 5] = 0.0
+                own[i, 0] -= fx
+                own[i, 1] -= fy
+                own[i, 2] -= fz
+                acc += fy * dy
+            # pass 2: gather
+            for q_ in range(q0, q1):
+                q = np.uint64(q_)
+                p = np.uint64(act[q])
+                i = np.uint64(pi[p])
+                j = np.uint64(pj[p])
+                if seen[p] != k - 1:
+                    _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+                seen[p] = k
+                dx = work[W_DX, q]
+                dy = work[W_DY, q]
+                dz = work[W_DZ, q]
+                # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
+                work[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + work[W_NIMG, q] * ximg
+                work[W_VY, q] = L2 * sd[j, 1] - L2 * sd[i, 1] + L2d_over_L2 * dy
+                work[W_VZ, q] = L3 * sd[j, 2] - L3 * sd[i, 2]
+                work[W_WX, q] = w[i, 0] + w[j, 0]
+                work[W_WY, q] = w[i, 1] + w[j, 1]
+                work[W_WZ, q] = w[i, 2] + w[j, 2]
+                work[W_T0, q] = spring[p, 0]
+                work[W_T1, q] = spring[p, 1]
+                work[W_T2, q] = spring[p, 2]
+                work[W_HP, q] = hprev[p]
+                # capillary bridge (state update then force)
+                fcap = 0.0
+                if wet:
+                    g = math.sqrt(dx * dx + dy * dy + dz * dz) - a
+                    alive_old = bridge[p]
+                    alive = bridge_update(rule, alive_old, g, D0)
+                    if alive and not alive_old:
+                        bbirth[p] = t_now
+                    elif not alive:
+                        bbirth[p] = -1.0
+                    bridge[p] = alive
+                    if alive:
+                        fcap = capillary_force(law, g, F0, c1, c2, c3)
+                work[W_FCAP, q] = fcap
+            # pass 3: the contact law, SIMD over the slots
+            _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
+            # pass 4: scatter
+            for q_ in range(q0, q1):
+                q = np.uint64(q_)
+                p = np.uint64(act[q])
+                i = np.uint64(pi[p])
+                j = np.uint64(pj[p])
+                if work[W_EXACT, q] != 0.0:
+                    fx, fy, fz, wx, wy, wz, tx, ty, tz, hn, h, _ = _contact(
+                        work[W_DX, q], work[W_DY, q], work[W_DZ, q], work[W_VX, q],
+                        work[W_VY, q], work[W_VZ, q], work[W_WX, q], work[W_WY, q],
+                        work[W_WZ, q], work[W_T0, q], work[W_T1, q], work[W_T2, q],
+                        work[W_HP, q], work[W_FCAP, q], a, sqrt_aeff, Et, damp, kt_ratio, mu,
+                        dt, clamp, True)
+                else:
+                    fx = work[W_FX, q]
+                    fy = work[W_FY, q]
+                    fz = work[W_FZ, q]
+                    wx = work[W_MX, q]
+                    wy = work[W_MY, q]
+                    wz = work[W_MZ, q]
+                    tx = work[W_T0N, q]
+                    ty = work[W_T1N, q]
+                    tz = work[W_T2N, q]
+                    hn = work[W_HPN, q]
+                    h = work[W_H, q]
+                if h > 0.0:
+                    if h > hmax:
+                        hmax = h
+                    if cbirth[p] < 0.0:
+                        cbirth[p] = t_now
+                else:
+                    cbirth[p] = -1.0
+                spring[p, 0] = tx
+                spring[p, 1] = ty
+                spring[p, 2] = tz
+                hprev[p] = hn
+                if j < unear:
+                    own[j, 0] += fx
+                    own[j, 1] += fy
+                    own[j, 2] += fz
+                    own[j, 3] += wx
+                    own[j, 4] += wy
+                    own[j, 5] += wz
+                else:
+                    pfw[p, 0] = fx
+                    pfw[p, 1] = fy
+                    pfw[p, 2] = fz
+                    pfw[p, 3] = wx
+                    pfw[p, 4] = wy
+                    pfw[p, 5] = wz
+                own[i, 0] -= fx
+                own[i, 1] -= fy
+                own[i, 2] -= fz
+                own[i, 3] += wx
+                own[i, 4] += wy
+                own[i, 5] += wz
+                acc += fy * work[W_DY, q]
             vir22[b] = acc
             maxh[b] = hmax
 
@@ -618,9 +786,9 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
     pfw = np.empty((M, 6))  # rows of the far pairs in range at the current step
-    # pair-loop work arrays: branch vector and image row (dx, dy, dz, n_2), squared distance
-    geo = np.empty((M, 4))
-    r2s = np.empty(M)
+    # pair-loop work arrays (see pair_work): slots of the pairs in range, their rows
+    act = np.empty(M, np.int64)
+    work = np.empty((N_WORK, M))
     own = np.zeros((N, 6))  # per-grain sums of the pair loop (zeroed by the corrector)
     seen = np.full(M, -1, np.int64)  # step (of this call) each pair was last in range
     ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
@@ -640,7 +808,8 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
         # --- forces at the predicted state
         _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
-                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, geo, r2s, bounds)
+                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, act,
+                     work, bounds)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
