@@ -346,9 +346,10 @@ def _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp
 
 
 @nb.njit(cache=True, inline="always")
-def _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift):
-    """Branch vector and image row of list pair p_ into slot q of the work array; returns
-    its squared length."""
+def _slot_branch(p_, q_, s, pi, pj, act, work, L1, L2, L3, shift):
+    """Branch vector and image row of list pair p_ into slot q_ of the work array; returns
+    its squared length. (Unsigned indices: no negative-index wraparound code.)"""
+    q = np.uint64(q_)
     p = np.uint64(p_)
     i = np.uint64(pi[p])
     j = np.uint64(pj[p])
@@ -363,8 +364,10 @@ def _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift):
 
 
 @nb.njit(cache=True, inline="always")
-def _slot_copy(q, qb, act, work):
+def _slot_copy(q_, qb_, act, work):
     """Slot q's pair, branch vector and image row into slot qb as well."""
+    q = np.uint64(q_)
+    qb = np.uint64(qb_)
     act[qb] = act[q]
     work[W_DX, qb] = work[W_DX, q]
     work[W_DY, qb] = work[W_DY, q]
