@@ -242,14 +242,12 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
 
 
 # Rows of the pair-loop work array ``work`` (N_WORK, M) (see _pair_forces), indexed by the
-# slot q of a pair within interaction range (its block's pairs are compacted into
-# act[istart[lo]:q1]): pass 1 writes the branch vector and image row, the gather the
-# relative velocity, the spin sum, the history and the capillary force, the contact batch
-# the forces, torques, new history, overlap and the exact-path flag.
-(W_DX, W_DY, W_DZ, W_NIMG, W_VX, W_VY, W_VZ, W_WX, W_WY, W_WZ, W_T0, W_T1, W_T2, W_HP,
- W_FCAP, W_FX, W_FY, W_FZ, W_MX, W_MY, W_MZ, W_T0N, W_T1N, W_T2N, W_HPN, W_H,
- W_EXACT) = range(27)
-N_WORK = 27
+# slot q of a contact (its block's contacts are compacted into act[istart[lo]:q1]): the
+# gather writes the branch vector, relative velocity, spin sum, history and capillary
+# force, the contact batch the forces, torques, new history, overlap and exact-path flag.
+(W_DX, W_DY, W_DZ, W_VX, W_VY, W_VZ, W_WX, W_WY, W_WZ, W_T0, W_T1, W_T2, W_HP, W_FCAP,
+ W_FX, W_FY, W_FZ, W_MX, W_MY, W_MZ, W_T0N, W_T1N, W_T2N, W_HPN, W_H, W_EXACT) = range(26)
+N_WORK = 26
 
 
 def pair_work(M: int):
@@ -346,33 +344,12 @@ def _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp
 
 
 @nb.njit(cache=True, inline="always")
-def _slot_branch(p_, q_, s, pi, pj, act, work, L1, L2, L3, shift):
-    """Branch vector and image row of list pair p_ into slot q_ of the work array; returns
-    its squared length. (Unsigned indices: no negative-index wraparound code.)"""
-    q = np.uint64(q_)
-    p = np.uint64(p_)
+def _branch(p, s, pi, pj, L1, L2, L3, shift):
+    """Branch vector (dx, dy, dz) and image row of list pair p (unsigned index)."""
     i = np.uint64(pi[p])
     j = np.uint64(pj[p])
-    dx, dy, dz, nimg = nearest_image_wrapped(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1],
-                                             s[j, 2], L1, L2, L3, shift)
-    act[q] = p_
-    work[W_DX, q] = dx
-    work[W_DY, q] = dy
-    work[W_DZ, q] = dz
-    work[W_NIMG, q] = nimg
-    return dx * dx + dy * dy + dz * dz
-
-
-@nb.njit(cache=True, inline="always")
-def _slot_copy(q_, qb_, act, work):
-    """Slot q's pair, branch vector and image row into slot qb as well."""
-    q = np.uint64(q_)
-    qb = np.uint64(qb_)
-    act[qb] = act[q]
-    work[W_DX, qb] = work[W_DX, q]
-    work[W_DY, qb] = work[W_DY, q]
-    work[W_DZ, qb] = work[W_DZ, q]
-    work[W_NIMG, qb] = work[W_NIMG, q]
+    return nearest_image_wrapped(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1], s[j, 2],
+                                 L1, L2, L3, shift)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
@@ -380,22 +357,31 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, bounds):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
-    Per block of grains (fixed blocks), over its pairs (i, pj[p]), j > i, i.e. the list
-    segments ``istart[lo]:istart[hi]``, in four passes:
+    Per block of grains (fixed blocks, :func:`pair_blocks`), over its pairs (i, pj[p]),
+    j > i, i.e. the list segments ``istart[lo]:istart[hi]``:
 
-    1. branch vectors and nearest images of all the block's list pairs, in one flat loop;
-       the pairs within interaction range are compacted, without branches, into
-       ``act[q0:q1]`` (q0 = istart[lo]; pair order kept) and their branch vector and image
-       row into the slots q0..q1 of ``work`` (N_WORK, M) (rows ``W_*``);
-    2. gather (slot order): relative velocity, spin sum and history of each pair in range
-       into ``work``; capillary bridge state and force (wet);
-    3. the contact law of every slot, :func:`_contact_batch` (SIMD);
-    4. scatter (slot order): the pairs whose objective rotation needs the exact form are
-       redone with it; history, birth times and the forces: the reaction on i is added to
-       ``own[i]`` (N, 6) = (force on i, -torque on i), the action on j (force exerted by i
-       on j, (r/2) n x T) to ``own[j]`` when j's block is less than ``PHASES`` blocks after
-       i's (near pair), else stored in ``pfw`` (M, 6) for the fixed-order gather of the
-       corrector (far pair: the periodic wrap along 2, mostly).
+    1. branch vectors (nearest image) of all the block's list pairs in one flat loop, with
+       two branch-free compactions of the pair indices into the block's own slots of
+       ``act`` (pair order kept): contacts, r <= a, upwards from q0 = istart[lo] (to q1),
+       and (wet only) the other pairs in range, a < r <= a + reach, downwards from
+       istart[hi] - 1; the rest of the list (out of range) is not touched again;
+    2. the contact-less bridges (wet), one scalar loop: bridge state, capillary force along
+       the centre line, contact history reset;
+    3. gather (slot order): branch vector, relative velocity, spin sum, history and
+       capillary force of each contact into the slots q0..q1 of ``work`` (rows ``W_*``);
+    4. the contact law of every slot, :func:`_contact_batch` (SIMD);
+    5. scatter (slot order): the pairs whose objective rotation needs the exact form are
+       redone with it; history, birth times and the forces.
+
+    Forces (passes 2 and 5): the reaction on i is added to ``own[i]`` (N, 6) = (force on i,
+    -torque on i), the action on j (force exerted by i on j, (r/2) n x T) to ``own[j]``
+    when j's block is less than ``PHASES`` blocks after i's (near pair), else stored in
+    ``pfw`` (M, 6) for the fixed-order gather of the corrector (far pair: the periodic wrap
+    along 2, mostly).
+
+    Measured on one thread, N = 4000, I = 0.1 (docs/benchmarks.md): 1.17-1.22x dry,
+    1.2-1.25x wet against the single-pass scalar loop; the batch alone is 2.2-2.6x faster
+    per contact than the same law compiled scalar.
 
     The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
     vir22 (nblocks,) partial sums of F_2 r_2; maxh (nblocks,) largest overlap per block (their
@@ -456,18 +442,20 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
             qb = istart[hi] - 1
             if wet:
                 for p_ in range(istart[lo], istart[hi]):
-                    r2 = _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift)
-                    _slot_copy(q, qb, act, work)
-                    # integer arithmetic, not "and" (a branch per pair); both slots hold
-                    # the same pair when q == qb
+                    dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
+                    r2 = dx * dx + dy * dy + dz * dz
+                    act[np.uint64(q)] = p_
+                    act[np.uint64(qb)] = p_
+                    # integer arithmetic, not "and" (a branch per pair)
                     beyond = np.int64(r2 > a2)
                     q += 1 - beyond
                     qb -= beyond * np.int64(r2 <= rint2)
             else:
                 # dry: reach = 0, only the first class
                 for p_ in range(istart[lo], istart[hi]):
-                    r2 = _slot_branch(p_, q, s, pi, pj, act, work, L1, L2, L3, shift)
-                    q += 0 if r2 > a2 else 1
+                    dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
+                    act[np.uint64(q)] = p_
+                    q += 0 if dx * dx + dy * dy + dz * dz > a2 else 1
             q1 = q
             # bridges without contact (wet): capillary force only, contact history reset
             for q_ in range(qb + 1, istart[hi]):
@@ -478,9 +466,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 if seen[p] != k - 1:
                     _fresh(p, spring, bridge, cbirth, bbirth, hprev)
                 seen[p] = k
-                dx = work[W_DX, q]
-                dy = work[W_DY, q]
-                dz = work[W_DZ, q]
+                dx, dy, dz, _ = _branch(p, s, pi, pj, L1, L2, L3, shift)
                 r = math.sqrt(dx * dx + dy * dy + dz * dz)
                 g = r - a
                 alive_old = bridge[p]
@@ -524,11 +510,12 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 if seen[p] != k - 1:
                     _fresh(p, spring, bridge, cbirth, bbirth, hprev)
                 seen[p] = k
-                dx = work[W_DX, q]
-                dy = work[W_DY, q]
-                dz = work[W_DZ, q]
+                dx, dy, dz, nimg = _branch(p, s, pi, pj, L1, L2, L3, shift)
+                work[W_DX, q] = dx
+                work[W_DY, q] = dy
+                work[W_DZ, q] = dz
                 # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-                work[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + work[W_NIMG, q] * ximg
+                work[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + nimg * ximg
                 work[W_VY, q] = L2 * sd[j, 1] - L2 * sd[i, 1] + L2d_over_L2 * dy
                 work[W_VZ, q] = L3 * sd[j, 2] - L3 * sd[i, 2]
                 work[W_WX, q] = w[i, 0] + w[j, 0]
