@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""``make bench``: the throughput table of issue 3 for the ``dem`` engine.
+"""``make bench``: the throughput table of the ``dem`` engine (issues 3 and 15).
 
 All rows run in one fresh subprocess with their timed segments interleaved round by round
 (this VM's speed drifts by +-30 % from minute to minute; ratios are medians of per-round
 ratios): N = 4000 dry and wet (P* = 1, V = 1e-3 a^3) on 1 and 2 threads, plus dry 1 thread at
-N = 1000 and 16000 for the scaling of the cost per particle-step with N
+N = 1000, 16000 and 32000 for the scaling of the cost per particle-step with N
 (Gear-3, normal-stress control, I = 0.1, dt = 5e-4, skin 0.2 a; start states: see
 :mod:`wetshear.bench.dem`). Prints the table, the ratios the issue asks for
 (2 threads / 1 thread, wet / dry) and the cost-growth exponent b of seconds per step ~ N^b
@@ -13,6 +13,7 @@ N = 1000 and 16000 for the scaling of the cost per particle-step with N
     python scripts/bench.py [--quick] [--rounds R] [--json out.json]
 
 ``--quick``: 3 rounds, N = 4000 plus one N = 16000 row for the exponent (a smoke test).
+Same-run ratios against LAMMPS: ``scripts/bench_dem_vs_lammps.py``.
 Timings on a shared machine: only ratios from the same run mean anything.
 """
 
@@ -38,7 +39,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     cases = [dict(N=4000, threads=t, Pstar=p) for p in (math.inf, 1.0) for t in (1, 2)]
-    cases += [dict(N=n, threads=1, Pstar=math.inf) for n in ((16000,) if args.quick else (1000, 16000))]
+    cases += [dict(N=n, threads=1, Pstar=math.inf)
+              for n in ((16000,) if args.quick else (1000, 16000, 32000))]
     rounds = args.rounds or (3 if args.quick else 20)
     print(f"dem benchmark: {len(cases)} cases in one process, {rounds} interleaved rounds "
           f"(ratios are medians of per-round ratios)", flush=True)
@@ -68,9 +70,10 @@ def main(argv=None) -> int:
     d1, d2, w1, w2 = (row(4000, math.inf, 1), row(4000, math.inf, 2),
                       row(4000, 1.0, 1), row(4000, 1.0, 2))
     summary = {}
-    for name, a, b, target in (("2 threads / 1 thread, dry", d2, d1, ">= 1.6"),
-                               ("2 threads / 1 thread, wet", w2, w1, ">= 1.6"),
-                               ("wet / dry, 1 thread", w1, d1, ">= 0.5")):
+    # targets of issue 15
+    for name, a, b, target in (("2 threads / 1 thread, dry", d2, d1, ">= 1.85"),
+                               ("2 threads / 1 thread, wet", w2, w1, ">= 1.85"),
+                               ("wet / dry, 1 thread", w1, d1, ">= 0.7")):
         if a and b:
             m, lo, hi = ratio(a, b)
             summary[name] = {"median": m, "min": lo, "max": hi}
