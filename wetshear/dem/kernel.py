@@ -57,6 +57,7 @@ from wetshear.dem.contact import (
     objective_rotation_series,
     zeta_damping,
 )
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import (
     affine_velocity,
     image_velocity_x,
@@ -905,3 +906,8 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
             T[p, 1] = spring[p, 1]
             T[p, 2] = spring[p, 2]
     return branch, gap, Ne, Nv, Fcap, T, contact, bridge.copy()
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.dem.capillary", "wetshear.dem.contact", "wetshear.space.lees_edwards"])

@@ -49,6 +49,7 @@ import math
 import numba as nb
 import numpy as np
 
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.neighbours import bin_grains, grid_shape, neighbour_cells
 
 PHI_START = 0.60
@@ -465,3 +466,8 @@ def packing_info(positions: np.ndarray, box: np.ndarray, diameters: np.ndarray |
         "z": 2.0 * len(h) / N,
         "fabric": fabric,
     }
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.space.neighbours", "wetshear.pairs", "wetshear.space.lees_edwards"])

@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 
 from wetshear.measure.compute import Compute
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import nearest_image_real
 from wetshear.space.neighbours import find_pairs
 
@@ -144,3 +145,7 @@ class Coordination(Compute):
         self._r = r
         return self
 
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.space.lees_edwards", "wetshear.space.neighbours", "wetshear.pairs"])

@@ -28,6 +28,7 @@ import math
 import numba as nb
 import numpy as np
 
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.pairs import ensure_pair_capacity
 from wetshear.space.lees_edwards import nearest_image, nearest_image_real
 
@@ -231,3 +232,8 @@ def find_pairs(pos: np.ndarray, diam: np.ndarray, box: np.ndarray, shift: float,
                          float(reach), rc)
     order = np.lexsort((pj, pi))
     return pi[order], pj[order]
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.pairs", "wetshear.space.lees_edwards"])

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension.packing import random_configuration, species_diameters
 
@@ -162,3 +163,8 @@ def isotropic_viscosity(N: int, Phi: float, seed: int, params=None,
     pos, box = random_configuration(N, Phi, d, seed, (1.0, 1.0, 1.0), p.min_gap)
     pos = equilibrate_hard_spheres(pos, d, box, seed, collisions_per_grain)
     return shear_viscosity(pos, d, box, p.model_copy(update={"N": N, "Phi": Phi}))
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.space.lees_edwards", "wetshear.suspension.packing", "wetshear.space.neighbours", "wetshear.pairs"])

@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from wetshear.errors import InputError
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import nearest_image_real as nearest_image
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.space.neighbours import find_pairs
@@ -105,3 +106,8 @@ def min_gap_of(pos: np.ndarray, diameters: np.ndarray, box: np.ndarray, shift: f
         return float("inf")
     _, gap = pair_geometry(pos, diameters, box[0], box[1], box[2], shift, pi, pj)
     return float(gap.min())
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.space.lees_edwards", "wetshear.space.neighbours", "wetshear.pairs"])

@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import nearest_image_real as nearest_image
 
 
@@ -323,3 +324,8 @@ def step_error(pi, pj, r1, gap1, nrm1, r2, diam, vt1, e1, vt2, e2, gamma_dot, dt
         if xn > en:
             en = xn
     return ex, en
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.space.lees_edwards"])

@@ -32,6 +32,7 @@ import scipy.sparse.linalg as spla
 from numba import njit
 
 from wetshear.errors import RunFailure
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.suspension.resistance import sym_matvec
 
 try:  # CHOLMOD through cvxopt's wheel (a normal dependency; scipy fallback without it)
@@ -359,3 +360,8 @@ def _cg_direction(beta, z, p):
     """p = z + beta p (in place)."""
     for i in range(p.shape[0]):
         p[i] = z[i] + beta * p[i]
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals(), ["wetshear.suspension.resistance", "wetshear.space.lees_edwards"])
