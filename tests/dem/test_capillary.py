@@ -104,3 +104,21 @@ def test_soulie_law_with_a_contact_angle_uses_the_surface_tension_of_F0(theta):
     for g in (0.0, 0.01, 0.05):
         expected = -math.pi * gamma * R * (C + math.exp(A * g / R + B))
         assert capillary_force_py("soulie", g, F0, V, theta) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("law", ["maugis", "maugis_classic", "soulie", "none"])
+def test_every_law_is_constant_in_contact_and_every_rule_keeps_the_bridge(law):
+    """The step kernel gives a contact (g <= 0) the law's g = 0 force and a live bridge
+    (capillary.py): both must hold for every law and rule."""
+    from wetshear.dem.capillary import LAWS, RULES, bridge_update, capillary_force, law_constants
+
+    c1, c2, c3 = law_constants(law, 1e-3, 0.3)
+    at0 = capillary_force(LAWS[law], 0.0, 1.0, c1, c2, c3)
+    for g in (-0.05, -1e-3, -1e-12, -0.0, 0.0):
+        assert capillary_force(LAWS[law], g, 1.0, c1, c2, c3) == at0
+        for rule in RULES.values():
+            for alive in (False, True):
+                assert bridge_update(rule, alive, g, 0.1)
+    # and the laws do vary out of contact (the test is not vacuous)
+    if law != "none":
+        assert capillary_force(LAWS[law], 0.05, 1.0, c1, c2, c3) != at0

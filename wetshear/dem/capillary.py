@@ -18,6 +18,11 @@ law constants c1..c3 prepared once in Python by :func:`law_constants`:
   c3 = C/cos theta (theta = 0: c2 = B, c3 = C); in contact its g = 0 value;
 * ``none``: 0 (dry).
 
+In contact (g <= 0) every law takes its g = 0 value and every rule keeps or forms the
+bridge: the step kernel relies on this (a contact's bridge force is one constant per run;
+``tests/dem/test_capillary.py`` checks it for every law and rule). A new law or rule must
+keep that property or change the contact branch of ``kernel._pair_forces``.
+
 Bridge rules ``rule(alive, g, D0) -> alive`` (per-pair persistent flag):
 ``hysteresis`` forms at contact (g <= 0), breaks when g > D0; ``no_hysteresis`` exists
 whenever g <= D0.

@@ -420,6 +420,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     rint = a + reach
     rint2 = rint * rint
     a2 = a * a
+    fcap_contact = capillary_force(law, 0.0, F0, c1, c2, c3)  # 0 when dry
     ximg = image_velocity_x(1.0, gd, L2)  # 1-velocity of the upper image
     shift = delta / L1
     L2d_over_L2 = L2d / L2
@@ -526,20 +527,12 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 work[W_T1, q] = spring[p, 1]
                 work[W_T2, q] = spring[p, 2]
                 work[W_HP, q] = hprev[p]
-                # capillary bridge (state update then force)
-                fcap = 0.0
-                if wet:
-                    g = math.sqrt(dx * dx + dy * dy + dz * dz) - a
-                    alive_old = bridge[p]
-                    alive = bridge_update(rule, alive_old, g, D0)
-                    if alive and not alive_old:
-                        bbirth[p] = t_now
-                    elif not alive:
-                        bbirth[p] = -1.0
-                    bridge[p] = alive
-                    if alive:
-                        fcap = capillary_force(law, g, F0, c1, c2, c3)
-                work[W_FCAP, q] = fcap
+                # capillary bridge of a contact (r <= a, g <= 0): every rule keeps or forms
+                # it and every law has its contact value there (capillary.py, tested)
+                if wet and not bridge[p]:
+                    bridge[p] = True
+                    bbirth[p] = t_now
+                work[W_FCAP, q] = fcap_contact
             # pass 3: the contact law, SIMD over the slots
             _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
             # pass 4: scatter
