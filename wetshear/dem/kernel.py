@@ -353,6 +353,44 @@ def _branch(p, s, pi, pj, L1, L2, L3, shift):
                                  L1, L2, L3, shift)
 
 
+@nb.njit(cache=True, inline="always")
+def _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth, hprev):
+    """The pair (p, i, j) of slot q_ (unsigned indices), marked in range at step k; its
+    history is reset first if it was out of range at step k - 1 (lazy reset)."""
+    p = np.uint64(act[np.uint64(q_)])
+    if seen[p] != k - 1:
+        _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+    seen[p] = k
+    return p, np.uint64(pi[p]), np.uint64(pj[p])
+
+
+@nb.njit(cache=True, inline="always")
+def _add_pair_force(p, i, j, unear, own, pfw, fx, fy, fz, wx, wy, wz):
+    """Force (fx, fy, fz) exerted by i on j and (wx, wy, wz) = (r/2) n x T: the action on j
+    into ``own[j]`` (near pair: j < unear) or ``pfw[p]`` (far pair, gathered by the
+    corrector), the reaction on i into ``own[i]`` (see :func:`_pair_forces`)."""
+    if j < unear:
+        own[j, 0] += fx
+        own[j, 1] += fy
+        own[j, 2] += fz
+        own[j, 3] += wx
+        own[j, 4] += wy
+        own[j, 5] += wz
+    else:
+        pfw[p, 0] = fx
+        pfw[p, 1] = fy
+        pfw[p, 2] = fz
+        pfw[p, 3] = wx
+        pfw[p, 4] = wy
+        pfw[p, 5] = wz
+    own[i, 0] -= fx
+    own[i, 1] -= fy
+    own[i, 2] -= fz
+    own[i, 3] += wx
+    own[i, 4] += wy
+    own[i, 5] += wz
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, bounds):
@@ -459,15 +497,10 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                     act[np.uint64(q)] = p_
                     q += 0 if dx * dx + dy * dy + dz * dz > a2 else 1
             q1 = q
-            # bridges without contact (wet): capillary force only, contact history reset
+            # pass 2: bridges without contact (wet): capillary force, contact history reset
             for q_ in range(qb + 1, istart[hi]):
-                q = np.uint64(q_)
-                p = np.uint64(act[q])
-                i = np.uint64(pi[p])
-                j = np.uint64(pj[p])
-                if seen[p] != k - 1:
-                    _fresh(p, spring, bridge, cbirth, bbirth, hprev)
-                seen[p] = k
+                p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
+                                     hprev)
                 dx, dy, dz, _ = _branch(p, s, pi, pj, L1, L2, L3, shift)
                 r = math.sqrt(dx * dx + dy * dy + dz * dz)
                 g = r - a
@@ -485,33 +518,15 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 spring[p, 1] = 0.0
                 spring[p, 2] = 0.0
                 inv = 1.0 / r
-                fx = fcap * (dx * inv)
                 fy = fcap * (dy * inv)
-                fz = fcap * (dz * inv)
-                if j < unear:
-                    own[j, 0] += fx
-                    own[j, 1] += fy
-                    own[j, 2] += fz
-                else:
-                    pfw[p, 0] = fx
-                    pfw[p, 1] = fy
-                    pfw[p, 2] = fz
-                    pfw[p, 3] = 0.0
-                    pfw[p, 4] = 0.0
-                    pfw[p, 5] = 0.0
-                own[i, 0] -= fx
-                own[i, 1] -= fy
-                own[i, 2] -= fz
+                _add_pair_force(p, i, j, unear, own, pfw, fcap * (dx * inv), fy,
+                                fcap * (dz * inv), 0.0, 0.0, 0.0)
                 acc += fy * dy
-            # pass 2: gather
+            # pass 3: gather
             for q_ in range(q0, q1):
                 q = np.uint64(q_)
-                p = np.uint64(act[q])
-                i = np.uint64(pi[p])
-                j = np.uint64(pj[p])
-                if seen[p] != k - 1:
-                    _fresh(p, spring, bridge, cbirth, bbirth, hprev)
-                seen[p] = k
+                p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
+                                     hprev)
                 dx, dy, dz, nimg = _branch(p, s, pi, pj, L1, L2, L3, shift)
                 work[W_DX, q] = dx
                 work[W_DY, q] = dy
@@ -533,9 +548,9 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                     bridge[p] = True
                     bbirth[p] = t_now
                 work[W_FCAP, q] = fcap_contact
-            # pass 3: the contact law, SIMD over the slots
+            # pass 4: the contact law, SIMD over the slots
             _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
-            # pass 4: scatter
+            # pass 5: scatter
             for q_ in range(q0, q1):
                 q = np.uint64(q_)
                 p = np.uint64(act[q])
@@ -571,26 +586,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 spring[p, 1] = ty
                 spring[p, 2] = tz
                 hprev[p] = hn
-                if j < unear:
-                    own[j, 0] += fx
-                    own[j, 1] += fy
-                    own[j, 2] += fz
-                    own[j, 3] += wx
-                    own[j, 4] += wy
-                    own[j, 5] += wz
-                else:
-                    pfw[p, 0] = fx
-                    pfw[p, 1] = fy
-                    pfw[p, 2] = fz
-                    pfw[p, 3] = wx
-                    pfw[p, 4] = wy
-                    pfw[p, 5] = wz
-                own[i, 0] -= fx
-                own[i, 1] -= fy
-                own[i, 2] -= fz
-                own[i, 3] += wx
-                own[i, 4] += wy
-                own[i, 5] += wz
+                _add_pair_force(p, i, j, unear, own, pfw, fx, fy, fz, wx, wy, wz)
                 acc += fy * work[W_DY, q]
             vir22[b] = acc
             maxh[b] = hmax
