@@ -9,10 +9,10 @@ split into ``nblocks`` blocks of consecutive indices (grains are stored in spati
 order, see ``DEMSimulation._sort_grains``); ``nblocks`` (:func:`block_count`) is fixed by N
 and the cell at each list build, never by the thread count, and grows with N so that large
 runs keep many threads busy. The predictor and corrector use blocks of equal grain counts,
-the pair loop blocks of equal work (``bounds``, :func:`pair_blocks`, fixed by the list). The pair loop runs over grains i and their
-(i, j > i) list segment; the reaction on i is summed in segment order in registers. The
-action on j is added to j's sum at once when j lies less than PHASES blocks after i's
-block; the loop runs in PHASES parallel sweeps over blocks b = c (mod PHASES), so blocks
+the pair loop blocks of equal work (``bounds``, :func:`pair_blocks`, fixed by the list).
+The pair loop runs over the blocks' (i, j > i) list segments; the forces of the pairs in
+range are added in pair order: the reaction on i to i's sum, the action on j to j's sum at
+once when j lies less than PHASES blocks after i's block; the loop runs in PHASES parallel sweeps over blocks b = c (mod PHASES), so blocks
 running at the same time never touch the same grain (see :func:`_pair_forces`). The few
 remaining (far) pairs store their action per pair and the corrector adds them in the
 fixed order of a CSR list (:func:`neighbours.grain_pair_csr`). Scalar reductions (virial,
@@ -899,4 +899,5 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), ["wetshear.dem.capillary", "wetshear.dem.contact", "wetshear.space.lees_edwards"])
+refresh_if_changed(globals(), ["wetshear.dem.capillary", "wetshear.dem.contact",
+                               "wetshear.space.lees_edwards"])
