@@ -12,13 +12,13 @@ Expected differences: the Coulomb cone on N_e instead of |N_e + N_v| (and, with
 a little earlier (smaller effective friction when approaching) — a few percent in mu* at
 most at I = 0.1; the run prints the measured difference so that it can be quoted.
 
-Measured before the normal clamp became the default (i.e. unclamped; not rerun since; 1
-thread, 14 min on the loaded shared machine): mu* = 0.4247 +- 0.0034
-(LAMMPS 0.4205 +- 0.0025: +1.0%, within the combined error bar), Phi = 0.5754 +- 0.0004
-(LAMMPS 0.5765: -0.0011, i.e. -0.2%, about 2.5 error bars: the flow is slightly looser),
-<sigma_22> = 0.999 +- 0.005, z_c = 3.29. A plausible cause of the small Phi shift is the
-missing tension clamp: without it viscous tension holds separating pairs together
-(see ``test_unclamped_viscous_tension_keeps_the_pair_together``).
+Measured with the default normal clamp and the SIMD contact batches (session 5, 1 thread,
+104 s on the idle machine): mu* = 0.4236 +- 0.0018 (LAMMPS 0.4205 +- 0.0025: +0.7 %, within
+the combined error bar), Phi = 0.57596 +- 0.00036 (LAMMPS 0.5765: -0.00054, 1.5 error bars),
+<sigma_22> = 1.0001 +- 0.0008, z_c = 3.15. Before the clamp became the default (unclamped):
+mu* = 0.4247 +- 0.0034, Phi = 0.5754 +- 0.0004 (-0.0011, 2.5 error bars: without the
+tension clamp viscous tension holds separating pairs together, see
+``test_unclamped_viscous_tension_keeps_the_pair_together``).
 """
 
 from __future__ import annotations
