@@ -12,6 +12,7 @@ from wetshear.space.neighbours import (
     grid_shape,
     neighbour_cells,
     pairs_within_unit,
+    pairs_within_unit_serial,
 )
 
 
@@ -48,6 +49,35 @@ def test_unit_cube_search_equals_all_pairs(box, shift):
     assert got == sorted(got)  # sorted by (i, j)
     assert set(got) == _brute_force(s * box, box, shift, np.full((N, N), r_cut))
     assert len(got) > 0
+    si, sj = pairs_within_unit_serial(s, *box, shift, r_cut)
+    np.testing.assert_array_equal(pi, si)
+    np.testing.assert_array_equal(pj, sj)
+
+
+def test_parallel_list_build_is_the_serial_one_on_any_thread_count_and_past_its_cap():
+    """The parallel build gives the serial build's list, in its order, on 1 and 2 threads,
+    and a search radius with more than PARTNER_CAP partners per grain falls back to it."""
+    import numba
+
+    from wetshear.space.neighbours import PARTNER_CAP
+
+    rng = np.random.default_rng(5)
+    box = np.array([9.0, 8.0, 7.0])
+    s = rng.random((int(0.7 * np.prod(box)), 3))
+    ref = pairs_within_unit_serial(s, *box, 1.7, 1.3)
+    before = numba.get_num_threads()
+    try:
+        for t in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(t)
+            for a, b in zip(pairs_within_unit(s, *box, 1.7, 1.3), ref, strict=True):
+                np.testing.assert_array_equal(a, b)
+    finally:
+        numba.set_num_threads(before)
+    big = 3.0  # ~0.7 x 4/3 pi 3^3 = 79 neighbours: the first grains have more j > i than the cap
+    pi, pj = pairs_within_unit(s, *box, 1.7, big)
+    assert np.bincount(pi).max() > PARTNER_CAP
+    for a, b in zip((pi, pj), pairs_within_unit_serial(s, *box, 1.7, big), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("shift", [0.0, 2.7, 8.9])

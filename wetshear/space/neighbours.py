@@ -125,12 +125,87 @@ def neighbour_cells(x1, a, b, c, P1, n1, n2, n3, shift, out):
     return k
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
+def _unit_partners(i, s, cell, start, members, L1, L2, L3, delta, shift, r2max, n1, n2, n3,
+                   cells, buf):
+    """Partners j > i of grain i closer than sqrt(r2max), in increasing order, into ``buf``
+    (up to its length); returns their number (may exceed the length: then call again
+    with a longer buffer)."""
+    ncand = neighbour_cells(s[i, 0], cell[i, 0], cell[i, 1], cell[i, 2], 1.0, n1, n2, n3,
+                            shift, cells)
+    cap = buf.shape[0]
+    n = 0
+    for q in range(ncand):
+        for e in range(start[cells[q]], start[cells[q] + 1]):
+            j = members[e]
+            if j > i:
+                dx, dy, dz, _ = nearest_image(s[i, 0], s[i, 1], s[i, 2],
+                                              s[j, 0], s[j, 1], s[j, 2], L1, L2, L3, delta)
+                if dx * dx + dy * dy + dz * dz < r2max:
+                    if n < cap:
+                        buf[n] = j
+                    n += 1
+    # in increasing order (insertion sort, segments are short)
+    m = min(n, cap)
+    for u in range(1, m):
+        v = buf[u]
+        w = u - 1
+        while w >= 0 and buf[w] > v:
+            buf[w + 1] = buf[w]
+            w -= 1
+        buf[w + 1] = v
+    return n
+
+
+# partners j > i per grain held by the parallel list build (a dense packing has ~5 within
+# 1.3 a; more sends the build to the serial path)
+PARTNER_CAP = 48
+
+
+@nb.njit(cache=True, parallel=True)
 def pairs_within_unit(s, L1, L2, L3, delta, r_cut):
     """All pairs i < j closer than ``r_cut`` (nearest Lees–Edwards image), sorted by (i, j).
 
     s : (N, 3) unit-cube positions in [0, 1)^3; L1, L2, L3 cell edges; delta the image
-    shift Delta (length units). Returns (pi, pj) : (M,) int64 arrays."""
+    shift Delta (length units). Returns (pi, pj) : (M,) int64 arrays.
+
+    Parallel over grains (each grain's partners into a scratch row, then one prefix sum and
+    a parallel copy): the same list, in the same order, on any number of threads; a grain
+    with more than PARTNER_CAP partners sends the whole build to the serial path
+    (:func:`pairs_within_unit_serial`)."""
+    N = s.shape[0]
+    r2max = r_cut * r_cut
+    n1, n2, n3 = grid_shape(L1, L2, L3, r_cut)
+    cell, start, members = bin_grains(s, 1.0, 1.0, 1.0, n1, n2, n3)
+    shift = delta / L1
+    cand = np.empty((N, PARTNER_CAP), np.int64)
+    cnt = np.empty(N, np.int64)
+    nchunks = min(N, 256)
+    for c in nb.prange(nchunks):
+        cells = np.empty(27, np.int64)
+        for i in range(c * N // nchunks, (c + 1) * N // nchunks):
+            cnt[i] = _unit_partners(i, s, cell, start, members, L1, L2, L3, delta, shift, r2max,
+                                    n1, n2, n3, cells, cand[i])
+    offset = np.empty(N + 1, np.int64)
+    offset[0] = 0
+    for i in range(N):
+        if cnt[i] > PARTNER_CAP:
+            return pairs_within_unit_serial(s, L1, L2, L3, delta, r_cut)
+        offset[i + 1] = offset[i] + cnt[i]
+    M = offset[N]
+    pi = np.empty(M, np.int64)
+    pj = np.empty(M, np.int64)
+    for c in nb.prange(nchunks):
+        for i in range(c * N // nchunks, (c + 1) * N // nchunks):
+            for u in range(cnt[i]):
+                pi[offset[i] + u] = i
+                pj[offset[i] + u] = cand[i, u]
+    return pi, pj
+
+
+@nb.njit(cache=True)
+def pairs_within_unit_serial(s, L1, L2, L3, delta, r_cut):
+    """:func:`pairs_within_unit` on one thread, without a cap on the partners per grain."""
     N = s.shape[0]
     r2max = r_cut * r_cut
     n1, n2, n3 = grid_shape(L1, L2, L3, r_cut)
@@ -141,32 +216,14 @@ def pairs_within_unit(s, L1, L2, L3, delta, r_cut):
     pj = np.empty(cap, np.int64)
     M = 0
     cells = np.empty(27, np.int64)
-    seg = np.empty(1024, np.int64)
+    seg = np.empty(64, np.int64)
     for i in range(N):
-        ncand = neighbour_cells(s[i, 0], cell[i, 0], cell[i, 1], cell[i, 2], 1.0, n1, n2, n3,
-                                shift, cells)
-        nseg = 0
-        for q in range(ncand):
-            for e in range(start[cells[q]], start[cells[q] + 1]):
-                j = members[e]
-                if j > i:
-                    dx, dy, dz, _ = nearest_image(s[i, 0], s[i, 1], s[i, 2],
-                                                  s[j, 0], s[j, 1], s[j, 2], L1, L2, L3, delta)
-                    if dx * dx + dy * dy + dz * dz < r2max:
-                        if nseg == seg.shape[0]:
-                            seg2 = np.empty(2 * nseg, np.int64)
-                            seg2[:nseg] = seg[:nseg]
-                            seg = seg2
-                        seg[nseg] = j
-                        nseg += 1
-        # this grain's partners in increasing order (insertion sort, segments are short)
-        for u in range(1, nseg):
-            v = seg[u]
-            w = u - 1
-            while w >= 0 and seg[w] > v:
-                seg[w + 1] = seg[w]
-                w -= 1
-            seg[w + 1] = v
+        nseg = _unit_partners(i, s, cell, start, members, L1, L2, L3, delta, shift, r2max,
+                              n1, n2, n3, cells, seg)
+        if nseg > seg.shape[0]:
+            seg = np.empty(2 * nseg, np.int64)
+            nseg = _unit_partners(i, s, cell, start, members, L1, L2, L3, delta, shift, r2max,
+                                  n1, n2, n3, cells, seg)
         pi, pj = ensure_pair_capacity(pi, pj, M, M + nseg)
         for u in range(nseg):
             pi[M] = i
