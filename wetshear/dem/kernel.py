@@ -51,6 +51,8 @@ import numpy as np
 from wetshear.dem.capillary import bridge_update, capillary_force
 from wetshear.dem.contact import (
     clamp_viscous,
+    coulomb_projection,
+    elata_berryman_factor,
     hertz_normal,
     mindlin_increment,
     objective_rotation,
@@ -263,9 +265,10 @@ def _contact(dx, dy, dz, vx, vy, vz, wsx, wsy, wsz, t0, t1, t2, hp, fcap,
     velocity v of j's image w.r.t. i (centres), ws = omega_i + omega_j, stored spring
     (t0, t1, t2) and sqrt(h) of the last step ``hp``, capillary force ``fcap``.
 
-    Written without data-dependent branches (selects), so that :func:`_contact_batch`
-    vectorises it; out of contact (h <= 0) every contact term is computed on h = 0 and
-    discarded. ``exact``: the objective rotation's exact form (:func:`objective_rotation`)
+    The contact.py sub-models composed with no branch around them (LLVM turns their small
+    ``if``s into selects, so :func:`_contact_batch` vectorises; measured the same speed as
+    hand-written selects); out of contact (h <= 0) every contact term is computed on h = 0
+    and discarded. ``exact``: the objective rotation's exact form (:func:`objective_rotation`)
     instead of its series (:func:`objective_rotation_series`, whose flag says where the
     exact form is needed). Returns (force exerted by i on j (3), -(r/2) n x T (3), new
     spring (3), new sqrt(h) history, overlap h, needs_exact)."""
@@ -290,7 +293,7 @@ def _contact(dx, dy, dz, vx, vy, vz, wsx, wsy, wsz, t0, t1, t2, hp, fcap,
     hc = h if contact else 0.0
     Ne, KN, sh = hertz_normal(hc, sqrt_aeff, Et)
     Nv = zeta_damping(sh, -vn, damp, sqrt_aeff)
-    Nv = -Ne if (clamp and Ne + Nv < 0.0) else Nv  # clamp_viscous, as a select
+    Nv = clamp_viscous(Ne, Nv, clamp)
     # objectivity: rotate with the normal, spin with the mean spin about it
     spin = 0.5 * dt * (wsx * nx + wsy * ny + wsz * nz)
     if exact:
@@ -298,19 +301,16 @@ def _contact(dx, dy, dz, vx, vy, vz, wsx, wsy, wsz, t0, t1, t2, hp, fcap,
         need = False
     else:
         tx, ty, tz, need = objective_rotation_series(t0, t1, t2, nx, ny, nz, spin)
-    f = sh / hp if (hp > 0.0 and sh < hp) else 1.0  # elata_berryman_factor, as a select
+    f = elata_berryman_factor(sh, hp)
     tx *= f
     ty *= f
     tz *= f
     tx, ty, tz = mindlin_increment(tx, ty, tz, kt_ratio * KN, vx - vn * nx, vy - vn * ny,
                                    vz - vn * nz, dt)
-    # coulomb_projection, as a select (|T| <= mu N_e)
-    lim = mu * Ne
-    tt = tx * tx + ty * ty + tz * tz
-    g = lim / math.sqrt(tt) if tt > lim * lim else 1.0
-    tx = tx * g if contact else 0.0
-    ty = ty * g if contact else 0.0
-    tz = tz * g if contact else 0.0
+    tx, ty, tz, _ = coulomb_projection(tx, ty, tz, mu * Ne)
+    tx = tx if contact else 0.0
+    ty = ty if contact else 0.0
+    tz = tz if contact else 0.0
     fn = fcap + ((Ne + Nv) if contact else 0.0)
     return (fn * nx + tx, fn * ny + ty, fn * nz + tz,
             lever * (ny * tz - nz * ty), lever * (nz * tx - nx * tz), lever * (nx * ty - ny * tx),
