@@ -253,7 +253,8 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
 N_WORK = 26
 
 
-def pair_work(M: int):
+@nb.njit(cache=True)
+def pair_work(M):
     """Work arrays of :func:`_pair_forces` for a list of M pairs: (act (M,), work (N_WORK, M))."""
     return np.empty(M, np.int64), np.empty((N_WORK, M))
 
@@ -766,9 +767,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     else:
         cx, cv, cb = 0.0, 0.5, 0.0
     pfw = np.empty((M, 6))  # rows of the far pairs in range at the current step
-    # pair-loop work arrays (see pair_work): slots of the pairs in range, their rows
-    act = np.empty(M, np.int64)
-    work = np.empty((N_WORK, M))
+    act, work = pair_work(M)  # pair-loop slots of the pairs in range, and their rows
     own = np.zeros((N, 6))  # per-grain sums of the pair loop (zeroed by the corrector)
     seen = np.full(M, -1, np.int64)  # step (of this call) each pair was last in range
     ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
