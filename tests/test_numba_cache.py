@@ -46,3 +46,11 @@ def test_editing_an_inlined_dependency_recompiles_the_cached_caller(tmp_path):
     assert list((pkg / "__pycache__").glob("main.*.nbi"))
     (pkg / "dep.py").write_text(DEP.format(value="10.0"))  # main.py untouched
     assert _run(tmp_path) == 21.0
+
+
+def test_the_dependencies_are_the_modules_of_the_njit_code_called():
+    from wetshear.dem import kernel
+    from wetshear.numba_cache import njit_dependencies
+
+    assert njit_dependencies(vars(kernel)) == {"wetshear.dem.capillary", "wetshear.dem.contact",
+                                               "wetshear.space.lees_edwards"}

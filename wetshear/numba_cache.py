@@ -28,15 +28,33 @@ def _cache_dir(module_globals: dict) -> Path | None:
     return None
 
 
-def refresh_if_changed(module_globals: dict, dependencies: list[str]) -> bool:
+def njit_dependencies(module_globals: dict) -> set[str]:
+    """Names of the modules whose njit functions this module's globals hold, followed
+    through those modules' own globals (the code numba compiles into this module's cache)."""
+    own = module_globals["__name__"]
+    found: set[str] = set()
+    todo = [module_globals]
+    while todo:
+        for obj in list(todo.pop().values()):
+            mod = getattr(getattr(obj, "py_func", None), "__module__", None)
+            if mod and mod != own and mod not in found and mod in sys.modules:
+                found.add(mod)
+                todo.append(vars(sys.modules[mod]))
+    return found
+
+
+def refresh_if_changed(module_globals: dict, dependencies: list[str] | None = None) -> bool:
     """Delete the module's numba cache files if the sources of ``dependencies`` (module
-    names) changed since they were compiled; returns True when it deleted anything.
+    names; by default :func:`njit_dependencies`) changed since they were compiled;
+    returns True when it deleted anything.
 
     Safe with concurrent processes: a process that misses a file it was about to load
     recompiles (numba treats an unreadable cache entry as a miss)."""
     cache_dir = _cache_dir(module_globals)
     if cache_dir is None or not cache_dir.is_dir():
         return False
+    if dependencies is None:
+        dependencies = njit_dependencies(module_globals)
     digest = hashlib.sha256()
     for name in sorted(dependencies):
         src = Path(sys.modules[name].__file__)

@@ -898,5 +898,4 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), ["wetshear.dem.capillary", "wetshear.dem.contact",
-                               "wetshear.space.lees_edwards"])
+refresh_if_changed(globals())

@@ -470,8 +470,4 @@ def packing_info(positions: np.ndarray, box: np.ndarray, diameters: np.ndarray |
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), [
-    "wetshear.space.neighbours",
-    "wetshear.pairs",
-    "wetshear.space.lees_edwards",
-])
+refresh_if_changed(globals())

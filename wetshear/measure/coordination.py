@@ -148,8 +148,4 @@ class Coordination(Compute):
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), [
-    "wetshear.space.lees_edwards",
-    "wetshear.space.neighbours",
-    "wetshear.pairs",
-])
+refresh_if_changed(globals())

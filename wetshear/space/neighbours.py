@@ -293,4 +293,4 @@ def find_pairs(pos: np.ndarray, diam: np.ndarray, box: np.ndarray, shift: float,
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), ["wetshear.pairs", "wetshear.space.lees_edwards"])
+refresh_if_changed(globals())

@@ -167,9 +167,4 @@ def isotropic_viscosity(N: int, Phi: float, seed: int, params=None,
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), [
-    "wetshear.space.lees_edwards",
-    "wetshear.suspension.packing",
-    "wetshear.space.neighbours",
-    "wetshear.pairs",
-])
+refresh_if_changed(globals())

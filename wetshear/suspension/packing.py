@@ -110,8 +110,4 @@ def min_gap_of(pos: np.ndarray, diameters: np.ndarray, box: np.ndarray, shift: f
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), [
-    "wetshear.space.lees_edwards",
-    "wetshear.space.neighbours",
-    "wetshear.pairs",
-])
+refresh_if_changed(globals())

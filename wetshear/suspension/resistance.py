@@ -328,4 +328,4 @@ def step_error(pi, pj, r1, gap1, nrm1, r2, diam, vt1, e1, vt2, e2, gamma_dot, dt
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), ["wetshear.space.lees_edwards"])
+refresh_if_changed(globals())

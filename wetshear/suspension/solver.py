@@ -364,4 +364,4 @@ def _cg_direction(beta, z, p):
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
-refresh_if_changed(globals(), ["wetshear.suspension.resistance", "wetshear.space.lees_edwards"])
+refresh_if_changed(globals())
