@@ -35,41 +35,56 @@ from wetshear.dem.params import DEMParams
 
 
 def static_chunks(n: int, P: int) -> list[range]:
-    """Contiguous shares of range(n) for P threads (static schedule)."""
+    """Contiguous shares of range(n) for P threads (numba's static schedule)."""
     return [range(t * n // P, (t + 1) * n // P) for t in range(P)]
 
 
-def model_time(pair_work: np.ndarray, grain_work: np.ndarray, P: int, c_pair: float,
-               c_grain: float) -> float:
-    nblocks = len(pair_work)
-    t = 0.0
-    for c in range(K.PHASES):
-        blocks = np.arange(c, nblocks, K.PHASES)
-        t += max(c_pair * pair_work[blocks[list(ch)]].sum() for ch in static_chunks(len(blocks), P))
-    t += max(c_grain * grain_work[list(ch)].sum() for ch in static_chunks(nblocks, P))
-    return t
+def schedule(sim: DEMSimulation, grid: tuple[int, int, int]):
+    """Tiles (bounds), sweeps and far mask of the pair loop for ``grid`` (as the engine
+    builds them at a list build, :meth:`DEMSimulation._set_tiles`)."""
+    a = sim._a
+    ncell, c = sim._list_cells()
+    n_rows, n_cols, R = grid
+    N = a["s"].shape[0]
+    if n_cols == 1:
+        bounds = K.pair_blocks(a["pair_i"], N, n_rows)
+    else:
+        bounds = K.tile_bounds(c[:, 1] * n_cols + (c[:, 2] * n_cols) // ncell[2], n_rows * n_cols)
+    sweeps, tiles = K.tile_schedule(n_rows, n_cols, R)
+    far = K.far_pairs(a["pair_i"], a["pair_j"], bounds, n_cols, R)
+    return bounds, sweeps, tiles, far
 
 
-def block_work(sim: DEMSimulation, nblocks: int,
-               balanced: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
-    """Pairs in range per pair-loop block (blocks of :func:`kernel.pair_blocks`, or equal
-    grain counts with ``balanced=False``), grains per corrector block, far fraction."""
+def tile_pairs_in_range(sim: DEMSimulation, bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs within interaction range per tile (pair-loop work), and the in-range mask."""
     a = sim._a
     s = a["s"]
     L1, L2, L3 = a["cell"][K.K_L1], a["cell"][K.K_L2], a["cell"][K.K_L3]
     pi, pj = a["pair_i"], a["pair_j"]
     d = s[pj] - s[pi]
-    d -= np.round(d)  # plain periodic image: enough for counting pairs in range
-    r = np.linalg.norm(d * np.array([L1, L2, L3]), axis=1)
-    in_range = r < 1.0 + sim.reach
-    N = s.shape[0]
-    edges = np.arange(nblocks + 1) * N // nblocks
-    bounds = K.pair_blocks(pi, N, nblocks) if balanced else edges
-    block_of = np.searchsorted(bounds, pi, side="right") - 1
-    pair_work = np.bincount(block_of[in_range], minlength=nblocks).astype(float)
-    grain_work = np.diff(edges).astype(float)
-    far = K.far_pairs(pi, pj, bounds)
-    return pair_work, grain_work, float(far[in_range].mean())
+    # nearest Lees-Edwards image: across the boundary along 2 the image is shifted by Delta
+    d[:, 0] -= np.round(d[:, 1]) * (a["cell"][K.K_DELTA] / L1)
+    d -= np.round(d)
+    in_range = np.linalg.norm(d * np.array([L1, L2, L3]), axis=1) < 1.0 + sim.reach
+    tile_of = np.searchsorted(bounds, pi, side="right") - 1
+    return np.bincount(tile_of[in_range], minlength=len(bounds) - 1).astype(float), in_range
+
+
+def model_time(sim, grid, P: int, c_pair: float, c_grain: float) -> tuple[float, float]:
+    """Modelled step time on P threads (and the far fraction of the pairs in range): per
+    sweep the largest share (:func:`kernel.sweep_shares`, balanced on the list work) of
+    pairs in range, plus the corrector's largest static share of grains."""
+    bounds, sweeps, tiles, far = schedule(sim, grid)
+    work, in_range = tile_pairs_in_range(sim, bounds)
+    shares = K.sweep_shares(sweeps, tiles, K.tile_work(bounds, sim._a["pair_i"]), P)
+    t = 0.0
+    for c in range(len(sweeps) - 1):
+        t += c_pair * max(work[tiles[shares[c, k]:shares[c, k + 1]]].sum() for k in range(P))
+    ntiles = len(bounds) - 1
+    N = int(bounds[-1])
+    edges = np.arange(ntiles + 1) * N // ntiles
+    t += c_grain * max(edges[ch.stop] - edges[ch.start] for ch in static_chunks(ntiles, P))
+    return t, float(far[in_range].mean())
 
 
 def main(argv=None) -> int:
@@ -110,20 +125,20 @@ def main(argv=None) -> int:
         sim.advance_steps(100)
         per_step = (time.perf_counter() - t0) / 100
         print(f"measured 1 thread: {N / per_step:.3e} particle-steps/s at N = {N}")
-    nblocks = sim._nblocks
-    pw, gw, far = block_work(sim, nblocks)
-    t1 = model_time(pw, gw, 1, c_pair, c_grain)
-    print(f"N = {N}, L2 = {k * box[1]:.1f} a, blocks = {nblocks} ({nblocks // K.PHASES} per sweep), "
-          f"far pairs in range {100 * far:.1f} %, pair work per block min/max "
-          f"{pw.min():.0f}/{pw.max():.0f}")
-    old_pw, old_gw, old_far = block_work(sim, 32, balanced=False)
-    old_t1 = model_time(old_pw, old_gw, 1, c_pair, c_grain)
-    print(f"{'P':>3} {'speed-up (block_count, balanced)':>34} {'speed-up (32 equal blocks)':>28}")
-    for P in (1, 2, 4, 8, 16, 24, 32, 64):
-        s_new = t1 / model_time(pw, gw, P, c_pair, c_grain)
-        s_old = old_t1 / model_time(old_pw, old_gw, P, c_pair, c_grain)
-        print(f"{P:>3} {s_new:>34.2f} {s_old:>28.2f}")
-    print(f"(32 equal blocks: far pairs in range {100 * old_far:.1f} %)")
+    ncell, _ = sim._list_cells()
+    grids = {"blocks": K.block_grid(N, ncell), "tiles": K.tile_grid(N, ncell)}
+    t1 = {}
+    for name, grid in grids.items():
+        t1[name], far = model_time(sim, grid, 1, c_pair, c_grain)
+        sweeps = K.tile_schedule(*grid)[0]
+        print(f"{name}: grid {grid}, {len(sweeps) - 1} sweeps of up to {np.diff(sweeps).max()} "
+              f"tiles, far pairs in range {100 * far:.1f} %")
+    print(f"N = {N}, L2 = {k * box[1]:.1f} a; model speed-up T(1)/T(P), each schedule against "
+          "its own 1 thread")
+    print(f"{'P':>3} " + " ".join(f"{name:>8}" for name in grids))
+    for P in (1, 2, 4, 8, 16, 24, 32, 48, 64):
+        row = [t1[name] / model_time(sim, grid, P, c_pair, c_grain)[0] for name, grid in grids.items()]
+        print(f"{P:>3} " + " ".join(f"{x:>8.2f}" for x in row))
     return 0
 
 

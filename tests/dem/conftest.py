@@ -55,23 +55,26 @@ class PairProbe:
         w = np.array([w0, w1], float)
         pfw = np.zeros((1, 6))
         own = np.zeros((2, 6))
-        nblocks = K.PHASES * K.MIN_BLOCKS_PER_SWEEP  # any multiple of PHASES
-        bounds = K.pair_blocks(np.zeros(1, np.int64), 2, nblocks)
-        vir = np.zeros(nblocks)
-        maxh = np.zeros(nblocks)
+        # three tiles in three rows, j's tile two rows after i's: the pair is far
+        tiles = np.array([0, 1, 1, 2], np.int64)
+        sweeps, sweep_tiles = K.tile_schedule(3, 1, 2)
+        shares = K.sweep_shares(sweeps, sweep_tiles, K.tile_work(tiles, np.zeros(1, np.int64)), 1)
+        far = K.far_pairs(np.zeros(1, np.int64), self.pj, tiles, 1, 2)
+        vir = np.zeros(3)
+        maxh = np.zeros(3)
         self.t += self.dt
         K._pair_forces(s, sd, w, self.istart, self.pj, self.spring, self.bridge, self.cbirth,
                        self.bbirth, self.hprev, self.seen, self.k, pfw, own, self.sim.consts,
                        self.sim.flags, L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh,
-                       np.zeros(1, np.int64), *K.pair_work(1), bounds)
+                       np.zeros(1, np.int64), *K.pair_work(1), tiles, sweep_tiles, shares, far)
         # as run_steps does on return: pairs out of range now have fresh history
         K._reset_stale_history(self.seen, self.k, self.spring, self.bridge, self.cbirth,
                                self.bbirth, self.hprev)
         self.k += 1
         # the action on j: summed into own[j] at once (near pair) or stored in pfw for the
-        # corrector's gather (far pair; with 2 grains in 64 blocks this pair is far)
-        far = K.far_pairs(np.zeros(1, np.int64), self.pj, bounds)[0]
-        on_j = pfw[0, :3] if far else own[1, :3]
+        # corrector's gather (far pair: this one, see the tiles above)
+        assert far[0]
+        on_j = pfw[0, :3]
         # action on j and reaction on i must balance
         np.testing.assert_array_equal(own[0, :3], -on_j)
         return on_j.copy(), self.spring[0].copy()

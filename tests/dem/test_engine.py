@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from wetshear.dem import kernel as K
 from wetshear.dem.engine import DEMSimulation, placeholder_packing
 from wetshear.dem.params import CapillaryModel, DEMParams
 from wetshear.errors import RunFailure
@@ -39,9 +38,11 @@ def _same_state(a, b):
         assert np.array_equal(a[k], b[k]), k
 
 
-@pytest.mark.parametrize("Pstar", [math.inf, 1.0])
-def test_restart_is_bitwise_identical_also_with_another_thread_count(sheared_wet, Pstar):
-    ref = _sim(Pstar=Pstar)
+@pytest.mark.parametrize("Pstar,schedule", [(math.inf, "blocks"), (1.0, "blocks"),
+                                            (1.0, "tiles")])
+def test_restart_is_bitwise_identical_also_with_another_thread_count(sheared_wet, Pstar,
+                                                                       schedule):
+    ref = _sim(Pstar=Pstar, schedule=schedule)
     ref.load_state(sheared_wet.state()) if Pstar == 1.0 else ref.advance_to(0.05)
     start = ref.state()
     ref.advance_steps(400)
@@ -54,6 +55,18 @@ def test_restart_is_bitwise_identical_also_with_another_thread_count(sheared_wet
     third.advance_steps(250)
     _same_state(ref.state(), third.state())
     assert ref.rebuilds >= 1
+    assert (ref.state()["tile_grid"][1] > 1) == (schedule == "tiles")
+
+
+def test_state_without_stored_tiles_loads_and_advances(sheared_wet):
+    """A checkpoint written before the tiles were stored (same state version) resumes: the
+    tiles are rebuilt from its positions and list."""
+    old = {k: v for k, v in sheared_wet.state().items() if not k.startswith("tile_")}
+    for schedule in ("blocks", "tiles"):
+        sim = DEMSimulation(sheared_wet.params.model_copy(update={"schedule": schedule}))
+        sim.load_state(old)
+        sim.advance_steps(200)
+        assert np.isfinite(sim.sample()["mu"])
 
 
 def test_dry_limit_pstar_inf_equals_capillary_law_none(warm_kernels):
@@ -173,9 +186,7 @@ def test_one_and_two_threads_give_the_same_bits_with_near_and_far_pairs(sheared_
     sims = [DEMSimulation(sheared_wet.params, threads=t) for t in (1, 2)]
     for sim in sims:
         sim.load_state(sheared_wet.state())
-        a = sim._a
-        far = K.far_pairs(a["pair_i"], a["pair_j"], sim._pair_bounds)
-        assert 0 < far.sum() < far.size
+        assert 0 < sim._far.sum() < sim._far.size
         sim.advance_steps(600)
     assert sims[0].rebuilds >= 1
     _same_state(sims[0].state(), sims[1].state())

@@ -1,34 +1,32 @@
 """Bitwise identity of the dem engine whatever the thread count, also oversubscribed and
-with a schedule of many blocks (issue 15: no thread cap; the block decomposition is fixed by
-N and the cell, never by the threads)."""
+with either schedule of the pair loop (issue 15: no thread cap; the decomposition is fixed by
+N and the cell, never by the threads), and the race freedom of the schedules."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
 import textwrap
 
 import numpy as np
+import pytest
 
 from wetshear.dem import kernel as K
 
 SCRIPT = textwrap.dedent("""
     import hashlib, json, sys
     import numba, numpy as np
-    from wetshear.dem import kernel as K
     from wetshear.dem.engine import DEMSimulation
     from wetshear.dem.params import DEMParams
 
-    forced = int(sys.argv[1])
-    params = DEMParams(N=1000, I=0.1, Pstar=1.0)
+    params = DEMParams(N=1000, I=0.1, Pstar=1.0, schedule=sys.argv[1])
     base = DEMSimulation(params, threads=2)
     base.initialize(1)  # dense random packing, sheared into a flowing state
     base.advance_to(0.3)
     start = base.state()
-    if forced:
-        K.block_count = lambda N, L2, r_list: forced  # a schedule of many blocks
     out = {}
     for threads in (1, 2, 3, 8):
         sim = DEMSimulation(params, threads=threads)
@@ -38,46 +36,100 @@ SCRIPT = textwrap.dedent("""
         h = hashlib.sha256()
         for k in sorted(st):
             h.update(np.ascontiguousarray(st[k]).tobytes())
-        out[threads] = [h.hexdigest(), sim._nblocks, numba.get_num_threads(), sim.rebuilds]
+        out[threads] = [h.hexdigest(), st["tile_grid"].tolist(), numba.get_num_threads(),
+                        sim.rebuilds]
     print(json.dumps(out))
 """)
 
 
-def _hashes(forced_blocks: int) -> dict:
+def _hashes(schedule: str) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS="8")
-    res = subprocess.run([sys.executable, "-c", SCRIPT, str(forced_blocks)], env=env,
+    res = subprocess.run([sys.executable, "-c", SCRIPT, schedule], env=env,
                          capture_output=True, text=True, timeout=600, check=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def test_state_is_bitwise_identical_on_1_2_3_and_8_threads(warm_kernels):
     digests = {}
-    for forced in (0, 16 * K.PHASES):
-        out = _hashes(forced)
-        digests[forced] = {v[0] for v in out.values()}
-        assert len(digests[forced]) == 1, out
+    for schedule in ("blocks", "tiles"):
+        out = _hashes(schedule)
+        digests[schedule] = {v[0] for v in out.values()}
+        assert len(digests[schedule]) == 1, out
         assert [v[2] for v in out.values()] == [1, 2, 3, 8]  # the threads were really used
-        if forced:
-            assert all(v[1] == forced for v in out.values())
+        grids = {tuple(v[1]) for v in out.values()}
+        assert len(grids) == 1
+        assert (grids.pop()[1] > 1) == (schedule == "tiles")  # 2-D tiles have columns
         assert all(v[3] >= 1 for v in out.values())  # through list rebuilds
-    # the schedule (not the threads) fixes the summation order: another block count gives
+    # the schedule (not the threads) fixes the summation order: another schedule gives
     # other rounding, so the test would see an order that depended on the threads
-    assert digests[0] != digests[16 * K.PHASES]
+    assert digests["blocks"] != digests["tiles"]
 
 
-def test_block_count_is_fixed_by_the_state_and_splits_sweeps_evenly():
-    for N, L2 in ((1000, 10.4), (4000, 16.6), (32000, 33.0)):
-        n = K.block_count(N, L2, 1.2)
-        assert n % (K.PHASES * K.SWEEP_MULTIPLE) == 0
-        assert n >= K.PHASES * K.MIN_BLOCKS_PER_SWEEP
-    # wider cells give wider sweeps (no fixed thread cap)
-    assert K.block_count(32000, 33.0, 1.2) > K.block_count(4000, 16.6, 1.2)
+def _ncell(N, phi=0.58, r_list=1.2):
+    n = int((N * math.pi / 6 / phi) ** (1 / 3) / r_list)
+    return np.array([n, n, n])
+
+
+def test_grids_are_fixed_by_the_state_and_tiles_are_wider():
+    for N in (1000, 4000, 32000):
+        n_blocks, n_cols, R = K.block_grid(N, _ncell(N))
+        assert (n_cols, R) == (1, K.BLOCK_PHASES)
+        assert n_blocks % (K.BLOCK_PHASES * K.SWEEP_MULTIPLE) == 0
+        assert n_blocks >= K.BLOCK_PHASES * K.MIN_BLOCKS_PER_SWEEP
+    # wider cells give wider sweeps (no fixed thread cap), tiles more than blocks
+    width = {}
+    for N in (4000, 32000):
+        for name, grid in (("blocks", K.block_grid(N, _ncell(N))),
+                           ("tiles", K.tile_grid(N, _ncell(N)))):
+            width[name, N] = np.diff(K.tile_schedule(*grid)[0]).max()
+    assert width["blocks", 32000] > width["blocks", 4000]
+    assert width["tiles", 32000] >= 3 * width["blocks", 32000]
+    n_rows, n_cols, R = K.tile_grid(32000, _ncell(32000))
+    assert R == 2 and n_cols % 3 == 0 and 32000 / (n_rows * n_cols) >= K.MIN_TILE_GRAINS
+    # too few cell columns along 3 for 2-D tiles: blocks
+    assert K.tile_grid(500, np.array([6, 6, 2]))[1] == 1
+
+
+GRIDS = [(1, 1, 2), (1, 2, 2), (2, 3, 2), (3, 1, 2), (5, 6, 2), (4, 9, 2), (7, 3, 2),
+         (8, 1, 4), (13, 1, 4), (3, 1, 4), (6, 12, 2)]
+
+
+@pytest.mark.parametrize("grid", GRIDS)
+def test_a_sweep_never_writes_a_grain_from_two_tiles(grid):
+    """Race freedom of the schedule, for any grid: every tile is in exactly one sweep, and
+    the target sets (tiles_near) of the tiles of one sweep are disjoint."""
+    n_rows, n_cols, R = grid
+    ntiles = n_rows * n_cols
+    offsets, tiles = K.tile_schedule(n_rows, n_cols, R)
+    assert sorted(tiles.tolist()) == list(range(ntiles))
+    near = np.array([[K.tiles_near(a, b, n_rows, n_cols, R) for b in range(ntiles)]
+                     for a in range(ntiles)])
+    assert near.diagonal().all()  # a tile writes its own grains
+    for c in range(len(offsets) - 1):
+        sweep = tiles[offsets[c]:offsets[c + 1]]
+        written = near[sweep].sum(axis=0)
+        assert written.max() <= 1, (c, sweep)
+
+
+def test_sweep_shares_split_each_sweep_by_work_whatever_the_thread_count():
+    rng = np.random.default_rng(5)
+    offsets, tiles = K.tile_schedule(13, 6, 2)
+    work = rng.uniform(50, 150, 13 * 6)
+    work[:6] *= 1.5  # the first row also holds the pairs across the boundary along 2
+    for P in (1, 2, 3, 8, 64):
+        shares = K.sweep_shares(offsets, tiles, work, P)
+        for c in range(len(offsets) - 1):
+            sh = shares[c]
+            assert sh[0] == offsets[c] and sh[-1] == offsets[c + 1] and np.all(np.diff(sh) >= 0)
+            loads = np.array([work[tiles[sh[t]:sh[t + 1]]].sum() for t in range(P)])
+            # within one tile of the equal share
+            assert loads.max() <= loads.sum() / P + work.max()
 
 
 def test_pair_blocks_balance_the_list_work_and_far_pairs_follow_the_bounds():
-    """Pair-loop blocks: consecutive grains covering 0..N, each with (1 + list pairs) per
-    grain within one grain's cost of the equal share, however the pairs are spread; a pair
-    is far exactly when j lies PHASES or more blocks after i's block."""
+    """Block rows: consecutive grains covering 0..N, each with (1 + list pairs) per grain
+    within one grain's cost of the equal share, however the pairs are spread; a pair is far
+    exactly when j lies BLOCK_PHASES or more blocks after i's block."""
     rng = np.random.default_rng(3)
     N, nblocks = 500, 32
     per_grain = rng.integers(0, 12, N)
@@ -90,8 +142,15 @@ def test_pair_blocks_balance_the_list_work_and_far_pairs_follow_the_bounds():
     work = np.array([cost[bounds[b]:bounds[b + 1]].sum() for b in range(nblocks)])
     share = cost.sum() / nblocks
     assert np.all(np.abs(work - share) <= 2 * cost.max())
-    far = K.far_pairs(pi, pj, bounds)
+    np.testing.assert_array_equal(K.tile_work(bounds, pi), work)
+    far = K.far_pairs(pi, pj, bounds, 1, K.BLOCK_PHASES)
     block = np.searchsorted(bounds, np.arange(N), side="right") - 1
-    expect = pj >= bounds[np.minimum(block[pi] + K.PHASES, nblocks)]
+    expect = pj >= bounds[np.minimum(block[pi] + K.BLOCK_PHASES, nblocks)]
     np.testing.assert_array_equal(far, expect)
     assert 0 < far.sum() < far.size
+
+
+def test_tile_bounds_are_a_contiguous_partition_even_out_of_order():
+    np.testing.assert_array_equal(K.tile_bounds(np.array([0, 0, 1, 3, 3]), 4), [0, 2, 3, 3, 5])
+    # grains moved since the sort (or an old state): the running maximum keeps it contiguous
+    np.testing.assert_array_equal(K.tile_bounds(np.array([1, 0, 2, 1]), 3), [0, 0, 2, 4])

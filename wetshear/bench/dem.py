@@ -111,7 +111,8 @@ def bench_state(N: int, start: str = "auto", seed: int = 0):
 
 
 def make_simulation(N: int, threads: int = 1, Pstar: float = math.inf, *, control: str = "pressure",
-                    integrator: str = "gear3", start: str = "auto", dt: float = BENCH_DT):
+                    integrator: str = "gear3", start: str = "auto", dt: float = BENCH_DT,
+                    schedule: str = "blocks"):
     """A :class:`DEMSimulation` in the benchmark state (not yet warmed up)."""
     from wetshear.dem import kernel as K
     from wetshear.dem.engine import DEMSimulation
@@ -119,7 +120,7 @@ def make_simulation(N: int, threads: int = 1, Pstar: float = math.inf, *, contro
 
     pos, box, vel, om, delta, origin = bench_state(N, start)
     params = DEMParams(N=N, I=BENCH_I, Pstar=Pstar, V=1e-3, dt=dt, skin=BENCH_SKIN,
-                       control=control, integrator=integrator)
+                       control=control, integrator=integrator, schedule=schedule)
     sim = DEMSimulation(params, threads=threads)
     sim.set_configuration(pos, box, velocities=vel, angular_velocities=om)
     if delta != 0.0:
@@ -140,7 +141,7 @@ def _compile(Pstar: float, control: str, integrator: str, dt: float, threads: in
     spacing = 1.05
     grid = np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), -1).reshape(-1, 3)
     params = DEMParams(N=n**3, I=BENCH_I, Pstar=Pstar, V=1e-3, dt=dt, skin=BENCH_SKIN,
-                       control=control, integrator=integrator)
+                       control=control, integrator=integrator, schedule=schedule)
     sim = DEMSimulation(params, threads=threads)
     sim.set_configuration((grid + 0.5) * spacing, np.full(3, n * spacing))
     sim.advance_steps(2)

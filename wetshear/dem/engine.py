@@ -278,6 +278,8 @@ class DEMSimulation(Simulation):
         a = self._a
         cell = a["cell"]
         self._check_cell()
+        a["nl_ref"][K.R_STEP] = self._steps
+        a["nl_ref"][K.R_L2] = cell[K.K_L2]
         self._sort_grains()
         pi, pj = pairs_within_unit(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3],
                                    cell[K.K_DELTA], self.r_list)
@@ -288,8 +290,7 @@ class DEMSimulation(Simulation):
             a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
         a["pair_i"], a["pair_j"] = pi, pj
         a["nl_disp"][:] = 0.0
-        a["nl_ref"][K.R_STEP] = self._steps
-        a["nl_ref"][K.R_L2] = cell[K.K_L2]
+        self._set_tiles()
         self._csr()
         self.rebuilds += 1
 
@@ -308,9 +309,7 @@ class DEMSimulation(Simulation):
         a = self._a
         s = a["s"]
         N = s.shape[0]
-        cell = a["cell"]
-        ncell = np.maximum(1, (cell[:3] / self.r_list).astype(np.int64))
-        c = np.minimum((s * ncell).astype(np.int64), ncell - 1)
+        ncell, c = self._list_cells()
         key = (c[:, 1] * ncell[2] + c[:, 2]) * ncell[0] + c[:, 0]
         order = np.argsort(key, kind="stable")
         if np.array_equal(order, np.arange(N)):
@@ -331,6 +330,33 @@ class DEMSimulation(Simulation):
                   "sqrt_overlap_prev"):
             a[k] = np.ascontiguousarray(a[k][by_pair])
 
+    def _list_cells(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cells of the spatial sort: their counts (3,) (edges >= r_list, L2 of the last
+        list build: the current one at a build) and each grain's cell (N, 3), from the
+        current positions."""
+        cell = self._a["cell"]
+        edges = np.array([cell[K.K_L1], self._a["nl_ref"][K.R_L2] or cell[K.K_L2], cell[K.K_L3]])
+        ncell = np.maximum(1, (edges / self.r_list).astype(np.int64))
+        return ncell, np.minimum((self._a["s"] * ncell).astype(np.int64), ncell - 1)
+
+    def _set_tiles(self) -> None:
+        """Tiles of the pair loop (:func:`kernel.tile_grid`) from the current positions and
+        list. Blocks: equal-work runs of grains (:func:`kernel.pair_blocks`); 2-D tiles: row
+        = slab along 2, column = a range of cells along 3. Called at each list build (after
+        the sort, so the tiles follow the storage order); stored in the state
+        (``tile_grid``, ``tile_bounds``) so that a restart runs the same schedule."""
+        a = self._a
+        ncell, c = self._list_cells()
+        N = self.params.N
+        n_rows, n_cols, R = K.pair_grid(N, ncell, self.params.schedule)
+        if n_cols == 1:
+            bounds = K.pair_blocks(a["pair_i"], N, n_rows)
+        else:
+            bounds = K.tile_bounds(c[:, 1] * n_cols + (c[:, 2] * n_cols) // ncell[2],
+                                   n_rows * n_cols)
+        a["tile_grid"] = np.array([n_rows, n_cols, R], np.int64)
+        a["tile_bounds"] = bounds
+
     def _in_id_order(self, x: np.ndarray) -> np.ndarray:
         """Per-grain array (internal storage order) -> grain-id order."""
         out = np.empty_like(x)
@@ -338,14 +364,17 @@ class DEMSimulation(Simulation):
         return out
 
     def _csr(self) -> None:
-        """Per-build index of the step kernel: the block count of the deterministic schedule
-        (from N and L2 at the last build, ``nl_ref``: a function of the state, so a restart
-        gets the same schedule) and the CSR lists of the pair loop and the far-pair gather."""
-        pi, pj, N = self._a["pair_i"], self._a["pair_j"], self.params.N
-        self._nblocks = K.block_count(N, float(self._a["nl_ref"][K.R_L2]), self.r_list)
-        self._pair_bounds = K.pair_blocks(pi, N, self._nblocks)
-        self._istart, self._joffsets, self._jentries = grain_pair_csr(
-            pi, pj, N, K.far_pairs(pi, pj, self._pair_bounds))
+        """Per-build index of the step kernel: the sweeps of the deterministic schedule (from
+        the tiles of the last build, stored in the state, so a restart gets the same
+        schedule), the far-pair mask and the CSR lists of the pair loop and the far-pair
+        gather."""
+        a = self._a
+        pi, pj, N = a["pair_i"], a["pair_j"], self.params.N
+        n_rows, n_cols, R = (int(x) for x in a["tile_grid"])
+        self._sweeps, self._sweep_tiles = K.tile_schedule(n_rows, n_cols, R)
+        self._far = K.far_pairs(pi, pj, a["tile_bounds"], n_cols, R)
+        self._tile_load = K.tile_work(a["tile_bounds"], pi)
+        self._istart, self._joffsets, self._jentries = grain_pair_csr(pi, pj, N, self._far)
 
     # -- state ----------------------------------------------------------------------------
     def state(self) -> State:
@@ -380,6 +409,13 @@ class DEMSimulation(Simulation):
         self._a = a
         self._steps = int(state["steps"])
         self._sanitize()
+        if "tile_bounds" in state:
+            a["tile_grid"] = np.array(state["tile_grid"], np.int64)
+            a["tile_bounds"] = np.array(state["tile_bounds"], np.int64)
+        else:
+            # a state written before the tiles were stored: tiles from the current positions
+            # (race-free whatever they are; the same as the writer's only after a rebuild)
+            self._set_tiles()
         self._csr()
 
     def _sanitize(self) -> None:
@@ -426,12 +462,17 @@ class DEMSimulation(Simulation):
         target = self._steps + int(nsteps)
         a = self._a
         while self._steps < target:
+            # which thread runs which tiles of a sweep (never what is summed: any count of
+            # threads gives the same bits)
+            shares = K.sweep_shares(self._sweeps, self._sweep_tiles, self._tile_load,
+                                    numba.get_num_threads())
             taken, status, hmax = K.run_steps(
                 target - self._steps, self._steps, a["s"], a["s_dot"], a["s_ddot"], a["s_dddot"],
                 a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
                 self._istart, a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
                 a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
-                self._jentries, self.consts, self.flags, self._pair_bounds)
+                self._jentries, self.consts, self.flags, a["tile_bounds"], self._sweep_tiles,
+                shares, self._far)
             self._steps += int(taken)
             if status == K.STATUS_FAILED:
                 raise RunFailure(

@@ -5,20 +5,21 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
 Deterministic reductions (always; no atomics, nothing summed in thread order): grains are
-split into ``nblocks`` blocks of consecutive indices (grains are stored in spatial cell
-order, see ``DEMSimulation._sort_grains``); ``nblocks`` (:func:`block_count`) is fixed by N
-and the cell at each list build, never by the thread count, and grows with N so that large
-runs keep many threads busy. The predictor and corrector use blocks of equal grain counts,
-the pair loop blocks of equal work (``bounds``, :func:`pair_blocks`, fixed by the list).
-The pair loop runs over the blocks' (i, j > i) list segments; the forces of the pairs in
-range are added in pair order: the reaction on i to i's sum, the action on j to j's sum at
-once when j lies less than PHASES blocks after i's block; the loop runs in PHASES parallel sweeps over blocks b = c (mod PHASES), so blocks
-running at the same time never touch the same grain (see :func:`_pair_forces`). The few
-remaining (far) pairs store their action per pair and the corrector adds them in the
-fixed order of a CSR list (:func:`neighbours.grain_pair_csr`). Scalar reductions (virial,
-kinetic sum, max overlap, max displacement) use the fixed blocks, summed serially.
-Every sum therefore has an order fixed by the schedule: results are bitwise identical on
-1, 2 or N threads.
+stored in spatial cell order (``DEMSimulation._sort_grains``) and split into tiles of
+consecutive indices, fixed by N, the cell and the list at each list build and stored in the
+state, never by the thread count (:func:`block_grid` and :func:`pair_blocks`: equal-work
+blocks along 2, the default; :func:`tile_grid`: 2-D tiles, slabs along 2 times columns along
+3, the ``schedule`` parameter). The pair loop runs over the tiles' (i, j > i) list segments;
+the forces of the pairs in range are added in pair order: the reaction on i to i's sum, the
+action on j to j's sum at once when j's tile is a target of i's (:func:`tiles_near`); the
+loop runs one parallel sweep per tile colour (:func:`tile_schedule`), so tiles running at
+the same time never touch the same grain (see :func:`_pair_forces`); which thread runs
+which tiles of a sweep (:func:`sweep_shares`) changes no sum. The few remaining (far) pairs
+store their action per pair and the corrector adds them in the fixed order of a CSR list
+(:func:`neighbours.grain_pair_csr`). The predictor and corrector use blocks of equal grain
+counts, as many as tiles. Scalar reductions (virial, kinetic sum, max overlap, max
+displacement) use these fixed tiles and blocks, summed serially. Every sum therefore has an
+order fixed by the schedule: results are bitwise identical on 1, 2 or N threads.
 
 Only pairs within interaction range are touched at a step; the history of a pair that
 left the range is reset when it comes back or when :func:`run_steps` returns (see
@@ -99,44 +100,77 @@ N_CELL = 7
 # indices into the list reference vector
 (R_STEP, R_L2) = range(2)
 
-# Sweeps of the pair loop (see _pair_forces). A near pair's partner must lie within
-# PHASES - 1 blocks; grains are stored in cell order (slabs along 2 major), so most partners
-# sit at most one slab of N / n_slabs grains ahead.
-PHASES = 4
-# Fewest blocks per sweep (load balance on a few threads; 32 blocks, as before, for N <~ 3500).
+# Tiles of the pair loop (see _pair_forces and DEMSimulation._sort_grains). Grains are stored
+# in cell order, slabs along 2 major, then cells along 3, then along 1 (cells at least r_list
+# wide, so a grain's partners lie in its own slab and the next ones). A tile is a contiguous
+# range of grain indices: row r, column c, tile t = r * n_cols + c. A pair (i, j > i) adds
+# its action on j to j's sum during i's tile's turn when j's tile is one of its targets,
+# rows r .. r + R - 1 and columns c - 1 .. c + 1 (:func:`tiles_near`), else it is stored per
+# pair for the corrector (far). Tiles are coloured by (row mod R, col mod 3): tiles of one
+# colour have disjoint targets, so one colour is one parallel sweep. Two kinds of grid:
+# * blocks (n_cols = 1, R = BLOCK_PHASES): rows are consecutive grains of equal work, at
+#   least 1/3 of a slab each (:func:`pair_blocks`), BLOCK_PHASES sweeps of ~ n_slabs 3/4
+#   rows; the finest load balance and the fewest passes over memory (the default);
+# * 2-D tiles (R = 2): a row is one slab along 2, a column a range of cell columns along 3;
+#   6 sweeps of ~ (n_slabs / 2) (n_cols / 3) tiles: the width grows with the cell in two
+#   directions (blocks stop at ~ 3 n_slabs / 4: 16 per sweep at N = 32000).
+BLOCK_PHASES = 4
+# Fewest blocks per sweep (load balance on a few threads) and their multiple (a sweep splits
+# evenly over 2 and 4 threads).
 MIN_BLOCKS_PER_SWEEP = 8
-# Blocks per sweep are rounded down to a multiple of SWEEP_MULTIPLE, so that a sweep
-# splits evenly over 2, 4 (and, from 16 blocks, 8 and 16) threads: 9 blocks on 2 threads run
-# as 5 + 4, at most 1.8x. (Modelled at N = 32000: 16 blocks per sweep give 15.0x on 16
-# threads and 17.6x on 64; the unrounded 19 give 9.8x and 19.5x.)
 SWEEP_MULTIPLE = 4
+# 2-D tiles: fewest grains per tile on average (at N = 4000, 1 thread: tiles of ~100 grains
+# ran at 1.00-1.06e7 particle-steps/s, of ~50 at 9.0-9.4e6), and the tiles per sweep aimed at
+# (a 64-core node). Which grid a run uses is its ``schedule`` parameter (DEMParams).
+MIN_TILE_GRAINS = 96
+TILES_PER_SWEEP = 64
 
 
-def block_count(N: int, L2: float, r_list: float) -> int:
-    """Number of reduction blocks of the deterministic schedule, a function of the state
-    only (N and the cell edge L2 at the last list build, and the list reach), never of the
-    thread count: results are bitwise identical on any number of threads.
+def block_grid(N: int, ncell) -> tuple[int, int, int]:
+    """(n_blocks, 1, BLOCK_PHASES): the block grid for N grains in a cell of ``ncell`` (3,)
+    list cells (as in the spatial sort), a function of the state at the list build only,
+    never of the thread count, so results are bitwise identical on any number of threads.
 
-    Blocks are as small as the near-pair rule allows: a block holds at least
-    slab / (PHASES - 1) grains, slab = N / n_slabs the grains of one cell slab along 2
-    (n_slabs = floor(L2 / r_list), as in the spatial sort), so a partner one slab ahead is
-    near. The parallel width of a sweep is then ~ n_slabs (PHASES - 1) / PHASES, rounded
-    down to a multiple of SWEEP_MULTIPLE: 8 blocks per sweep at N = 4000, 16 at 32000
-    (dense, Phi ~ 0.58). At least MIN_BLOCKS_PER_SWEEP per sweep, at most N / 2 blocks.
-    The pair loop's blocks have equal work, not equal grain counts (:func:`pair_blocks`)."""
-    n_slabs = max(1, int(L2 / r_list))
-    slab = N / n_slabs
-    b_min = max(1.0, math.ceil(slab / (PHASES - 1)))
-    widest = int(N // (b_min * PHASES))
+    Blocks are as small as the target rule allows, at least slab / 3 grains (slab =
+    N / n_slabs, n_slabs = ncell[1]), so that a partner one slab ahead is within 3 blocks;
+    blocks per sweep ~ n_slabs 3/4, rounded down to a multiple of SWEEP_MULTIPLE (8 at
+    N = 4000, 16 at 32000), at least MIN_BLOCKS_PER_SWEEP, at most N / 2 blocks in all."""
+    n_slabs = max(1, int(ncell[1]))
+    b_min = max(1.0, math.ceil(N / n_slabs / (BLOCK_PHASES - 1)))
+    widest = int(N // (b_min * BLOCK_PHASES))
     per_sweep = max(MIN_BLOCKS_PER_SWEEP, SWEEP_MULTIPLE * (widest // SWEEP_MULTIPLE))
-    return int(max(PHASES, min(PHASES * per_sweep, PHASES * max(1, N // (2 * PHASES)))))
+    n_blocks = int(max(BLOCK_PHASES, min(BLOCK_PHASES * per_sweep,
+                                         BLOCK_PHASES * max(1, N // (2 * BLOCK_PHASES)))))
+    return n_blocks, 1, BLOCK_PHASES
+
+
+def tile_grid(N: int, ncell) -> tuple[int, int, int]:
+    """(n_rows, n_cols, 2): the 2-D tile grid (see :func:`block_grid` for what fixes it).
+    n_rows = n_slabs = ncell[1]; n_cols a multiple of 3 (the column colouring is periodic)
+    of at most ncell[2] (every column at least one cell wide), aiming at TILES_PER_SWEEP
+    tiles per sweep with at least MIN_TILE_GRAINS grains per tile (52 tiles per sweep at
+    N = 32000). The block grid where the cell has fewer than 2 slabs or 3 cell columns."""
+    n_slabs = max(1, int(ncell[1]))
+    n3 = max(1, int(ncell[2]))
+    if n3 < 3 or n_slabs < 2:
+        return block_grid(N, ncell)
+    k_want = -(-TILES_PER_SWEEP // ((n_slabs + 1) // 2))
+    k_size = N // (3 * n_slabs * MIN_TILE_GRAINS)
+    return n_slabs, 3 * max(1, min(n3 // 3, k_want, k_size)), 2
+
+
+def pair_grid(N: int, ncell, schedule: str) -> tuple[int, int, int]:
+    """The grid of the ``schedule`` parameter: ``blocks`` (:func:`block_grid`) or ``tiles``
+    (:func:`tile_grid`)."""
+    return tile_grid(N, ncell) if schedule == "tiles" else block_grid(N, ncell)
+
 
 @nb.njit(cache=True)
 def pair_blocks(pi, N, nblocks):
-    """Grain boundaries (nblocks + 1,) of the pair-loop blocks: consecutive grains, each
-    block with about the same work, 1 + (its list pairs) per grain, so that the blocks
-    of a sweep take the same time. A function of the list (built from the state at each
-    rebuild) and of :func:`block_count`, never of the thread count.
+    """Grain boundaries (nblocks + 1,) of the rows of a block grid (:func:`tile_grid`):
+    consecutive grains, each block with about the same work, 1 + (its list pairs) per
+    grain, so that the blocks of a sweep take the same time. A function of the list (built
+    from the state at each rebuild) and of :func:`tile_grid`, never of the thread count.
 
     Equal grain counts gave blocks of 239 to 760 list pairs at N = 4000 (the first cell
     slab holds the pairs across the periodic boundary along 2 as well as its own), which
@@ -160,6 +194,109 @@ def pair_blocks(pi, N, nblocks):
         bounds[b] = N
         b += 1
     return bounds
+
+
+@nb.njit(cache=True, inline="always")
+def tiles_near(ti, tj, n_rows, n_cols, R):
+    """Whether tile ``tj`` is a target of tile ``ti`` (see the grid comment above): rows
+    r .. r + R - 1 (not periodic), columns c - 1, c, c + 1 (periodic when n_cols >= 3;
+    every column when n_cols <= 2).
+
+    Two tiles of one colour (row mod R, col mod 3, see :func:`tile_schedule`) have disjoint
+    target sets, each holding the tile itself, so a sweep never writes a grain from two
+    tiles. This holds for any contiguous partition of the grains into tiles: the geometry
+    of the sort only decides how few pairs are far (those across the periodic boundary
+    along 2: a few per cent)."""
+    ri = ti // n_cols
+    rj = tj // n_cols
+    if rj < ri or rj >= ri + R:
+        return False
+    if n_cols < 3:
+        return True
+    dc = (tj - rj * n_cols) - (ti - ri * n_cols)
+    if dc < 0:
+        dc += n_cols
+    return dc <= 1 or dc == n_cols - 1
+
+
+@nb.njit(cache=True)
+def tile_schedule(n_rows, n_cols, R):
+    """Sweeps of the pair loop: (offsets (nsweeps + 1,), tiles (n_rows n_cols,)); sweep c
+    runs ``tiles[offsets[c]:offsets[c + 1]]`` in parallel. Colours (row mod R, col mod 3)
+    (fewer where there are fewer rows or columns); within a sweep, tiles in storage order
+    (see :func:`sweep_shares`)."""
+    rc = min(n_rows, R)
+    cc = min(n_cols, 3)
+    tiles = np.empty(n_rows * n_cols, np.int64)
+    offsets = np.zeros(rc * cc + 1, np.int64)
+    m = 0
+    for cr in range(rc):
+        for ck in range(cc):
+            for row in range(cr, n_rows, rc):
+                for col in range(ck, n_cols, cc):
+                    tiles[m] = row * n_cols + col
+                    m += 1
+            offsets[cr * cc + ck + 1] = m
+    return offsets, tiles
+
+
+@nb.njit(cache=True)
+def tile_work(tiles, pi):
+    """Work of each tile, (ntiles,): 1 + (its list pairs) per grain (the branch pass runs
+    over every list pair, the rest of the pair loop over the pairs in range)."""
+    ntiles = tiles.shape[0] - 1
+    work = np.empty(ntiles)
+    t = 0
+    for b in range(ntiles):
+        work[b] = tiles[b + 1] - tiles[b]
+    for p in range(pi.shape[0]):
+        while pi[p] >= tiles[t + 1]:
+            t += 1
+        work[t] += 1.0
+    return work
+
+
+@nb.njit(cache=True)
+def sweep_shares(sweeps, sweep_tiles, work, nthreads):
+    """Split of each sweep over ``nthreads`` threads, (nsweeps, nthreads + 1) positions in
+    ``sweep_tiles``: thread t of sweep c runs ``sweep_tiles[shares[c, t]:shares[c, t + 1]]``,
+    consecutive tiles of about equal ``work`` (:func:`tile_work`). Tiles within a sweep are
+    in storage order, so a thread keeps about the same region of the cell in every sweep
+    (its grains stay in its core's cache: in column-major order the 2-thread step at
+    N = 4000 ran 10-20 % slower). Only which thread runs a tile depends on the thread count,
+    never a sum: the tiles of a sweep write disjoint grains."""
+    nsweeps = sweeps.shape[0] - 1
+    shares = np.empty((nsweeps, nthreads + 1), np.int64)
+    for c in range(nsweeps):
+        m0 = sweeps[c]
+        m1 = sweeps[c + 1]
+        total = 0.0
+        for m in range(m0, m1):
+            total += work[sweep_tiles[m]]
+        shares[c, 0] = m0
+        t = 1
+        acc = 0.0
+        for m in range(m0, m1):
+            # a tile goes to the thread whose share holds the middle of its work
+            mid = acc + 0.5 * work[sweep_tiles[m]]
+            while t < nthreads and mid * nthreads >= t * total:
+                shares[c, t] = m
+                t += 1
+            acc += work[sweep_tiles[m]]
+        while t <= nthreads:
+            shares[c, t] = m1
+            t += 1
+    return shares
+
+
+def tile_bounds(tile: np.ndarray, ntiles: int) -> np.ndarray:
+    """Grain boundaries (ntiles + 1,) of the tiles from each stored grain's tile index.
+    The spatial sort makes ``tile`` non-decreasing; where it is not (a state restored from a
+    version without stored tiles, or grains moved since the sort), its running maximum is
+    used, which is still a contiguous partition (any partition is race-free, see
+    :func:`tiles_near`)."""
+    t = np.maximum.accumulate(np.minimum(np.asarray(tile, np.int64), ntiles - 1))
+    return np.searchsorted(t, np.arange(ntiles + 1), side="left").astype(np.int64)
 
 
 # Gear derivatives of a free grain (a rattler: no force) decay geometrically through the
@@ -366,11 +503,11 @@ def _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth, hprev):
 
 
 @nb.njit(cache=True, inline="always")
-def _add_pair_force(p, i, j, unear, own, pfw, fx, fy, fz, wx, wy, wz):
+def _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz):
     """Force (fx, fy, fz) exerted by i on j and (wx, wy, wz) = (r/2) n x T: the action on j
-    into ``own[j]`` (near pair: j < unear) or ``pfw[p]`` (far pair, gathered by the
+    into ``own[j]`` (near pair) or ``pfw[p]`` (far pair, ``far[p]``: gathered by the
     corrector), the reaction on i into ``own[i]`` (see :func:`_pair_forces`)."""
-    if j < unear:
+    if not far[p]:
         own[j, 0] += fx
         own[j, 1] += fy
         own[j, 2] += fz
@@ -394,11 +531,12 @@ def _add_pair_force(p, i, j, unear, own, pfw, fx, fy, fz, wx, wy, wz):
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
-                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, bounds):
+                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, tiles,
+                 sweep_tiles, shares, far):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
-    Per block of grains (fixed blocks, :func:`pair_blocks`), over its pairs (i, pj[p]),
-    j > i, i.e. the list segments ``istart[lo]:istart[hi]``:
+    Per tile of grains (``tiles[b]:tiles[b + 1]``, see :func:`tile_grid`), over its pairs
+    (i, pj[p]), j > i, i.e. the list segments ``istart[lo]:istart[hi]``:
 
     1. branch vectors (nearest image) of all the block's list pairs in one flat loop, with
        two branch-free compactions of the pair indices into the block's own slots of
@@ -415,27 +553,27 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
 
     Forces (passes 2 and 5): the reaction on i is added to ``own[i]`` (N, 6) = (force on i,
     -torque on i), the action on j (force exerted by i on j, (r/2) n x T) to ``own[j]``
-    when j's block is less than ``PHASES`` blocks after i's (near pair), else stored in
-    ``pfw`` (M, 6) for the fixed-order gather of the corrector (far pair: the periodic wrap
-    along 2, mostly).
+    when j's tile is a target of i's (near pair, :func:`tiles_near`), else (``far[p]``)
+    stored in ``pfw`` (M, 6) for the fixed-order gather of the corrector (far pair: the
+    periodic wrap along 2, mostly).
 
     Measured on one thread, N = 4000, I = 0.1 (docs/benchmarks.md): 1.17-1.22x dry,
     1.2-1.25x wet against the single-pass scalar loop; the batch alone is 2.2-2.6x faster
     per contact than the same law compiled scalar.
 
     The torque on both grains is -(r/2) n x T (lever arm r/2 = R - h/2).
-    vir22 (nblocks,) partial sums of F_2 r_2; maxh (nblocks,) largest overlap per block (their
-    length is the schedule's block count).
+    vir22 (ntiles,) partial sums of F_2 r_2; maxh (ntiles,) largest overlap per tile.
 
     History is reset lazily (see :func:`_reset_stale_history`): ``seen[p]`` is the step
     ``k`` at which pair p was last within interaction range; a pair found in range whose
     ``seen[p]`` is not ``k - 1`` left the range in between and starts fresh. Pairs out of
     range are neither read nor written (most of the list: 65 % of the pairs when dry).
 
-    Schedule: ``PHASES`` parallel sweeps; sweep c runs the blocks b = c (mod PHASES), whose
-    near targets (blocks b .. b + PHASES - 1) are disjoint, so no two threads ever add to
-    the same grain and every grain's sum is accumulated in an order fixed by the schedule,
-    not by the thread count (the slots, and so the SIMD batches, are fixed by the blocks).
+    Schedule (:func:`tile_schedule`): one parallel sweep per tile colour; sweep c runs the
+    tiles ``sweep_tiles[sweeps[c]:sweeps[c + 1]]``, whose target sets are disjoint, so no
+    two threads ever add to the same grain and every grain's sum is accumulated in an
+    order fixed by the tiles, not by the thread count (the slots, and so the SIMD batches,
+    are fixed by the tiles).
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
@@ -463,134 +601,133 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     ximg = image_velocity_x(1.0, gd, L2)  # 1-velocity of the upper image
     shift = delta / L1
     L2d_over_L2 = L2d / L2
-    nblocks = vir22.shape[0]  # the schedule's block count (block_count), a multiple of PHASES
-    for c in range(PHASES):
-        for m in nb.prange(nblocks // PHASES):
-            b = m * PHASES + c
-            lo = bounds[b]
-            hi = bounds[b + 1]
-            # j < near: j's block is a near target of b
-            unear = np.uint64(bounds[min(b + PHASES, nblocks)])
-            q0 = istart[lo]
-            acc = 0.0  # virial F_2 r_2 of the block's pairs
-            hmax = 0.0
-            # pass 1: branch vectors of all the block's list pairs in one flat loop, and two
-            # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
-            # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
-            # upwards from q0, the other pairs in range (a < r <= a + reach: wet only, the
-            # bridges without contact) downwards from istart[hi] - 1
-            q = q0
-            qb = istart[hi] - 1
-            if wet:
-                for p_ in range(istart[lo], istart[hi]):
-                    dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
-                    r2 = dx * dx + dy * dy + dz * dz
-                    act[np.uint64(q)] = p_
-                    act[np.uint64(qb)] = p_
-                    # integer arithmetic, not "and" (a branch per pair)
-                    beyond = np.int64(r2 > a2)
-                    q += 1 - beyond
-                    qb -= beyond * np.int64(r2 <= rint2)
-            else:
-                # dry: reach = 0, only the first class
-                for p_ in range(istart[lo], istart[hi]):
-                    dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
-                    act[np.uint64(q)] = p_
-                    q += 0 if dx * dx + dy * dy + dz * dz > a2 else 1
-            q1 = q
-            # pass 2: bridges without contact (wet): capillary force, contact history reset
-            for q_ in range(qb + 1, istart[hi]):
-                p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
-                                     hprev)
-                dx, dy, dz, _ = _branch(p, s, pi, pj, L1, L2, L3, shift)
-                r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                g = r - a
-                alive_old = bridge[p]
-                alive = bridge_update(rule, alive_old, g, D0)
-                if alive and not alive_old:
-                    bbirth[p] = t_now
-                elif not alive:
-                    bbirth[p] = -1.0
-                bridge[p] = alive
-                fcap = capillary_force(law, g, F0, c1, c2, c3) if alive else 0.0
-                cbirth[p] = -1.0
-                hprev[p] = 0.0
-                spring[p, 0] = 0.0
-                spring[p, 1] = 0.0
-                spring[p, 2] = 0.0
-                inv = 1.0 / r
-                fy = fcap * (dy * inv)
-                _add_pair_force(p, i, j, unear, own, pfw, fcap * (dx * inv), fy,
-                                fcap * (dz * inv), 0.0, 0.0, 0.0)
-                acc += fy * dy
-            # pass 3: gather
-            for q_ in range(q0, q1):
-                q = np.uint64(q_)
-                p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
-                                     hprev)
-                dx, dy, dz, nimg = _branch(p, s, pi, pj, L1, L2, L3, shift)
-                work[W_DX, q] = dx
-                work[W_DY, q] = dy
-                work[W_DZ, q] = dz
-                # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-                work[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + nimg * ximg
-                work[W_VY, q] = L2 * sd[j, 1] - L2 * sd[i, 1] + L2d_over_L2 * dy
-                work[W_VZ, q] = L3 * sd[j, 2] - L3 * sd[i, 2]
-                work[W_WX, q] = w[i, 0] + w[j, 0]
-                work[W_WY, q] = w[i, 1] + w[j, 1]
-                work[W_WZ, q] = w[i, 2] + w[j, 2]
-                work[W_T0, q] = spring[p, 0]
-                work[W_T1, q] = spring[p, 1]
-                work[W_T2, q] = spring[p, 2]
-                work[W_HP, q] = hprev[p]
-                # capillary bridge of a contact (r <= a, g <= 0): every rule keeps or forms
-                # it and every law has its contact value there (capillary.py, tested)
-                if wet and not bridge[p]:
-                    bridge[p] = True
-                    bbirth[p] = t_now
-                work[W_FCAP, q] = fcap_contact
-            # pass 4: the contact law, SIMD over the slots
-            _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
-            # pass 5: scatter
-            for q_ in range(q0, q1):
-                q = np.uint64(q_)
-                p = np.uint64(act[q])
-                i = np.uint64(pi[p])
-                j = np.uint64(pj[p])
-                if work[W_EXACT, q] != 0.0:
-                    fx, fy, fz, wx, wy, wz, tx, ty, tz, hn, h, _ = _contact(
-                        work[W_DX, q], work[W_DY, q], work[W_DZ, q], work[W_VX, q],
-                        work[W_VY, q], work[W_VZ, q], work[W_WX, q], work[W_WY, q],
-                        work[W_WZ, q], work[W_T0, q], work[W_T1, q], work[W_T2, q],
-                        work[W_HP, q], work[W_FCAP, q], a, sqrt_aeff, Et, damp, kt_ratio, mu,
-                        dt, clamp, True)
+    nthreads = shares.shape[1] - 1
+    for c in range(shares.shape[0]):
+        for t in nb.prange(nthreads):  # one share of the sweep per thread
+            for m in range(shares[c, t], shares[c, t + 1]):
+                b = sweep_tiles[m]
+                lo = tiles[b]
+                hi = tiles[b + 1]
+                q0 = istart[lo]
+                acc = 0.0  # virial F_2 r_2 of the block's pairs
+                hmax = 0.0
+                # pass 1: branch vectors of all the block's list pairs in one flat loop, and two
+                # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
+                # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
+                # upwards from q0, the other pairs in range (a < r <= a + reach: wet only, the
+                # bridges without contact) downwards from istart[hi] - 1
+                q = q0
+                qb = istart[hi] - 1
+                if wet:
+                    for p_ in range(istart[lo], istart[hi]):
+                        dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
+                        r2 = dx * dx + dy * dy + dz * dz
+                        act[np.uint64(q)] = p_
+                        act[np.uint64(qb)] = p_
+                        # integer arithmetic, not "and" (a branch per pair)
+                        beyond = np.int64(r2 > a2)
+                        q += 1 - beyond
+                        qb -= beyond * np.int64(r2 <= rint2)
                 else:
-                    fx = work[W_FX, q]
-                    fy = work[W_FY, q]
-                    fz = work[W_FZ, q]
-                    wx = work[W_MX, q]
-                    wy = work[W_MY, q]
-                    wz = work[W_MZ, q]
-                    tx = work[W_T0N, q]
-                    ty = work[W_T1N, q]
-                    tz = work[W_T2N, q]
-                    hn = work[W_HPN, q]
-                    h = work[W_H, q]
-                if h > 0.0:
-                    if h > hmax:
-                        hmax = h
-                    if cbirth[p] < 0.0:
-                        cbirth[p] = t_now
-                else:
+                    # dry: reach = 0, only the first class
+                    for p_ in range(istart[lo], istart[hi]):
+                        dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
+                        act[np.uint64(q)] = p_
+                        q += 0 if dx * dx + dy * dy + dz * dz > a2 else 1
+                q1 = q
+                # pass 2: bridges without contact (wet): capillary force, contact history reset
+                for q_ in range(qb + 1, istart[hi]):
+                    p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
+                                         hprev)
+                    dx, dy, dz, _ = _branch(p, s, pi, pj, L1, L2, L3, shift)
+                    r = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    g = r - a
+                    alive_old = bridge[p]
+                    alive = bridge_update(rule, alive_old, g, D0)
+                    if alive and not alive_old:
+                        bbirth[p] = t_now
+                    elif not alive:
+                        bbirth[p] = -1.0
+                    bridge[p] = alive
+                    fcap = capillary_force(law, g, F0, c1, c2, c3) if alive else 0.0
                     cbirth[p] = -1.0
-                spring[p, 0] = tx
-                spring[p, 1] = ty
-                spring[p, 2] = tz
-                hprev[p] = hn
-                _add_pair_force(p, i, j, unear, own, pfw, fx, fy, fz, wx, wy, wz)
-                acc += fy * work[W_DY, q]
-            vir22[b] = acc
-            maxh[b] = hmax
+                    hprev[p] = 0.0
+                    spring[p, 0] = 0.0
+                    spring[p, 1] = 0.0
+                    spring[p, 2] = 0.0
+                    inv = 1.0 / r
+                    fy = fcap * (dy * inv)
+                    _add_pair_force(p, i, j, far, own, pfw, fcap * (dx * inv), fy,
+                                    fcap * (dz * inv), 0.0, 0.0, 0.0)
+                    acc += fy * dy
+                # pass 3: gather
+                for q_ in range(q0, q1):
+                    q = np.uint64(q_)
+                    p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
+                                         hprev)
+                    dx, dy, dz, nimg = _branch(p, s, pi, pj, L1, L2, L3, shift)
+                    work[W_DX, q] = dx
+                    work[W_DY, q] = dy
+                    work[W_DZ, q] = dz
+                    # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
+                    work[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + nimg * ximg
+                    work[W_VY, q] = L2 * sd[j, 1] - L2 * sd[i, 1] + L2d_over_L2 * dy
+                    work[W_VZ, q] = L3 * sd[j, 2] - L3 * sd[i, 2]
+                    work[W_WX, q] = w[i, 0] + w[j, 0]
+                    work[W_WY, q] = w[i, 1] + w[j, 1]
+                    work[W_WZ, q] = w[i, 2] + w[j, 2]
+                    work[W_T0, q] = spring[p, 0]
+                    work[W_T1, q] = spring[p, 1]
+                    work[W_T2, q] = spring[p, 2]
+                    work[W_HP, q] = hprev[p]
+                    # capillary bridge of a contact (r <= a, g <= 0): every rule keeps or forms
+                    # it and every law has its contact value there (capillary.py, tested)
+                    if wet and not bridge[p]:
+                        bridge[p] = True
+                        bbirth[p] = t_now
+                    work[W_FCAP, q] = fcap_contact
+                # pass 4: the contact law, SIMD over the slots
+                _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
+                # pass 5: scatter
+                for q_ in range(q0, q1):
+                    q = np.uint64(q_)
+                    p = np.uint64(act[q])
+                    i = np.uint64(pi[p])
+                    j = np.uint64(pj[p])
+                    if work[W_EXACT, q] != 0.0:
+                        fx, fy, fz, wx, wy, wz, tx, ty, tz, hn, h, _ = _contact(
+                            work[W_DX, q], work[W_DY, q], work[W_DZ, q], work[W_VX, q],
+                            work[W_VY, q], work[W_VZ, q], work[W_WX, q], work[W_WY, q],
+                            work[W_WZ, q], work[W_T0, q], work[W_T1, q], work[W_T2, q],
+                            work[W_HP, q], work[W_FCAP, q], a, sqrt_aeff, Et, damp, kt_ratio, mu,
+                            dt, clamp, True)
+                    else:
+                        fx = work[W_FX, q]
+                        fy = work[W_FY, q]
+                        fz = work[W_FZ, q]
+                        wx = work[W_MX, q]
+                        wy = work[W_MY, q]
+                        wz = work[W_MZ, q]
+                        tx = work[W_T0N, q]
+                        ty = work[W_T1N, q]
+                        tz = work[W_T2N, q]
+                        hn = work[W_HPN, q]
+                        h = work[W_H, q]
+                    if h > 0.0:
+                        if h > hmax:
+                            hmax = h
+                        if cbirth[p] < 0.0:
+                            cbirth[p] = t_now
+                    else:
+                        cbirth[p] = -1.0
+                    spring[p, 0] = tx
+                    spring[p, 1] = ty
+                    spring[p, 2] = tz
+                    hprev[p] = hn
+                    _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz)
+                    acc += fy * work[W_DY, q]
+                vir22[b] = acc
+                maxh[b] = hmax
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
@@ -707,21 +844,22 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
 
 
 @nb.njit(cache=True)
-def far_pairs(pi, pj, bounds):
-    """Mask of the pairs whose action on j is gathered by the corrector: j's block (of the
-    pair-loop blocks ``bounds``, :func:`pair_blocks`) is PHASES or more blocks after i's (see
-    :func:`_pair_forces`). With grains in spatial cell order these are mostly the pairs
-    across the periodic boundary along 2 (a few per cent of the list)."""
-    nblocks = bounds.shape[0] - 1
-    N = bounds[nblocks]
-    block = np.empty(N, np.int64)
-    for b in range(nblocks):
-        for g in range(bounds[b], bounds[b + 1]):
-            block[g] = b
+def far_pairs(pi, pj, tiles, n_cols, R):
+    """Mask of the pairs whose action on j is gathered by the corrector: j's tile is not a
+    target of i's (:func:`tiles_near`; ``tiles`` the grain boundaries of the pair-loop
+    tiles). With grains in spatial cell order these are mostly the pairs across the
+    periodic boundary along 2 (a few per cent of the list)."""
+    ntiles = tiles.shape[0] - 1
+    N = tiles[ntiles]
+    n_rows = ntiles // n_cols
+    tile = np.empty(N, np.int64)
+    for t in range(ntiles):
+        for g in range(tiles[t], tiles[t + 1]):
+            tile[g] = t
     M = pi.shape[0]
     far = np.empty(M, np.bool_)
     for p in range(M):
-        far[p] = pj[p] >= bounds[min(block[pi[p]] + PHASES, nblocks)]
+        far[p] = not tiles_near(tile[pi[p]], tile[pj[p]], n_rows, n_cols, R)
     return far
 
 
@@ -742,7 +880,7 @@ def _cell_predict(cellv, dt, pressure_control):
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
               istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags,
-              bounds):
+              tiles, sweep_tiles, shares, far):
     """Advance up to ``nsteps`` steps from step index ``step0``.
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
@@ -750,7 +888,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     """
     N = s.shape[0]
     M = pj.shape[0]
-    nblocks = bounds.shape[0] - 1  # block_count; pair-loop blocks: bounds
+    ntiles = tiles.shape[0] - 1  # pair-loop tiles (tile_grid); the corrector's blocks: as many
     dt = consts[C_DT]
     gd = consts[C_GAMMA_DOT]
     mass = consts[C_MASS]
@@ -773,10 +911,10 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     ps = np.empty_like(s)  # predicted positions, velocities and spins of the current step
     psd = np.empty_like(sd)
     pw = np.empty_like(w)
-    kin22 = np.zeros(nblocks)  # per-block partial sums of the fixed schedule (block_count)
-    vir22 = np.zeros(nblocks)
-    maxh = np.zeros(nblocks)
-    maxd2 = np.zeros(nblocks)
+    kin22 = np.zeros(ntiles)  # per-block partial sums of the fixed schedule
+    vir22 = np.zeros(ntiles)
+    maxh = np.zeros(ntiles)
+    maxd2 = np.zeros(ntiles)
     L1 = cellv[K_L1]
     L3 = cellv[K_L3]
     hmax = 0.0
@@ -788,11 +926,11 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         # --- forces at the predicted state
         _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
                      pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, act,
-                     work, bounds)
+                     work, tiles, sweep_tiles, shares, far)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
-        for b in range(nblocks):
+        for b in range(ntiles):
             kin += kin22[b]
             vir += vir22[b]
             if maxh[b] > hmax:
@@ -818,7 +956,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
         dmax2 = 0.0
         kin_next = 0.0
-        for b in range(nblocks):
+        for b in range(ntiles):
             kin_next += kin22[b]
             if maxd2[b] > dmax2:
                 dmax2 = maxd2[b]

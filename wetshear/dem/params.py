@@ -74,6 +74,14 @@ class DEMParams(BaseModel):
         0.01, gt=0.0, description="generalized mass M of the L2 degree of freedom, as a fraction of the total grain mass N m (0.01: steady within ~2 strain units from a fresh packing at I = 0.562, N = 4000; docs/dem.md)")
     skin: float = Field(0.2, gt=0.0, description="Verlet-list skin / a (the list reaches max(0, D0) + skin)")
     max_overlap: float = Field(0.1, gt=0.0, description="overlap h/a above which the run fails (blow-up detection)")
+    schedule: Literal["blocks", "tiles"] = Field(
+        "blocks", json_schema_extra={"identity_neutral": "blocks"},
+        description="decomposition of the pair loop over threads (docs/dem.md): blocks = slabs "
+                    "along 2 in equal-work blocks (default; fastest up to ~16 threads), tiles = "
+                    "2-D tiles of slabs x columns along 3 (for more threads on one large run: "
+                    "~3x more parallel width at N = 32000, 10-15 % more work per step). Results "
+                    "are bitwise identical on any thread count for either; the two differ by "
+                    "rounding")
 
     @field_validator("Pstar")
     @classmethod
