@@ -1,20 +1,21 @@
-"""Thread-scaling model of the dem step for large N (issue 15: no thread cap), from the
-work of each block of the deterministic schedule on a real sheared state.
+"""Thread-scaling model of the dem step for large N (issue 15: no thread cap), for both
+schedules of the pair loop (``blocks`` and ``tiles``, docs/dem.md), from the work of each
+tile on a real sheared state.
 
 A sheared N = 4000 state (made here, or ``--state`` a pickled ``DEMSimulation.state()``) is
-tiled k x k x k into a cell k times larger (N = 4000 k^3; the tiled state is only used for
-its geometry and list). For the schedule of :func:`wetshear.dem.kernel.block_count`
-(blocks fixed by N and the cell) the script counts, per block, the pairs within interaction
-range (pair-loop work) and the grains (predictor/corrector work), then models the time of
-one step on P threads as
+tiled k x k x k into a cell k times larger (N = 4000 k^3, with the Lees–Edwards shift; the
+tiled state is only used for its geometry and list). For each schedule
+(:func:`wetshear.dem.kernel.block_grid`, :func:`~wetshear.dem.kernel.tile_grid`) the script
+counts, per tile, the pairs within interaction range (pair-loop work) and models the time
+of one step on P threads as
 
-    T(P) = sum over the PHASES sweeps of max over threads of the pair work of its blocks
-           + max over threads of the grain work of its blocks,
+    T(P) = sum over the sweeps of the largest thread share of pair work (the split of
+           kernel.sweep_shares) + the largest static share of the corrector's grains,
 
-with numba's static schedule (each thread gets a contiguous share of a parallel loop) and
-the per-pair and per-grain costs measured here on one thread (``--measure``; otherwise
-0.30 and 0.12 us, the 1-thread N = 4000 costs of docs/benchmarks.md). It prints the model
-speed-up T(1)/T(P) for P = 1 ... 64, and the cap of the previous fixed 32-block schedule.
+with per-pair and per-grain costs of 0.30 and 0.12 us (the 1-thread N = 4000 costs of
+docs/benchmarks.md; ``--measure`` also times the tiled state on one thread). It prints the
+model speed-up T(1)/T(P) of each schedule against its own 1-thread time for P = 1 ... 64
+(the 1-thread cost of ``tiles`` is ~0.88 of ``blocks``' at N = 32000: docs/benchmarks.md).
 
 Usage::
 

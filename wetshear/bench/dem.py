@@ -141,7 +141,7 @@ def _compile(Pstar: float, control: str, integrator: str, dt: float, threads: in
     spacing = 1.05
     grid = np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), -1).reshape(-1, 3)
     params = DEMParams(N=n**3, I=BENCH_I, Pstar=Pstar, V=1e-3, dt=dt, skin=BENCH_SKIN,
-                       control=control, integrator=integrator, schedule=schedule)
+                       control=control, integrator=integrator)
     sim = DEMSimulation(params, threads=threads)
     sim.set_configuration((grid + 0.5) * spacing, np.full(3, n * spacing))
     sim.advance_steps(2)

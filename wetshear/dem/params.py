@@ -79,7 +79,7 @@ class DEMParams(BaseModel):
         description="decomposition of the pair loop over threads (docs/dem.md): blocks = slabs "
                     "along 2 in equal-work blocks (default; fastest up to ~16 threads), tiles = "
                     "2-D tiles of slabs x columns along 3 (for more threads on one large run: "
-                    "~3x more parallel width at N = 32000, 10-15 % more work per step). Results "
+                    "~3x more parallel width at N = 32000, 10-20 % more work per step). Results "
                     "are bitwise identical on any thread count for either; the two differ by "
                     "rounding")
 
