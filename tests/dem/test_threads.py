@@ -154,3 +154,40 @@ def test_tile_bounds_are_a_contiguous_partition_even_out_of_order():
     np.testing.assert_array_equal(K.tile_bounds(np.array([0, 0, 1, 3, 3]), 4), [0, 2, 3, 3, 5])
     # grains moved since the sort (or an old state): the running maximum keeps it contiguous
     np.testing.assert_array_equal(K.tile_bounds(np.array([1, 0, 2, 1]), 3), [0, 0, 2, 4])
+
+
+FRESH_OR_CACHED = textwrap.dedent("""
+    import hashlib, json
+    import numpy as np
+    from wetshear.dem import kernel as K
+    from wetshear.dem.engine import DEMSimulation
+    from wetshear.dem.params import DEMParams
+
+    sim = DEMSimulation(DEMParams(N=500, I=0.1, Pstar=1.0), threads=2)
+    sim.initialize(1)
+    sim.advance_steps(400)
+    st = sim.state()
+    h = hashlib.sha256()
+    for k in sorted(st):
+        h.update(np.ascontiguousarray(st[k]).tobytes())
+    stats = K.run_steps.stats
+    print(json.dumps([h.hexdigest(), sum(stats.cache_hits.values()),
+                      sum(stats.cache_misses.values())]))
+""")
+
+
+def test_a_fresh_compile_and_a_cache_load_give_the_same_bits(tmp_path):
+    """The code a process compiles itself and the code a later process loads from numba's
+    cache advance a state to the same bits (with fastmath "reassoc" they did not: a run
+    resumed by the other kind of process was not bitwise identical to an uninterrupted
+    one)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = []
+    for _ in range(2):
+        res = subprocess.run([sys.executable, "-c", FRESH_OR_CACHED], env=env,
+                             capture_output=True, text=True, timeout=900, check=True)
+        out.append(json.loads(res.stdout.strip().splitlines()[-1]))
+    (fresh, hits0, misses0), (cached, hits1, misses1) = out
+    assert hits0 == 0 and misses0 >= 1  # compiled
+    assert hits1 >= 1 and misses1 == 0  # loaded
+    assert fresh == cached

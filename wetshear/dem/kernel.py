@@ -66,22 +66,30 @@ from wetshear.space.lees_edwards import (
     image_velocity_x,
     nearest_image,
     nearest_image_wrapped,
-    wrap,
+    wrap_unit,
 )
 
 # The contact batch (_contact_batch) reads and writes 26 rows of one work array: LLVM's loop
 # vectoriser needs a runtime overlap check per pair of rows, more than its default limit of
 # 8, and so leaves the loop scalar. These options raise that limit for this process (set
 # before anything here is compiled; they only allow more vectorisation, never change a
-# result). Measured: the batch 2.2-2.6x faster per slot (1000 slots in cache).
-LLVM_OPTIONS = ("-runtime-memory-check-threshold=512", "-vectorize-memory-check-threshold=512")
+# result). Measured: the batch 2.2-2.6x faster per slot (1000 slots in cache). The corrector
+# (_correct_grains) also needs more runtime checks of its index arithmetic ("SCEV
+# assumptions") than the default 16.
+LLVM_OPTIONS = ("-runtime-memory-check-threshold=512", "-vectorize-memory-check-threshold=512",
+                "-vectorize-scev-check-threshold=512")
 for _opt in LLVM_OPTIONS:
     _llvm.set_option("wetshear", _opt)
 
-# fastmath without nnan/ninf: the failure test relies on NaN comparisons.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-# the per-grain force sums must keep their written (schedule) order
-FASTMATH_ORDERED = FASTMATH - {"reassoc"}
+# fastmath without nnan/ninf (the failure test relies on NaN comparisons) and without
+# reassoc: with reassoc the generated code, hence the rounding, depended on how it was
+# compiled. A process that compiled the step loop fresh (a new install, an edited source)
+# and one that loaded it from numba's cache advanced the same state to different bits (a
+# sheared N = 4000 state, 1 step: 1936 springs differed in the last bits), so a run resumed
+# by the other kind of process was not bitwise identical to an uninterrupted one
+# (tests/test_numba_cache.py). Without reassoc every sum also keeps its written (schedule)
+# order. Measured: no speed difference (N = 4000, 1 thread, 4 interleaved rounds).
+FASTMATH = {"nsz", "arcp", "contract", "afn"}
 # Every step kernel uses error_model="numpy": a division by zero gives inf/NaN (no Python
 # exception from inside a parallel region), which the failure test of run_steps turns into
 # STATUS_FAILED, and no zero-divisor check is compiled into the pair loop (measured
@@ -359,7 +367,7 @@ def _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
         pw[i, k] = w[i, k] + dt * wd[i, k] + h2 * wdd[i, k]
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
     """Predictor of the first step of a :func:`run_steps` call (later steps are predicted
     by :func:`_correct_predict`, with the same expressions and the same bits); kinetic sum
@@ -730,12 +738,112 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 maxh[b] = hmax
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH_ORDERED, error_model="numpy")
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _correct_grains(lo, hi, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, own, inv_mL1,
+                    inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd, L2n, dd2, vy2):
+    """Corrector, non-affine displacement and wrapping of grains lo <= i < hi with the
+    summed forces ``own[i]``, then their predictor (see :func:`_correct_predict`); per grain
+    the squared displacement into ``dd2[i]`` and the kinetic term into ``vy2[i]``.
+
+    Flat (3 N,) views with unsigned indices, no branch (the wrap as arithmetic,
+    ``lees_edwards.wrap_unit``), no call and no store merged
+    into a memset, so that the loop compiles to SIMD code (AVX2, 4 lanes; see
+    :data:`LLVM_OPTIONS`). The same expressions as the scalar form; the vector code rounds
+    some of them differently (fused multiply-adds)."""
+    inv_dt = 1.0 / dt
+    dt2 = dt * dt
+    h2 = 0.5 * dt * dt
+    h3 = dt * dt * dt / 6.0
+    hh = 0.5 * dt
+    shift = delta / L1
+    vshift = gd * L2 / L1
+    for i_ in range(lo, hi):
+        i = np.uint64(i_)
+        # flat (unsigned) indices of the grain's 3 components and 6 force/torque entries
+        c0 = np.uint64(3) * i
+        c1 = c0 + np.uint64(1)
+        c2 = c0 + np.uint64(2)
+        o0 = np.uint64(6) * i
+        o1 = o0 + np.uint64(1)
+        o2 = o0 + np.uint64(2)
+        o3 = o0 + np.uint64(3)
+        o4 = o0 + np.uint64(4)
+        o5 = o0 + np.uint64(5)
+        fx = own[o0]
+        fy = own[o1]
+        fz = own[o2]
+        tx = own[o3]
+        ty = own[o4]
+        tz = own[o5]
+        # predicted derivatives of step k
+        a0 = sdd[c0] + dt * sddd[c0]
+        a1 = sdd[c1] + dt * sddd[c1]
+        a2 = sdd[c2] + dt * sddd[c2]
+        e0 = wd[c0] + dt * wdd[c0]
+        e1 = wd[c1] + dt * wdd[c1]
+        e2 = wd[c2] + dt * wdd[c2]
+        # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -sum (r/2) n x T
+        da0 = fx * inv_mL1 - a0
+        da1 = fy * inv_mL2 - a1
+        da2 = fz * inv_mL3 - a2
+        dw0 = -inv_I * tx - e0
+        dw1 = -inv_I * ty - e1
+        dw2 = -inv_I * tz - e2
+        # non-affine displacement over the step (streaming advance removed), from the
+        # corrected positions before wrapping
+        x0 = ps[c0] + cx * dt2 * da0
+        x1 = ps[c1] + cx * dt2 * da1
+        x2 = ps[c2] + cx * dt2 * da2
+        ymid = 0.5 * (x1 + s[c1]) * L2
+        d0 = disp[c0] + L1 * (x0 - s[c0]) - affine_velocity(ymid, gd) * dt
+        d1 = disp[c1] + L2 * (x1 - s[c1])
+        d2 = disp[c2] + L3 * (x2 - s[c2])
+        disp[c0] = d0
+        disp[c1] = d1
+        disp[c2] = d2
+        dd2[i] = d0 * d0 + d1 * d1 + d2 * d2
+        v0 = psd[c0] + cv * dt * da0
+        s[c0], s[c1], s[c2], sd[c0] = wrap_unit(x0, x1, x2, v0, shift, vshift)
+        sd[c1] = psd[c1] + cv * dt * da1
+        sd[c2] = psd[c2] + cv * dt * da2
+        sdd[c0] = _flush(a0 + da0)
+        sdd[c1] = _flush(a1 + da1)
+        sdd[c2] = _flush(a2 + da2)
+        sddd[c0] = _flush(sddd[c0] + cb * inv_dt * da0)
+        sddd[c1] = _flush(sddd[c1] + cb * inv_dt * da1)
+        sddd[c2] = _flush(sddd[c2] + cb * inv_dt * da2)
+        w[c0] = pw[c0] + cv * dt * dw0
+        w[c1] = pw[c1] + cv * dt * dw1
+        w[c2] = pw[c2] + cv * dt * dw2
+        wd[c0] = _flush(e0 + dw0)
+        wd[c1] = _flush(e1 + dw1)
+        wd[c2] = _flush(e2 + dw2)
+        wdd[c0] = _flush(wdd[c0] + cb * inv_dt * dw0)
+        wdd[c1] = _flush(wdd[c1] + cb * inv_dt * dw1)
+        wdd[c2] = _flush(wdd[c2] + cb * inv_dt * dw2)
+        # predictor of step k + 1
+        ps[c0] = s[c0] + dt * sd[c0] + h2 * sdd[c0] + h3 * sddd[c0]
+        psd[c0] = sd[c0] + dt * sdd[c0] + hh * dt * sddd[c0]
+        pw[c0] = w[c0] + dt * wd[c0] + h2 * wdd[c0]
+        ps[c1] = s[c1] + dt * sd[c1] + h2 * sdd[c1] + h3 * sddd[c1]
+        psd[c1] = sd[c1] + dt * sdd[c1] + hh * dt * sddd[c1]
+        pw[c1] = w[c1] + dt * wd[c1] + h2 * wdd[c1]
+        ps[c2] = s[c2] + dt * sd[c2] + h2 * sdd[c2] + h3 * sddd[c2]
+        psd[c2] = sd[c2] + dt * sdd[c2] + hh * dt * sddd[c2]
+        pw[c2] = w[c2] + dt * wd[c2] + h2 * wdd[c2]
+        vy = _kinetic_vy(L2n, psd[c1])
+        vy2[i] = vy * vy
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                      jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
-                     L3, delta, gd, L2n, maxd2, kin22):
+                     L3, delta, gd, L2n, maxd2, kin22, dd2, vy2):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping of
-    step k, then the predictor of step k + 1, in one pass over the grains.
+    step k, then the predictor of step k + 1, per block of grains: the far-pair sums (a
+    scalar loop over the few grains that have far pairs), :func:`_correct_grains` (SIMD),
+    the block's partial sums. Measured: the corrector from 23 % to ~19 % of a step
+    (N = 4000, dry, 1 thread, perf), the step 1.00-1.05x.
 
     (s, ..., wdd) hold the corrected state of step k - 1 and receive that of step k;
     (ps, psd, pw) hold the predicted positions, velocities and spins of step k and receive
@@ -745,100 +853,54 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
     Grain g's force is the sum, in pair order, of the far pairs in range at step ``k``
     where g is the second member (``pfw``, CSR ``joffsets``/``jentries``), then ``own[g]``
     (its near pairs and its own segment, accumulated by :func:`_pair_forces`), which is
-    then zeroed for the next step. Compiled without reassociation: the written order is
-    the order of the sums. L2 is the predicted cell edge of
+    then zeroed for the next step. The written order is the order of the sums (no
+    reassociation, see FASTMATH). L2 is the predicted cell edge of
     step k, L2n the predicted edge of step k + 1 (kinetic sum ``kin22``)."""
     N = s.shape[0]
-    inv_dt = 1.0 / dt
-    dt2 = dt * dt
-    h2 = 0.5 * dt * dt
-    h3 = dt * dt * dt / 6.0
-    hh = 0.5 * dt
     nblocks = kin22.shape[0]
+    # flat views (3 N,) and (6 N,) for the SIMD corrector
+    fs, fsd = s.reshape(3 * N), sd.reshape(3 * N)
+    fsdd, fsddd = sdd.reshape(3 * N), sddd.reshape(3 * N)
+    fw, fwd, fwdd = w.reshape(3 * N), wd.reshape(3 * N), wdd.reshape(3 * N)
+    fps, fpsd, fpw = ps.reshape(3 * N), psd.reshape(3 * N), pw.reshape(3 * N)
+    fdisp, fown = disp.reshape(3 * N), own.reshape(6 * N)
     for b in nb.prange(nblocks):
         lo = b * N // nblocks
         hi = (b + 1) * N // nblocks
+        # far pairs first, in pair order, then the grain's own sum (the order of the sums)
+        for i in range(lo, hi):
+            if joffsets[i] < joffsets[i + 1]:
+                fx = 0.0
+                fy = 0.0
+                fz = 0.0
+                tx = 0.0
+                ty = 0.0
+                tz = 0.0
+                for e in range(joffsets[i], joffsets[i + 1]):
+                    q = jentries[e]
+                    if seen[q] == k:
+                        fx += pfw[q, 0]
+                        fy += pfw[q, 1]
+                        fz += pfw[q, 2]
+                        tx += pfw[q, 3]
+                        ty += pfw[q, 4]
+                        tz += pfw[q, 5]
+                own[i, 0] = fx + own[i, 0]
+                own[i, 1] = fy + own[i, 1]
+                own[i, 2] = fz + own[i, 2]
+                own[i, 3] = tx + own[i, 3]
+                own[i, 4] = ty + own[i, 4]
+                own[i, 5] = tz + own[i, 5]
+        _correct_grains(lo, hi, fs, fsd, fsdd, fsddd, fw, fwd, fwdd, fps, fpsd, fpw, fdisp, fown,
+                        inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
+                        L2n, dd2, vy2)
+        own[lo:hi] = 0.0  # for the next step's pair loop
         dmax = 0.0
         acc = 0.0
         for i in range(lo, hi):
-            fx = 0.0
-            fy = 0.0
-            fz = 0.0
-            tx = 0.0
-            ty = 0.0
-            tz = 0.0
-            for e in range(joffsets[i], joffsets[i + 1]):
-                q = jentries[e]
-                if seen[q] == k:
-                    fx += pfw[q, 0]
-                    fy += pfw[q, 1]
-                    fz += pfw[q, 2]
-                    tx += pfw[q, 3]
-                    ty += pfw[q, 4]
-                    tz += pfw[q, 5]
-            fx += own[i, 0]
-            fy += own[i, 1]
-            fz += own[i, 2]
-            tx += own[i, 3]
-            ty += own[i, 4]
-            tz += own[i, 5]
-            for c in range(6):
-                own[i, c] = 0.0
-            # predicted derivatives of step k
-            a0 = sdd[i, 0] + dt * sddd[i, 0]
-            a1 = sdd[i, 1] + dt * sddd[i, 1]
-            a2 = sdd[i, 2] + dt * sddd[i, 2]
-            e0 = wd[i, 0] + dt * wdd[i, 0]
-            e1 = wd[i, 1] + dt * wdd[i, 1]
-            e2 = wd[i, 2] + dt * wdd[i, 2]
-            # m d2s/dt2 = L^-1 F (SPEC §1.4); I domega/dt = torque = -sum (r/2) n x T
-            da0 = fx * inv_mL1 - a0
-            da1 = fy * inv_mL2 - a1
-            da2 = fz * inv_mL3 - a2
-            dw0 = -inv_I * tx - e0
-            dw1 = -inv_I * ty - e1
-            dw2 = -inv_I * tz - e2
-            # non-affine displacement over the step (streaming advance removed), from the
-            # corrected positions before wrapping
-            x0 = ps[i, 0] + cx * dt2 * da0
-            x1 = ps[i, 1] + cx * dt2 * da1
-            x2 = ps[i, 2] + cx * dt2 * da2
-            ymid = 0.5 * (x1 + s[i, 1]) * L2
-            d0 = disp[i, 0] + L1 * (x0 - s[i, 0]) - affine_velocity(ymid, gd) * dt
-            d1 = disp[i, 1] + L2 * (x1 - s[i, 1])
-            d2 = disp[i, 2] + L3 * (x2 - s[i, 2])
-            disp[i, 0] = d0
-            disp[i, 1] = d1
-            disp[i, 2] = d2
-            dd = d0 * d0 + d1 * d1 + d2 * d2
-            if dd > dmax:
-                dmax = dd
-            s[i, 0] = x0
-            s[i, 1] = x1
-            s[i, 2] = x2
-            sd[i, 0] = psd[i, 0] + cv * dt * da0
-            sd[i, 1] = psd[i, 1] + cv * dt * da1
-            sd[i, 2] = psd[i, 2] + cv * dt * da2
-            sdd[i, 0] = _flush(a0 + da0)
-            sdd[i, 1] = _flush(a1 + da1)
-            sdd[i, 2] = _flush(a2 + da2)
-            sddd[i, 0] = _flush(sddd[i, 0] + cb * inv_dt * da0)
-            sddd[i, 1] = _flush(sddd[i, 1] + cb * inv_dt * da1)
-            sddd[i, 2] = _flush(sddd[i, 2] + cb * inv_dt * da2)
-            w[i, 0] = pw[i, 0] + cv * dt * dw0
-            w[i, 1] = pw[i, 1] + cv * dt * dw1
-            w[i, 2] = pw[i, 2] + cv * dt * dw2
-            wd[i, 0] = _flush(e0 + dw0)
-            wd[i, 1] = _flush(e1 + dw1)
-            wd[i, 2] = _flush(e2 + dw2)
-            wdd[i, 0] = _flush(wdd[i, 0] + cb * inv_dt * dw0)
-            wdd[i, 1] = _flush(wdd[i, 1] + cb * inv_dt * dw1)
-            wdd[i, 2] = _flush(wdd[i, 2] + cb * inv_dt * dw2)
-            wrap(s, sd, i, L1, L2, delta, gd)
-            # predictor of step k + 1
-            _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
-            vy = _kinetic_vy(L2n, psd[i, 1])
-            acc += vy * vy
+            if dd2[i] > dmax:
+                dmax = dd2[i]
+            acc += vy2[i]
         maxd2[b] = dmax
         kin22[b] = acc
 
@@ -915,6 +977,8 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     vir22 = np.zeros(ntiles)
     maxh = np.zeros(ntiles)
     maxd2 = np.zeros(ntiles)
+    dd2 = np.empty(N)  # per-grain squared displacement and kinetic term (corrector)
+    vy2 = np.empty(N)
     L1 = cellv[K_L1]
     L3 = cellv[K_L3]
     hmax = 0.0
@@ -952,7 +1016,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                          jentries, seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p),
                          1.0 / (mass * L3), 1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd,
-                         L2n, maxd2, kin22)
+                         L2n, maxd2, kin22, dd2, vy2)
         L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
         dmax2 = 0.0
         kin_next = 0.0

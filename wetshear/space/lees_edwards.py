@@ -110,8 +110,32 @@ def nearest_image_wrapped(sxi, syi, szi, sxj, syj, szj, L1, L2, L3, shift):
 
 
 @nb.njit(cache=True, inline="always")
+def floor_small(x):
+    """floor(x) for |x| < 2^63 by truncation: the same value as math.floor, which is a libm
+    call that keeps a loop scalar, where truncation is one SIMD instruction."""
+    t = np.float64(np.int64(x))
+    return t - 1.0 if t > x else t
+
+
+@nb.njit(cache=True, inline="always")
+def wrap_unit(x0, x1, x2, v0, shift, vshift):
+    """Unit-cube coordinates (x0, x1, x2) and 1-rate v0 wrapped into the cell (SPEC §1.4),
+    branch-free (n = 0 inside the cell), for SIMD loops: crossing the 2-boundary n times
+    shifts the 1-coordinate by -n shift (``shift = Delta / L1``) and the 1-rate by
+    -n vshift (``vshift = gamma_dot L2 / L1``). Returns the wrapped (x0, x1, x2, v0)."""
+    n = floor_small(x1)
+    x1 = x1 - n
+    x0 = x0 - n * shift
+    v0 = v0 - n * vshift
+    x0 = x0 - floor_small(x0)
+    x2 = x2 - floor_small(x2)
+    # floor(x) for x = -1e-17 gives x - floor(x) = 1.0 exactly in floating point
+    return (0.0 if x0 >= 1.0 else x0, 0.0 if x1 >= 1.0 else x1, 0.0 if x2 >= 1.0 else x2, v0)
+
+
+@nb.njit(cache=True, inline="always")
 def wrap(s, sdot, i, L1, L2, delta, gamma_dot):
-    """Wrap grain ``i`` into the unit cube in place (SPEC §1.4).
+    """Wrap grain ``i`` into the unit cube in place (SPEC §1.4; :func:`wrap_unit`).
 
     ``s`` (N, 3) unit-cube positions and ``sdot`` (N, 3) their time derivatives (streaming
     part included). Crossing the upper 2-boundary moves the grain to the lower image:
@@ -119,22 +143,8 @@ def wrap(s, sdot, i, L1, L2, delta, gamma_dot):
     through the lower boundary). Higher Gear derivatives are left unchanged (the streaming
     velocity of an image is constant up to gamma_dot dL2/dt, neglected).
     """
-    y = s[i, 1]
-    if y >= 1.0 or y < 0.0:
-        n = math.floor(y)
-        s[i, 1] = y - n
-        s[i, 0] -= n * (delta / L1)
-        sdot[i, 0] -= n * (gamma_dot * L2 / L1)
-    x = s[i, 0]
-    if x >= 1.0 or x < 0.0:
-        s[i, 0] = x - math.floor(x)
-    z = s[i, 2]
-    if z >= 1.0 or z < 0.0:
-        s[i, 2] = z - math.floor(z)
-    # floor(x) for x = -1e-17 gives x - floor(x) = 1.0 exactly in floating point
-    for k in range(3):
-        if s[i, k] >= 1.0:
-            s[i, k] = 0.0
+    s[i, 0], s[i, 1], s[i, 2], sdot[i, 0] = wrap_unit(s[i, 0], s[i, 1], s[i, 2], sdot[i, 0],
+                                                      delta / L1, gamma_dot * L2 / L1)
 
 
 @nb.njit(cache=True, inline="always")
