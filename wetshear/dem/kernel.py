@@ -358,13 +358,26 @@ def _kinetic_vy(L2, sdy):
 
 
 @nb.njit(cache=True, inline="always")
-def _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh):
-    """Taylor predictor of grain i from its corrected state into (ps, psd, pw); the
-    predicted derivatives are recomputed by the corrector (:func:`_correct_predict`)."""
-    for k in range(3):
-        ps[i, k] = s[i, k] + dt * sd[i, k] + h2 * sdd[i, k] + h3 * sddd[i, k]
-        psd[i, k] = sd[i, k] + dt * sdd[i, k] + hh * dt * sddd[i, k]
-        pw[i, k] = w[i, k] + dt * wd[i, k] + h2 * wdd[i, k]
+def _flat(x):
+    """The flat view of a C-contiguous (N, k) array."""
+    return x.reshape(x.size)
+
+
+@nb.njit(cache=True, inline="always")
+def _predict_component(c, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh):
+    """Taylor predictor of component c of the flat (3 N,) state (grain c // 3) from its
+    corrected state into (ps, psd, pw); the predicted derivatives are recomputed by the
+    corrector (:func:`_correct_grains`)."""
+    ps[c] = s[c] + dt * sd[c] + h2 * sdd[c] + h3 * sddd[c]
+    psd[c] = sd[c] + dt * sdd[c] + hh * dt * sddd[c]
+    pw[c] = w[c] + dt * wd[c] + h2 * wdd[c]
+
+
+@nb.njit(cache=True, inline="always")
+def _gear_derivatives(a, b, da, cb_dt):
+    """Corrected second and third derivatives (a + da, b + cb/dt da), flushed to zero below
+    TINY."""
+    return _flush(a + da), _flush(b + cb_dt * da)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
@@ -378,12 +391,16 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
     h3 = dt * dt * dt / 6.0
     hh = 0.5 * dt
     nblocks = kin22.shape[0]
+    fs, fsd, fsdd, fsddd = _flat(s), _flat(sd), _flat(sdd), _flat(sddd)
+    fw, fwd, fwdd, fps, fpsd, fpw = _flat(w), _flat(wd), _flat(wdd), _flat(ps), _flat(psd), _flat(pw)
     for b in nb.prange(nblocks):
         lo = b * N // nblocks
         hi = (b + 1) * N // nblocks
         acc = 0.0
         for i in range(lo, hi):
-            _predict_grain(i, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
+            for c in range(3 * i, 3 * i + 3):
+                _predict_component(c, fs, fsd, fsdd, fsddd, fw, fwd, fwdd, fps, fpsd, fpw, dt, h2,
+                                   h3, hh)
             vy = _kinetic_vy(L2, psd[i, 1])
             acc += vy * vy
         kin22[b] = acc
@@ -750,7 +767,7 @@ def _correct_grains(lo, hi, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, own
     into a memset, so that the loop compiles to SIMD code (AVX2, 4 lanes; see
     :data:`LLVM_OPTIONS`). The same expressions as the scalar form; the vector code rounds
     some of them differently (fused multiply-adds)."""
-    inv_dt = 1.0 / dt
+    cb_dt = cb * (1.0 / dt)
     dt2 = dt * dt
     h2 = 0.5 * dt * dt
     h3 = dt * dt * dt / 6.0
@@ -806,31 +823,19 @@ def _correct_grains(lo, hi, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, own
         s[c0], s[c1], s[c2], sd[c0] = wrap_unit(x0, x1, x2, v0, shift, vshift)
         sd[c1] = psd[c1] + cv * dt * da1
         sd[c2] = psd[c2] + cv * dt * da2
-        sdd[c0] = _flush(a0 + da0)
-        sdd[c1] = _flush(a1 + da1)
-        sdd[c2] = _flush(a2 + da2)
-        sddd[c0] = _flush(sddd[c0] + cb * inv_dt * da0)
-        sddd[c1] = _flush(sddd[c1] + cb * inv_dt * da1)
-        sddd[c2] = _flush(sddd[c2] + cb * inv_dt * da2)
+        sdd[c0], sddd[c0] = _gear_derivatives(a0, sddd[c0], da0, cb_dt)
+        sdd[c1], sddd[c1] = _gear_derivatives(a1, sddd[c1], da1, cb_dt)
+        sdd[c2], sddd[c2] = _gear_derivatives(a2, sddd[c2], da2, cb_dt)
         w[c0] = pw[c0] + cv * dt * dw0
         w[c1] = pw[c1] + cv * dt * dw1
         w[c2] = pw[c2] + cv * dt * dw2
-        wd[c0] = _flush(e0 + dw0)
-        wd[c1] = _flush(e1 + dw1)
-        wd[c2] = _flush(e2 + dw2)
-        wdd[c0] = _flush(wdd[c0] + cb * inv_dt * dw0)
-        wdd[c1] = _flush(wdd[c1] + cb * inv_dt * dw1)
-        wdd[c2] = _flush(wdd[c2] + cb * inv_dt * dw2)
+        wd[c0], wdd[c0] = _gear_derivatives(e0, wdd[c0], dw0, cb_dt)
+        wd[c1], wdd[c1] = _gear_derivatives(e1, wdd[c1], dw1, cb_dt)
+        wd[c2], wdd[c2] = _gear_derivatives(e2, wdd[c2], dw2, cb_dt)
         # predictor of step k + 1
-        ps[c0] = s[c0] + dt * sd[c0] + h2 * sdd[c0] + h3 * sddd[c0]
-        psd[c0] = sd[c0] + dt * sdd[c0] + hh * dt * sddd[c0]
-        pw[c0] = w[c0] + dt * wd[c0] + h2 * wdd[c0]
-        ps[c1] = s[c1] + dt * sd[c1] + h2 * sdd[c1] + h3 * sddd[c1]
-        psd[c1] = sd[c1] + dt * sdd[c1] + hh * dt * sddd[c1]
-        pw[c1] = w[c1] + dt * wd[c1] + h2 * wdd[c1]
-        ps[c2] = s[c2] + dt * sd[c2] + h2 * sdd[c2] + h3 * sddd[c2]
-        psd[c2] = sd[c2] + dt * sdd[c2] + hh * dt * sddd[c2]
-        pw[c2] = w[c2] + dt * wd[c2] + h2 * wdd[c2]
+        _predict_component(c0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
+        _predict_component(c1, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
+        _predict_component(c2, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, h2, h3, hh)
         vy = _kinetic_vy(L2n, psd[c1])
         vy2[i] = vy * vy
 
@@ -859,11 +864,9 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
     N = s.shape[0]
     nblocks = kin22.shape[0]
     # flat views (3 N,) and (6 N,) for the SIMD corrector
-    fs, fsd = s.reshape(3 * N), sd.reshape(3 * N)
-    fsdd, fsddd = sdd.reshape(3 * N), sddd.reshape(3 * N)
-    fw, fwd, fwdd = w.reshape(3 * N), wd.reshape(3 * N), wdd.reshape(3 * N)
-    fps, fpsd, fpw = ps.reshape(3 * N), psd.reshape(3 * N), pw.reshape(3 * N)
-    fdisp, fown = disp.reshape(3 * N), own.reshape(6 * N)
+    fs, fsd, fsdd, fsddd = _flat(s), _flat(sd), _flat(sdd), _flat(sddd)
+    fw, fwd, fwdd, fps, fpsd, fpw = _flat(w), _flat(wd), _flat(wdd), _flat(ps), _flat(psd), _flat(pw)
+    fdisp, fown = _flat(disp), _flat(own)
     for b in nb.prange(nblocks):
         lo = b * N // nblocks
         hi = (b + 1) * N // nblocks
