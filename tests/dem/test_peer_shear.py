@@ -38,10 +38,12 @@ LAMMPS_MU_SPREAD = 0.5 * (LAMMPS_MU[1] - LAMMPS_MU[0])
 
 @pytest.mark.slow
 @pytest.mark.skipif(peer_state_path() is None, reason="peer start state (shared/bench/lammps) missing")
-def test_dry_pressure_controlled_shear_agrees_with_lammps():
+@pytest.mark.parametrize("schedule", ["blocks", "tiles"])  # the two pair-loop schedules
+def test_dry_pressure_controlled_shear_agrees_with_lammps(schedule):
     from wetshear.bench.dem import make_simulation
 
-    sim, origin = make_simulation(4000, threads=1, control="pressure", start="lammps")
+    sim, origin = make_simulation(4000, threads=1, control="pressure", start="lammps",
+                                  schedule=schedule)
     assert origin == "lammps"
     steps_per_strain = int(round(1.0 / (sim.dt * sim.shear_rate)))
     sim.advance_steps(steps_per_strain)  # transient: strain 1
