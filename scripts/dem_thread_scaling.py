@@ -44,13 +44,8 @@ def schedule(sim: DEMSimulation, grid: tuple[int, int, int]):
     """Tiles (bounds), sweeps and far mask of the pair loop for ``grid`` (as the engine
     builds them at a list build, :meth:`DEMSimulation._set_tiles`)."""
     a = sim._a
-    ncell, c = sim._list_cells()
     n_rows, n_cols, R = grid
-    N = a["s"].shape[0]
-    if n_cols == 1:
-        bounds = K.pair_blocks(a["pair_i"], N, n_rows)
-    else:
-        bounds = K.tile_bounds(c[:, 1] * n_cols + (c[:, 2] * n_cols) // ncell[2], n_rows * n_cols)
+    bounds = sim._tile_bounds(grid)
     sweeps, tiles = K.tile_schedule(n_rows, n_cols, R)
     far = K.far_pairs(a["pair_i"], a["pair_j"], bounds, n_cols, R)
     return bounds, sweeps, tiles, far

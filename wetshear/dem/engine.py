@@ -332,10 +332,10 @@ class DEMSimulation(Simulation):
 
     def _list_cells(self) -> tuple[np.ndarray, np.ndarray]:
         """Cells of the spatial sort: their counts (3,) (edges >= r_list, L2 of the last
-        list build: the current one at a build) and each grain's cell (N, 3), from the
-        current positions."""
+        list build, ``nl_ref``, which a build sets first) and each grain's cell (N, 3), from
+        the current positions."""
         cell = self._a["cell"]
-        edges = np.array([cell[K.K_L1], self._a["nl_ref"][K.R_L2] or cell[K.K_L2], cell[K.K_L3]])
+        edges = np.array([cell[K.K_L1], self._a["nl_ref"][K.R_L2], cell[K.K_L3]])
         ncell = np.maximum(1, (edges / self.r_list).astype(np.int64))
         return ncell, np.minimum((self._a["s"] * ncell).astype(np.int64), ncell - 1)
 
@@ -345,17 +345,19 @@ class DEMSimulation(Simulation):
         = slab along 2, column = a range of cells along 3. Called at each list build (after
         the sort, so the tiles follow the storage order); stored in the state
         (``tile_grid``, ``tile_bounds``) so that a restart runs the same schedule."""
-        a = self._a
+        ncell, _ = self._list_cells()
+        grid = K.pair_grid(self.params.N, ncell, self.params.schedule)
+        self._a["tile_grid"] = np.array(grid, np.int64)
+        self._a["tile_bounds"] = self._tile_bounds(grid)
+
+    def _tile_bounds(self, grid: tuple[int, int, int]) -> np.ndarray:
+        """Grain boundaries of the tiles of ``grid`` (n_rows, n_cols, R) for the current
+        positions and list (also used by scripts/dem_thread_scaling.py for either grid)."""
         ncell, c = self._list_cells()
-        N = self.params.N
-        n_rows, n_cols, R = K.pair_grid(N, ncell, self.params.schedule)
+        n_rows, n_cols, _ = grid
         if n_cols == 1:
-            bounds = K.pair_blocks(a["pair_i"], N, n_rows)
-        else:
-            bounds = K.tile_bounds(c[:, 1] * n_cols + (c[:, 2] * n_cols) // ncell[2],
-                                   n_rows * n_cols)
-        a["tile_grid"] = np.array([n_rows, n_cols, R], np.int64)
-        a["tile_bounds"] = bounds
+            return K.pair_blocks(self._a["pair_i"], self.params.N, n_rows)
+        return K.tile_bounds(c[:, 1] * n_cols + (c[:, 2] * n_cols) // ncell[2], n_rows * n_cols)
 
     def _in_id_order(self, x: np.ndarray) -> np.ndarray:
         """Per-grain array (internal storage order) -> grain-id order."""

@@ -87,7 +87,7 @@ for _opt in LLVM_OPTIONS:
 # and one that loaded it from numba's cache advanced the same state to different bits (a
 # sheared N = 4000 state, 1 step: 1936 springs differed in the last bits), so a run resumed
 # by the other kind of process was not bitwise identical to an uninterrupted one
-# (tests/test_numba_cache.py). Without reassoc every sum also keeps its written (schedule)
+# (tests/dem/test_threads.py). Without reassoc every sum also keeps its written (schedule)
 # order. Measured: no speed difference (N = 4000, 1 thread, 4 interleaved rounds).
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 # Every step kernel uses error_model="numpy": a division by zero gives inf/NaN (no Python
@@ -175,10 +175,10 @@ def pair_grid(N: int, ncell, schedule: str) -> tuple[int, int, int]:
 
 @nb.njit(cache=True)
 def pair_blocks(pi, N, nblocks):
-    """Grain boundaries (nblocks + 1,) of the rows of a block grid (:func:`tile_grid`):
+    """Grain boundaries (nblocks + 1,) of the rows of a block grid (:func:`block_grid`):
     consecutive grains, each block with about the same work, 1 + (its list pairs) per
     grain, so that the blocks of a sweep take the same time. A function of the list (built
-    from the state at each rebuild) and of :func:`tile_grid`, never of the thread count.
+    from the state at each rebuild) and of :func:`block_grid`, never of the thread count.
 
     Equal grain counts gave blocks of 239 to 760 list pairs at N = 4000 (the first cell
     slab holds the pairs across the periodic boundary along 2 as well as its own), which
