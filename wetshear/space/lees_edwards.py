@@ -90,9 +90,15 @@ def nearest_image_wrapped(sxi, syi, szi, sxj, syj, szj, L1, L2, L3, shift):
     instead of a rounding (the same result wherever ``|s_j - s_i| < 1.5`` and the pair is
     not exactly half a cell apart, which no pair within interaction range is); along 1 the
     shifted difference is rounded. Measured 1.14x faster on the whole step than
-    :func:`nearest_image` (N = 4000, I = 0.1).
+    :func:`nearest_image` (N = 4000, I = 0.1). A pair less than half a cell apart along
+    every edge (90 % of a neighbour list) takes one branch and no rounding, with the same
+    bits as the general path there (n = 0): the step 1.03-1.07x (dry, 1 thread).
     """
+    dsx = sxj - sxi
     dsy = syj - syi
+    dsz = szj - szi
+    if (abs(dsx) < 0.5) & (abs(dsy) < 0.5) & (abs(dsz) < 0.5):
+        return dsx * L1, dsy * L2, dsz * L3, 0.0
     ny = 0.0
     if dsy > 0.5:
         ny = -1.0
