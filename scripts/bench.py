@@ -13,6 +13,10 @@ N = 1000, 16000 and 32000 for the scaling of the cost per particle-step with N
     python scripts/bench.py [--quick] [--rounds R] [--json out.json]
 
 ``--quick``: 3 rounds, N = 4000 plus one N = 16000 row for the exponent (a smoke test).
+Then the control of the 2-thread speed-up, dry and wet
+(:func:`wetshear.bench.dem.run_concurrency_control`): two independent 1-thread processes at
+once against one alone, the machine's own two-core throughput on this problem, and 2 threads
+against it (10 rounds, quick 2).
 Same-run ratios against LAMMPS: ``scripts/bench_dem_vs_lammps.py``.
 Timings on a shared machine: only ratios from the same run mean anything.
 """
@@ -29,7 +33,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from wetshear.bench.dem import run_interleaved_subprocess  # noqa: E402
+from wetshear.bench.dem import run_concurrency_control, run_interleaved_subprocess  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -87,6 +91,21 @@ def main(argv=None) -> int:
         summary["cost_growth_exponent"] = float(np.median(bs))
         print(f"cost-growth exponent (seconds per step ~ N^b), dry 1 thread: b = {np.median(bs):.3f} "
               f"(rounds {min(bs):.3f}-{max(bs):.3f}; N = {', '.join(str(int(n)) for n in Ns)})")
+    # the machine's own two-core throughput on the same problem, the ceiling of the
+    # 2-thread speed-up (see run_concurrency_control)
+    crounds = 2 if args.quick else 10
+    for name, Pstar in (("dry", math.inf), ("wet", 1.0)):
+        print(f"control, {name}: two independent 1-thread processes at once against one alone, "
+              f"and 2 threads, N = 4000, {crounds} rounds", flush=True)
+        ctl = run_concurrency_control(4000, Pstar, crounds, particle_steps=1e7,
+                                      progress=lambda m: None)
+        summary[f"control, {name}"] = {k: {kk: v for kk, v in ctl[k].items() if kk != "rounds"}
+                                      for k in ("processes", "threads", "efficiency")}
+        for k, what in (("processes", "two 1-thread processes / one (the machine's ceiling)"),
+                        ("threads", "2 threads / 1 thread"),
+                        ("efficiency", "2 threads / two processes")):
+            q = ctl[k]
+            print(f"  {what}: {q['median']:.2f} (rounds {q['min']:.2f}-{q['max']:.2f})")
     if args.json:
         args.json.write_text(json.dumps({"cases": rows, "summary": summary}, indent=1))
     return 0

@@ -13,6 +13,7 @@ from wetshear.bench.dem import (
     bench_state,
     make_simulation,
     peer_state_path,
+    run_concurrency_control,
     run_interleaved,
 )
 
@@ -40,6 +41,21 @@ def test_interleaved_benchmark_times_every_case_each_round(warm_kernels):
         assert r["particle_steps_per_s"] == pytest.approx(64 * 50 / r["seconds"])
     # same physics on 1 and 2 threads (deterministic sums): the same sample
     assert rows[0]["mu"] == rows[1]["mu"] and rows[0]["Phi"] == rows[1]["Phi"]
+
+
+def test_concurrency_control_times_alone_pair_and_two_threads_each_round(warm_kernels):
+    """The 2-thread control: per round, one 1-thread process alone, two at once, 2 threads;
+    the ratios are those of the returned seconds."""
+    out = run_concurrency_control(64, math.inf, rounds=2, particle_steps=64 * 20, warmup=10,
+                                  progress=lambda m: None)
+    assert out["steps"] == 50 and out["rounds"] == 2
+    sec = {k: np.array(v) for k, v in out["seconds"].items()}
+    assert all(v.shape == (2,) and (v > 0).all() for v in sec.values())
+    np.testing.assert_allclose(out["processes"]["rounds"], 2 * sec["alone"] / sec["pair"])
+    np.testing.assert_allclose(out["threads"]["rounds"], sec["alone"] / sec["two_threads"])
+    np.testing.assert_allclose(out["efficiency"]["rounds"],
+                               np.array(out["threads"]["rounds"]) / out["processes"]["rounds"])
+    assert out["threads"]["median"] == pytest.approx(np.median(out["threads"]["rounds"]))
 
 
 def test_packing_start_state_is_dilated_to_the_benchmark_solid_fraction():

@@ -355,3 +355,87 @@ def run_interleaved_subprocess(cases: list[dict], rounds: int, particle_steps: f
     if proc.wait() != 0 or result is None:
         raise RuntimeError(f"dem benchmark process failed (exit {proc.returncode})")
     return result
+
+
+def _control_worker(conn, N: int, threads: int, Pstar: float, warmup: int | None) -> None:
+    """One process of :func:`run_concurrency_control`: build and warm up its simulation,
+    then, for each number of steps received, advance that many and send back the seconds."""
+    _select_threading_layer()
+    sim, origin = make_simulation(N, threads, Pstar)
+    sim.advance_steps(warmup if warmup is not None else
+                      (2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * BENCH_DT)))))
+    conn.send(("ready", origin))
+    while True:
+        steps = conn.recv()
+        if steps is None:
+            break
+        t0 = time.perf_counter()
+        sim.advance_steps(steps)
+        conn.send(time.perf_counter() - t0)
+    conn.close()
+
+
+def run_concurrency_control(N: int = 4000, Pstar: float = math.inf, rounds: int = 10,
+                            particle_steps: float = 2e6, warmup: int | None = None,
+                            progress=print) -> dict:
+    """What this machine gives two cores, measured on the benchmark itself: the control for
+    the 2-thread speed-up.
+
+    Three processes hold the same warmed-up state (N grains, P*): A and B on 1 thread each,
+    C on 2 threads. Each round times one segment of about ``particle_steps`` particle-steps
+    of A alone, then of A and B at once (two independent runs, no shared data, no
+    synchronisation), then of C. Per round:
+
+    * ``processes``: 2 t(A alone) / max(t(A), t(B) at once), the throughput of two
+      independent 1-thread runs against one: the most two threads can reach on this machine
+      (shared caches, memory bandwidth, a VM's sibling load), with no cost of threading;
+    * ``threads``: t(A alone) / t(C), the 2-thread speed-up;
+    * ``efficiency``: threads / processes, the part of the machine's two-core throughput
+      that the threaded kernel reaches (barriers, load balance, serial parts).
+
+    Returns the per-round lists and their medians, min and max."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    workers = []
+    for threads in (1, 1, 2):
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_control_worker, args=(child, N, threads, Pstar, warmup),
+                           daemon=True)
+        proc.start()
+        workers.append((proc, parent))
+    try:
+        for _proc, conn in workers:
+            if not conn.poll(600):
+                raise RuntimeError("concurrency-control worker did not start in 600 s")
+            conn.recv()
+        steps = max(50, int(particle_steps // N))
+        (_, a), (_, b), (_, c) = workers
+        per = {"alone": [], "pair": [], "two_threads": []}
+        for r in range(rounds):
+            a.send(steps)
+            per["alone"].append(a.recv())
+            a.send(steps)
+            b.send(steps)
+            per["pair"].append(max(a.recv(), b.recv()))
+            c.send(steps)
+            per["two_threads"].append(c.recv())
+            progress(f"  control round {r + 1}/{rounds}")
+    finally:
+        for proc, conn in workers:
+            try:
+                conn.send(None)
+            except OSError:
+                pass
+            proc.join(30)
+            if proc.is_alive():
+                proc.terminate()
+    alone, pair, two = (np.array(per[k]) for k in ("alone", "pair", "two_threads"))
+    ratios = {"processes": 2.0 * alone / pair, "threads": alone / two}
+    ratios["efficiency"] = ratios["threads"] / ratios["processes"]
+    out = {"N": N, "Pstar": Pstar if math.isfinite(Pstar) else "inf", "steps": steps,
+           "rounds": rounds, "seconds": {k: list(map(float, v)) for k, v in per.items()}}
+    for k, q in ratios.items():
+        out[k] = {"median": float(np.median(q)), "min": float(q.min()), "max": float(q.max()),
+                  "rounds": list(map(float, q))}
+    return out
