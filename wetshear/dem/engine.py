@@ -36,7 +36,7 @@ import numpy as np
 from wetshear.dem import kernel as K
 from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
 from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
-from wetshear.dem.neighbours import grain_pair_csr, transfer_history
+from wetshear.dem.neighbours import grain_pair_csr, renumber_pairs, transfer_history
 from wetshear.dem.params import DEMParams
 from wetshear.engine import Simulation, State
 from wetshear.errors import RunFailure
@@ -318,17 +318,10 @@ class DEMSimulation(Simulation):
             a[k] = np.ascontiguousarray(a[k][order])
         new_index = np.empty(N, np.int64)
         new_index[order] = np.arange(N)
-        pi = new_index[a["pair_i"]]
-        pj = new_index[a["pair_j"]]
-        swap = pi > pj
-        pi, pj = np.where(swap, pj, pi), np.where(swap, pi, pj)
-        a["tangential_spring"] = np.where(swap[:, None], -a["tangential_spring"],
-                                          a["tangential_spring"])
-        by_pair = np.lexsort((pj, pi))
-        a["pair_i"], a["pair_j"] = pi[by_pair], pj[by_pair]
-        for k in ("tangential_spring", "bridge_alive", "contact_birth", "bridge_birth",
-                  "sqrt_overlap_prev"):
-            a[k] = np.ascontiguousarray(a[k][by_pair])
+        (a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"], a["contact_birth"],
+         a["bridge_birth"], a["sqrt_overlap_prev"]) = renumber_pairs(
+            a["pair_i"], a["pair_j"], new_index, a["tangential_spring"], a["bridge_alive"],
+            a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
 
     def _list_cells(self) -> tuple[np.ndarray, np.ndarray]:
         """Cells of the spatial sort: their counts (3,) (edges >= r_list, L2 of the last
