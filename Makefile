@@ -59,6 +59,7 @@ lock:
 
 bench: setup
 	$(PY) scripts/bench.py
+	$(PY) scripts/bench_dem_vs_lammps.py --threads 1 2 --lammps-ranks 1 2
 	$(PY) scripts/bench_suspension.py
 
 figures: setup
