@@ -26,6 +26,25 @@ import numba as nb
 import numpy as np
 
 
+@nb.njit(cache=True, inline="always")
+def _take_history(q, p, flip, spring, bridge, cbirth, bbirth, hprev, sp, br, cb, bb, hp):
+    """Pair p's history into slot q of the new arrays (sp, br, cb, bb, hp); ``flip``: the
+    members swapped roles, so the tangential spring (the force exerted by i on j) changes
+    sign."""
+    if flip:
+        sp[q, 0] = -spring[p, 0]
+        sp[q, 1] = -spring[p, 1]
+        sp[q, 2] = -spring[p, 2]
+    else:
+        sp[q, 0] = spring[p, 0]
+        sp[q, 1] = spring[p, 1]
+        sp[q, 2] = spring[p, 2]
+    br[q] = bridge[p]
+    cb[q] = cbirth[p]
+    bb[q] = bbirth[p]
+    hp[q] = hprev[p]
+
+
 @nb.njit(cache=True)
 def transfer_history(old_i, old_j, new_i, new_j, N, spring, bridge, cbirth, bbirth, hprev):
     """Carry per-pair history from the old (i, j)-sorted list to the new one.
@@ -51,13 +70,8 @@ def transfer_history(old_i, old_j, new_i, new_j, N, spring, bridge, cbirth, bbir
         j = new_j[q]
         for p in range(start[i], start[i + 1]):
             if old_j[p] == j:
-                sp[q, 0] = spring[p, 0]
-                sp[q, 1] = spring[p, 1]
-                sp[q, 2] = spring[p, 2]
-                br[q] = bridge[p]
-                cb[q] = cbirth[p]
-                bb[q] = bbirth[p]
-                hp[q] = hprev[p]
+                _take_history(q, p, False, spring, bridge, cbirth, bbirth, hprev, sp, br, cb, bb,
+                              hp)
                 break
     return sp, br, cb, bb, hp
 
@@ -110,18 +124,8 @@ def renumber_pairs(pi, pj, new_index, spring, bridge, cbirth, bbirth, hprev):
     hp = np.empty(M)
     for q in range(M):
         p = order[q]
-        if new_index[pi[p]] > new_index[pj[p]]:
-            sp[q, 0] = -spring[p, 0]
-            sp[q, 1] = -spring[p, 1]
-            sp[q, 2] = -spring[p, 2]
-        else:
-            sp[q, 0] = spring[p, 0]
-            sp[q, 1] = spring[p, 1]
-            sp[q, 2] = spring[p, 2]
-        br[q] = bridge[p]
-        cb[q] = cbirth[p]
-        bb[q] = bbirth[p]
-        hp[q] = hprev[p]
+        _take_history(q, p, new_index[pi[p]] > new_index[pj[p]], spring, bridge, cbirth, bbirth,
+                      hprev, sp, br, cb, bb, hp)
     return ni, nj, sp, br, cb, bb, hp
 
 
