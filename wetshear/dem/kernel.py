@@ -415,7 +415,7 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
  W_FX, W_FY, W_FZ, W_MX, W_MY, W_MZ, W_T0N, W_T1N, W_T2N, W_HPN, W_H, W_EXACT) = range(26)
 N_WORK = 26
 # Contacts per chunk of the gather, batch and scatter passes: each thread's rows are one small
-# array (26 x 256 x 8 B = 53 kB, L1/L2-resident) reused chunk after chunk, where rows over
+# array (26 x 264 x 8 B = 55 kB, L1/L2-resident) reused chunk after chunk, where rows over
 # the whole list (26 x M: 3.7 MB at N = 4000) were a working set beyond the 2 MB L2.
 # Measured (N = 4000, 1 thread, interleaved A/B): the step 1.19-1.38x dry, 1.11-1.46x wet;
 # the same bits (each slot's arithmetic is unchanged; the batch's chunks are fixed by the
@@ -494,7 +494,7 @@ def _contact(dx, dy, dz, vx, vy, vz, wsx, wsy, wsz, t0, t1, t2, hp, fcap,
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp):
-    """:func:`_contact` over the slots q0 <= q < q1 of one block, rows of ``work`` in,
+    """:func:`_contact` over the slots q0 <= q < q1 of one chunk, rows of ``work`` in,
     rows out (structure of arrays, unsigned slot index, no indirection: the loop compiles
     to SIMD code, see :data:`LLVM_OPTIONS`). The exact-path flag row is 1.0 where the
     series rotation does not hold (:func:`_pair_forces` redoes those pairs exactly)."""
