@@ -121,7 +121,7 @@ def main(argv=None) -> int:
         sim.advance_steps(100)
         per_step = (time.perf_counter() - t0) / 100
         print(f"measured 1 thread: {N / per_step:.3e} particle-steps/s at N = {N}")
-    ncell, _ = sim._list_cells()
+    ncell = sim._cell_counts()
     grids = {"blocks": K.block_grid(N, ncell), "tiles": K.tile_grid(N, ncell)}
     t1 = {}
     for name, grid in grids.items():

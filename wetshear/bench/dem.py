@@ -148,6 +148,12 @@ def _compile(Pstar: float, control: str, integrator: str, dt: float, threads: in
     sim.sample()
 
 
+def default_warmup(origin: str, dt: float = BENCH_DT) -> int:
+    """Warm-up steps of a benchmark start state: 2000 from the LAMMPS state (as ``bench.sh``),
+    strain 0.5 from a packing."""
+    return 2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * dt)))
+
+
 def _select_threading_layer() -> None:
     # Measured on the shared 2-core machine under load (load average 3-5), N = 4000, dry,
     # 2 threads: OpenMP with GNU's default wait policy 0.2 - 0.35e6 particle-steps/s (threads
@@ -189,7 +195,7 @@ def run_benchmark(N: int | None = None, threads: int = 1, Pstar: float = math.in
                                   start=start, dt=dt)
     setup_seconds = time.perf_counter() - t0
     if warmup is None:
-        warmup = 2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * dt)))
+        warmup = default_warmup(origin, dt)
     sim.advance_steps(warmup)
     rebuilds0 = sim.rebuilds
     segments = []
@@ -300,8 +306,7 @@ def run_interleaved(cases: list[dict], rounds: int = 10, particle_steps: float =
         compile_seconds = time.perf_counter() - t0
         cache_hits = int(sum(K.run_steps.stats.cache_hits.values()))
         sim, origin = make_simulation(N, threads, Pstar, **kw)
-        nwarm = warmup if warmup is not None else (
-            2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * BENCH_DT))))
+        nwarm = warmup if warmup is not None else default_warmup(origin)
         sim.advance_steps(nwarm)
         steps = max(50, int(particle_steps // N))
         sims.append(dict(sim=sim, N=N, threads=threads, Pstar=Pstar, origin=origin, steps=steps,
@@ -362,8 +367,7 @@ def _control_worker(conn, N: int, threads: int, Pstar: float, warmup: int | None
     then, for each number of steps received, advance that many and send back the seconds."""
     _select_threading_layer()
     sim, origin = make_simulation(N, threads, Pstar)
-    sim.advance_steps(warmup if warmup is not None else
-                      (2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * BENCH_DT)))))
+    sim.advance_steps(warmup if warmup is not None else default_warmup(origin))
     conn.send(("ready", origin))
     while True:
         steps = conn.recv()

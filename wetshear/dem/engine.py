@@ -323,13 +323,17 @@ class DEMSimulation(Simulation):
             a["pair_i"], a["pair_j"], new_index, a["tangential_spring"], a["bridge_alive"],
             a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
 
-    def _list_cells(self) -> tuple[np.ndarray, np.ndarray]:
-        """Cells of the spatial sort: their counts (3,) (edges >= r_list, L2 of the last
-        list build, ``nl_ref``, which a build sets first) and each grain's cell (N, 3), from
-        the current positions."""
+    def _cell_counts(self) -> np.ndarray:
+        """Cell counts (3,) of the spatial sort: edges >= r_list, with L2 of the last list
+        build (``nl_ref``, which a build sets first)."""
         cell = self._a["cell"]
         edges = np.array([cell[K.K_L1], self._a["nl_ref"][K.R_L2], cell[K.K_L3]])
-        ncell = np.maximum(1, (edges / self.r_list).astype(np.int64))
+        return np.maximum(1, (edges / self.r_list).astype(np.int64))
+
+    def _list_cells(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cells of the spatial sort: their counts (3,) (:meth:`_cell_counts`) and each
+        grain's cell (N, 3), from the current positions."""
+        ncell = self._cell_counts()
         return ncell, np.minimum((self._a["s"] * ncell).astype(np.int64), ncell - 1)
 
     def _set_tiles(self) -> None:
@@ -338,18 +342,17 @@ class DEMSimulation(Simulation):
         = slab along 2, column = a range of cells along 3. Called at each list build (after
         the sort, so the tiles follow the storage order); stored in the state
         (``tile_grid``, ``tile_bounds``) so that a restart runs the same schedule."""
-        ncell, _ = self._list_cells()
-        grid = K.pair_grid(self.params.N, ncell, self.params.schedule)
+        grid = K.pair_grid(self.params.N, self._cell_counts(), self.params.schedule)
         self._a["tile_grid"] = np.array(grid, np.int64)
         self._a["tile_bounds"] = self._tile_bounds(grid)
 
     def _tile_bounds(self, grid: tuple[int, int, int]) -> np.ndarray:
         """Grain boundaries of the tiles of ``grid`` (n_rows, n_cols, R) for the current
         positions and list (also used by scripts/dem_thread_scaling.py for either grid)."""
-        ncell, c = self._list_cells()
         n_rows, n_cols, _ = grid
         if n_cols == 1:
             return K.pair_blocks(self._a["pair_i"], self.params.N, n_rows)
+        ncell, c = self._list_cells()
         return K.tile_bounds(c[:, 1] * n_cols + (c[:, 2] * n_cols) // ncell[2], n_rows * n_cols)
 
     def _in_id_order(self, x: np.ndarray) -> np.ndarray:
