@@ -122,3 +122,15 @@ def test_every_law_is_constant_in_contact_and_every_rule_keeps_the_bridge(law):
     # and the laws do vary out of contact (the test is not vacuous)
     if law != "none":
         assert capillary_force(LAWS[law], 0.05, 1.0, c1, c2, c3) != at0
+
+
+@pytest.mark.parametrize("rule", ["hysteresis", "no_hysteresis"])
+def test_forms_apart_tells_which_rules_form_bridges_between_separated_grains(rule):
+    """The pair loop skips a pair in range without contact and without a bridge when the
+    rule cannot form one apart (kernel pass 1): forms_apart must say exactly that."""
+    from wetshear.dem.capillary import RULES, bridge_update, forms_apart
+
+    D0 = 0.1
+    forms = [bridge_update(RULES[rule], False, g, D0) for g in np.linspace(1e-9, D0, 101)]
+    assert forms_apart(RULES[rule]) == any(forms)
+    assert forms_apart(RULES[rule]) == (rule == "no_hysteresis")

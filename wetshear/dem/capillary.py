@@ -98,6 +98,15 @@ def bridge_update(rule, alive, g, D0):
     return rule_hysteresis(alive, g, D0)
 
 
+@nb.njit(cache=True, inline="always")
+def forms_apart(rule):
+    """Whether rule ``rule`` can form a bridge between grains apart (0 < g <= D0): the pair
+    loop skips a pair in range without contact and without a bridge where it cannot
+    (``kernel._pair_forces`` pass 1); ``tests/dem/test_capillary.py`` checks this against
+    :func:`bridge_update` for every rule."""
+    return rule == 1
+
+
 def rupture_distance(rupture, V: float, theta: float = 0.0) -> float:
     """Rupture gap D0 / a (SPEC §1.3): ``cube_root`` V^(1/3), ``lian`` (T1.28)
     (1 + theta/2)(V^(1/3) + 0.1 V^(2/3)), or an explicit number.

@@ -21,9 +21,10 @@ counts, as many as tiles. Scalar reductions (virial, kinetic sum, max overlap, m
 displacement) use these fixed tiles and blocks, summed serially. Every sum therefore has an
 order fixed by the schedule: results are bitwise identical on 1, 2 or N threads.
 
-Only pairs within interaction range are touched at a step; the history of a pair that
-left the range is reset when it comes back or when :func:`run_steps` returns (see
-:func:`_reset_stale_history`), so outside the step loop it is always canonical.
+Only pairs that interact are touched at a step: contacts and, wet, pairs in range that
+hold a bridge or can form one apart (:func:`capillary.forms_apart`); the history of a pair
+that stopped interacting is reset when it interacts again or when :func:`run_steps` returns
+(see :func:`_reset_stale_history`), so outside the step loop it is always canonical.
 
 Integrators share one predictor–corrector form with unscaled derivatives
 (x, v, a = x'', b = x'''):
@@ -49,7 +50,7 @@ import llvmlite.binding as _llvm
 import numba as nb
 import numpy as np
 
-from wetshear.dem.capillary import bridge_update, capillary_force
+from wetshear.dem.capillary import bridge_update, capillary_force, forms_apart
 from wetshear.dem.contact import (
     clamp_viscous,
     coulomb_projection,
@@ -578,8 +579,9 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     1. branch vectors (nearest image) of all the block's list pairs in one flat loop, with
        two branch-free compactions of the pair indices into the block's own slots of
        ``act`` (pair order kept): contacts, r <= a, upwards from q0 = istart[lo] (to q1),
-       and (wet only) the other pairs in range, a < r <= a + reach, downwards from
-       istart[hi] - 1; the rest of the list (out of range) is not touched again;
+       and (wet only) the other pairs in range, a < r <= a + reach, that hold a bridge (or
+       under a rule that forms bridges apart, all of them), downwards from istart[hi] - 1;
+       the rest of the list is not touched again;
     2. the contact-less bridges (wet), one scalar loop: bridge state, capillary force along
        the centre line, contact history reset;
     then, chunk by chunk of CHUNK_SLOTS contact slots of q0..q1, in this thread's rows
@@ -608,6 +610,12 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     ``k`` at which pair p was last within interaction range; a pair found in range whose
     ``seen[p]`` is not ``k - 1`` left the range in between and starts fresh. Pairs out of
     range are neither read nor written (most of the list: 65 % of the pairs when dry).
+    Neither are the pairs in range without contact and without a bridge under a rule that
+    forms bridges only at contact (hysteresis: 70 % of the pairs in bridge range at P* = 1,
+    V = 1e-3, N = 4000): their history is canonical (a bridge forms at contact, and a
+    pair's contact history is reset while its bridge lives), they get no force and keep no
+    bridge, exactly as if they were out of range; a stale bridge flag (a pair back in range)
+    sends a pair to pass 2, which resets it. Measured: wet step 1.08-1.12x, same bits.
 
     Schedule (:func:`tile_schedule`): one parallel sweep per tile colour; sweep c runs the
     tiles ``sweep_tiles[sweeps[c]:sweeps[c + 1]]``, whose target sets are disjoint, so no
@@ -634,6 +642,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     rule = flags[F_RULE]
     clamp = flags[F_CLAMP] != 0  # normal clamp N_e + N_v >= 0 (loop invariant)
     wet = law != 0
+    apart = np.int64(forms_apart(rule))
     rint = a + reach
     rint2 = rint * rint
     a2 = a * a
@@ -656,7 +665,8 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                 # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
                 # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
                 # upwards from q0, the other pairs in range (a < r <= a + reach: wet only, the
-                # bridges without contact) downwards from istart[hi] - 1
+                # bridges without contact; a pair without a bridge only if the rule forms
+                # bridges apart) downwards from istart[hi] - 1
                 q = q0
                 qb = istart[hi] - 1
                 if wet:
@@ -668,7 +678,8 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                         # integer arithmetic, not "and" (a branch per pair)
                         beyond = np.int64(r2 > a2)
                         q += 1 - beyond
-                        qb -= beyond * np.int64(r2 <= rint2)
+                        live = np.int64(bridge[np.uint64(p_)]) | apart
+                        qb -= beyond * (np.int64(r2 <= rint2) & live)
                 else:
                     # dry: reach = 0, only the first class
                     for p_ in range(istart[lo], istart[hi]):
