@@ -10,7 +10,7 @@ counts, per tile, the pairs within interaction range (pair-loop work) and models
 of one step on P threads as
 
     T(P) = sum over the sweeps of the largest thread share of pair work (the split of
-           kernel.sweep_shares) + the largest static share of the corrector's grains,
+           kernel.thread_plan) + the largest thread share of the corrector's grains,
 
 with per-pair and per-grain costs of 0.30 and 0.12 us (the 1-thread N = 4000 costs of
 docs/benchmarks.md; ``--measure`` also times the tiled state on one thread). It prints the
@@ -33,11 +33,6 @@ import numpy as np
 from wetshear.dem import kernel as K
 from wetshear.dem.engine import DEMSimulation
 from wetshear.dem.params import DEMParams
-
-
-def static_chunks(n: int, P: int) -> list[range]:
-    """Contiguous shares of range(n) for P threads (numba's static schedule)."""
-    return [range(t * n // P, (t + 1) * n // P) for t in range(P)]
 
 
 def schedule(sim: DEMSimulation, grid: tuple[int, int, int]):
@@ -69,17 +64,21 @@ def tile_pairs_in_range(sim: DEMSimulation, bounds: np.ndarray) -> tuple[np.ndar
 def model_time(sim, grid, P: int, c_pair: float, c_grain: float) -> tuple[float, float]:
     """Modelled step time on P threads (and the far fraction of the pairs in range): per
     sweep the largest share (:func:`kernel.sweep_shares`, balanced on the list work) of
-    pairs in range, plus the corrector's largest static share of grains."""
+    pairs in range, plus the corrector's largest thread share of grains (both as the engine
+    splits them, :func:`kernel.thread_plan`)."""
     bounds, sweeps, tiles, far = schedule(sim, grid)
     work, in_range = tile_pairs_in_range(sim, bounds)
-    shares = K.sweep_shares(sweeps, tiles, K.tile_work(bounds, sim._a["pair_i"]), P)
+    # the engine's plan (kernel.thread_plan): rotated sweeps, their shares, the corrector's
+    run_tiles, shares, cshares = K.thread_plan(sweeps, tiles, K.tile_work(bounds, sim._a["pair_i"]),
+                                               bounds, P)
     t = 0.0
     for c in range(len(sweeps) - 1):
-        t += c_pair * max(work[tiles[shares[c, k]:shares[c, k + 1]]].sum() for k in range(P))
+        t += c_pair * max(work[run_tiles[shares[c, k]:shares[c, k + 1]]].sum() for k in range(P))
     ntiles = len(bounds) - 1
     N = int(bounds[-1])
-    edges = np.arange(ntiles + 1) * N // ntiles
-    t += c_grain * max(edges[ch.stop] - edges[ch.start] for ch in static_chunks(ntiles, P))
+    grains = np.diff(np.arange(ntiles + 1) * N // ntiles)
+    t += c_grain * max(grains[np.arange(cshares[k], cshares[k + 1]) % ntiles].sum()
+                       for k in range(P))
     return t, float(far[in_range].mean())
 
 

@@ -126,6 +126,33 @@ def test_sweep_shares_split_each_sweep_by_work_whatever_the_thread_count():
             assert loads.max() <= loads.sum() / P + work.max()
 
 
+def test_thread_plan_runs_every_tile_once_per_sweep_and_every_corrector_block_once():
+    """The rotated sweeps hold each sweep's own tiles (a cyclic rotation of them), the
+    shares cover them, and the corrector's shares cover every block exactly once, for any
+    thread count; the first thread no longer starts at the periodic boundary."""
+    rng = np.random.default_rng(7)
+    for n_rows, n_cols, R in ((32, 1, 4), (64, 1, 4), (13, 6, 2)):
+        ntiles = n_rows * n_cols
+        offsets, tiles = K.tile_schedule(n_rows, n_cols, R)
+        work = rng.uniform(50, 150, ntiles)
+        bounds = np.concatenate([[0], np.cumsum(rng.integers(60, 140, ntiles))])
+        for P in (1, 2, 3, 8):
+            run, shares, cshares = K.thread_plan(offsets, tiles, work, bounds, P)
+            for c in range(len(offsets) - 1):
+                mine, got = tiles[offsets[c]:offsets[c + 1]], run[offsets[c]:offsets[c + 1]]
+                k = int(np.flatnonzero(mine == got[0])[0])
+                np.testing.assert_array_equal(got, np.roll(mine, -k))  # cyclic rotation
+                if P == 1:
+                    assert k == 0
+                assert shares[c, 0] == offsets[c] and shares[c, -1] == offsets[c + 1]
+                loads = [work[run[shares[c, t]:shares[c, t + 1]]].sum() for t in range(P)]
+                assert max(loads) <= sum(loads) / P + work.max()
+            assert len(cshares) == P + 1 and np.all(np.diff(cshares) >= 0)
+            blocks = np.concatenate([np.arange(cshares[t], cshares[t + 1]) % ntiles
+                                     for t in range(P)])
+            np.testing.assert_array_equal(np.sort(blocks), np.arange(ntiles))
+
+
 def test_pair_blocks_balance_the_list_work_and_far_pairs_follow_the_bounds():
     """Block rows: consecutive grains covering 0..N, each with (1 + list pairs) per grain
     within one grain's cost of the equal share, however the pairs are spread; a pair is far

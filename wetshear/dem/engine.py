@@ -462,15 +462,16 @@ class DEMSimulation(Simulation):
         while self._steps < target:
             # which thread runs which tiles of a sweep (never what is summed: any count of
             # threads gives the same bits)
-            shares = K.sweep_shares(self._sweeps, self._sweep_tiles, self._tile_load,
-                                    numba.get_num_threads())
+            run_tiles, shares, cshares = K.thread_plan(
+                self._sweeps, self._sweep_tiles, self._tile_load, a["tile_bounds"],
+                numba.get_num_threads())
             taken, status, hmax = K.run_steps(
                 target - self._steps, self._steps, a["s"], a["s_dot"], a["s_ddot"], a["s_dddot"],
                 a["omega"], a["omega_dot"], a["omega_ddot"], a["cell"], a["nl_ref"], a["nl_disp"],
                 self._istart, a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
                 a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
-                self._jentries, self.consts, self.flags, a["tile_bounds"], self._sweep_tiles,
-                shares, self._far)
+                self._jentries, self.consts, self.flags, a["tile_bounds"], run_tiles,
+                shares, cshares, self._far)
             self._steps += int(taken)
             if status == K.STATUS_FAILED:
                 raise RunFailure(

@@ -17,7 +17,8 @@ the same time never touch the same grain (see :func:`_pair_forces`); which threa
 which tiles of a sweep (:func:`sweep_shares`) changes no sum. The few remaining (far) pairs
 store their action per pair and the corrector adds them in the fixed order of a CSR list
 (:func:`neighbours.grain_pair_csr`). The predictor and corrector use blocks of equal grain
-counts, as many as tiles. Scalar reductions (virial, kinetic sum, max overlap, max
+counts, as many as tiles, split over the threads like the pair loop's regions
+(:func:`thread_plan`). Scalar reductions (virial, kinetic sum, max overlap, max
 displacement) use these fixed tiles and blocks, summed serially. Every sum therefore has an
 order fixed by the schedule: results are bitwise identical on 1, 2 or N threads.
 
@@ -296,6 +297,71 @@ def sweep_shares(sweeps, sweep_tiles, work, nthreads):
             shares[c, t] = m1
             t += 1
     return shares
+
+
+@nb.njit(cache=True)
+def rotated_sweeps(sweeps, sweep_tiles, work, nthreads):
+    """``sweep_tiles`` with each sweep's tiles rotated (storage order kept, cyclically) to
+    start at the tile holding 1/(2 nthreads) of the sweep's ``work``: split into
+    consecutive shares (:func:`sweep_shares`), the cell's periodic boundary along 2 (the
+    first and last rows, joined by the far pairs) then lies inside the last thread's
+    share instead of between the first and the last thread. Unchanged on one thread.
+    Changes no sum: the tiles of a sweep write disjoint grains."""
+    out = sweep_tiles.copy()
+    if nthreads < 2:
+        return out
+    for c in range(sweeps.shape[0] - 1):
+        m0 = sweeps[c]
+        m1 = sweeps[c + 1]
+        total = 0.0
+        for m in range(m0, m1):
+            total += work[sweep_tiles[m]]
+        k = m0
+        acc = 0.0
+        while k < m1 - 1 and (acc + 0.5 * work[sweep_tiles[k]]) * 2 * nthreads < total:
+            acc += work[sweep_tiles[k]]
+            k += 1
+        n = m1 - m0
+        for m in range(n):
+            out[m0 + m] = sweep_tiles[m0 + (k - m0 + m) % n]
+    return out
+
+
+@nb.njit(cache=True)
+def corrector_shares(run_tiles, shares, tiles, nblocks, N):
+    """Thread shares of the corrector's ``nblocks`` blocks of equal grain counts, (nthreads
+    + 1,) positions m (block m mod nblocks): consecutive equal numbers of blocks, rotated
+    to start at the block nearest to the first grain of the first thread's share of the
+    pair loop's first sweep (``run_tiles``, ``shares``), so that each thread corrects about
+    the grains whose forces it summed (they stay in its core's cache). Which thread
+    corrects a block changes no sum."""
+    nthreads = shares.shape[1] - 1
+    out = np.empty(nthreads + 1, np.int64)
+    rot = 0
+    if nthreads > 1:
+        rot = (tiles[run_tiles[shares[0, 0]]] * nblocks + N // 2) // N
+    for t in range(nthreads + 1):
+        out[t] = rot + t * nblocks // nthreads
+    return out
+
+
+def thread_plan(sweeps, sweep_tiles, work, tiles, nthreads: int):
+    """Which thread runs what on ``nthreads`` threads, the arguments of :func:`run_steps`:
+    (run_tiles, shares, cshares) = the sweeps' tiles in run order
+    (:func:`rotated_sweeps`), each sweep's thread shares of them (:func:`sweep_shares`)
+    and the corrector's (:func:`corrector_shares`, as many blocks as tiles). Changes no
+    sum, only who computes it.
+
+    Measured (N = 4000, dry, 2 threads, 6 interleaved rounds of 800 steps): the step
+    1.06-1.24x (best segments) against consecutive unrotated shares and the corrector's
+    static split. Cycle counters per tile showed why: on 2 threads the tiles next to the
+    boundary between the two threads' grains ran 1.2-1.3x slower than on one (lines
+    written by the other core), and with unrotated shares the first thread held both
+    such boundaries (the periodic one, through the far pairs, and the middle one)."""
+    run_tiles = rotated_sweeps(sweeps, sweep_tiles, work, nthreads)
+    shares = sweep_shares(sweeps, run_tiles, work, nthreads)
+    N = int(tiles[-1])
+    return run_tiles, shares, corrector_shares(run_tiles, shares, tiles, tiles.shape[0] - 1, N)
 
 
 def tile_bounds(tile: np.ndarray, ntiles: int) -> np.ndarray:
@@ -873,7 +939,7 @@ def _correct_grains(lo, hi, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, own
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                      jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
-                     L3, delta, gd, L2n, maxd2, kin22, dd2, vy2):
+                     L3, delta, gd, L2n, maxd2, kin22, dd2, vy2, cshares):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping of
     step k, then the predictor of step k + 1, per block of grains: the far-pair sums (a
     scalar loop over the few grains that have far pairs), :func:`_correct_grains` (SIMD),
@@ -897,45 +963,48 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
     fs, fsd, fsdd, fsddd = _flat(s), _flat(sd), _flat(sdd), _flat(sddd)
     fw, fwd, fwdd, fps, fpsd, fpw = _flat(w), _flat(wd), _flat(wdd), _flat(ps), _flat(psd), _flat(pw)
     fdisp, fown = _flat(disp), _flat(own)
-    for b in nb.prange(nblocks):
-        lo = b * N // nblocks
-        hi = (b + 1) * N // nblocks
-        # far pairs first, in pair order, then the grain's own sum (the order of the sums)
-        for i in range(lo, hi):
-            if joffsets[i] < joffsets[i + 1]:
-                fx = 0.0
-                fy = 0.0
-                fz = 0.0
-                tx = 0.0
-                ty = 0.0
-                tz = 0.0
-                for e in range(joffsets[i], joffsets[i + 1]):
-                    q = jentries[e]
-                    if seen[q] == k:
-                        fx += pfw[q, 0]
-                        fy += pfw[q, 1]
-                        fz += pfw[q, 2]
-                        tx += pfw[q, 3]
-                        ty += pfw[q, 4]
-                        tz += pfw[q, 5]
-                own[i, 0] = fx + own[i, 0]
-                own[i, 1] = fy + own[i, 1]
-                own[i, 2] = fz + own[i, 2]
-                own[i, 3] = tx + own[i, 3]
-                own[i, 4] = ty + own[i, 4]
-                own[i, 5] = tz + own[i, 5]
-        _correct_grains(lo, hi, fs, fsd, fsdd, fsddd, fw, fwd, fwdd, fps, fpsd, fpw, fdisp, fown,
-                        inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
-                        L2n, dd2, vy2)
-        own[lo:hi] = 0.0  # for the next step's pair loop
-        dmax = 0.0
-        acc = 0.0
-        for i in range(lo, hi):
-            if dd2[i] > dmax:
-                dmax = dd2[i]
-            acc += vy2[i]
-        maxd2[b] = dmax
-        kin22[b] = acc
+    nthreads = cshares.shape[0] - 1
+    for t in nb.prange(nthreads):  # thread share t: blocks m mod nblocks (corrector_shares)
+        for m in range(cshares[t], cshares[t + 1]):
+            b = m % nblocks
+            lo = b * N // nblocks
+            hi = (b + 1) * N // nblocks
+            # far pairs first, in pair order, then the grain's own sum (the order of the sums)
+            for i in range(lo, hi):
+                if joffsets[i] < joffsets[i + 1]:
+                    fx = 0.0
+                    fy = 0.0
+                    fz = 0.0
+                    tx = 0.0
+                    ty = 0.0
+                    tz = 0.0
+                    for e in range(joffsets[i], joffsets[i + 1]):
+                        q = jentries[e]
+                        if seen[q] == k:
+                            fx += pfw[q, 0]
+                            fy += pfw[q, 1]
+                            fz += pfw[q, 2]
+                            tx += pfw[q, 3]
+                            ty += pfw[q, 4]
+                            tz += pfw[q, 5]
+                    own[i, 0] = fx + own[i, 0]
+                    own[i, 1] = fy + own[i, 1]
+                    own[i, 2] = fz + own[i, 2]
+                    own[i, 3] = tx + own[i, 3]
+                    own[i, 4] = ty + own[i, 4]
+                    own[i, 5] = tz + own[i, 5]
+            _correct_grains(lo, hi, fs, fsd, fsdd, fsddd, fw, fwd, fwdd, fps, fpsd, fpw, fdisp, fown,
+                            inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
+                            L2n, dd2, vy2)
+            own[lo:hi] = 0.0  # for the next step's pair loop
+            dmax = 0.0
+            acc = 0.0
+            for i in range(lo, hi):
+                if dd2[i] > dmax:
+                    dmax = dd2[i]
+                acc += vy2[i]
+            maxd2[b] = dmax
+            kin22[b] = acc
 
 
 @nb.njit(cache=True)
@@ -975,7 +1044,7 @@ def _cell_predict(cellv, dt, pressure_control):
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
               istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags,
-              tiles, sweep_tiles, shares, far):
+              tiles, sweep_tiles, shares, cshares, far):
     """Advance up to ``nsteps`` steps from step index ``step0``.
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
@@ -1049,7 +1118,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
         _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
                          jentries, seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p),
                          1.0 / (mass * L3), 1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd,
-                         L2n, maxd2, kin22, dd2, vy2)
+                         L2n, maxd2, kin22, dd2, vy2, cshares)
         L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
         dmax2 = 0.0
         kin_next = 0.0
