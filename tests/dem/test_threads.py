@@ -42,6 +42,52 @@ SCRIPT = textwrap.dedent("""
 """)
 
 
+SHORT_TEAM = textwrap.dedent("""
+    import hashlib, json
+    import numba, numpy as np
+    from wetshear.dem.engine import DEMSimulation
+    from wetshear.dem.params import DEMParams
+
+    params = DEMParams(N=1000, I=0.1, Pstar=1.0)
+    base = DEMSimulation(params, threads=2)
+    base.initialize(1)
+    base.advance_to(0.1)
+    start = base.state()
+    real = numba.get_num_threads
+
+    def run(threads, shares):
+        sim = DEMSimulation(params, threads=threads)
+        sim.load_state(start)
+        if shares:  # the engine plans this many shares, numba runs `threads` threads
+            numba.get_num_threads = lambda: shares
+        try:
+            sim.advance_steps(300)
+        finally:
+            numba.get_num_threads = real
+        st = sim.state()
+        h = hashlib.sha256()
+        for k in sorted(st):
+            h.update(np.ascontiguousarray(st[k]).tobytes())
+        return h.hexdigest()
+
+    print(json.dumps({"1 thread": run(1, 0), "4 shares on 1 thread": run(1, 4),
+                      "3 shares on 2 threads": run(2, 3), "8 shares on 3 threads": run(3, 8)}))
+""")
+
+
+def test_the_sweeps_never_wait_for_a_share_that_no_thread_runs(warm_kernels):
+    """The pair loop runs its sweeps in one parallel region (kernel.sweep_sync): a thread
+    that would wait for an unfinished sweep runs the unclaimed shares of it itself. With
+    more shares than threads (a threading layer that gives fewer threads than asked) the
+    region's iterations run one after another on a thread; a plain barrier would then wait
+    forever. The run must finish, with the same bits."""
+    env = dict(os.environ, NUMBA_NUM_THREADS="8")
+    res = subprocess.run([sys.executable, "-c", SHORT_TEAM], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert len(set(out.values())) == 1, out
+
+
 def _hashes(schedule: str) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS="8")
     res = subprocess.run([sys.executable, "-c", SCRIPT, schedule], env=env,

@@ -50,6 +50,10 @@ import math
 import llvmlite.binding as _llvm
 import numba as nb
 import numpy as np
+from llvmlite import ir as _ir
+from numba.core import cgutils as _cgutils
+from numba.core import types as _types
+from numba.extending import intrinsic as _intrinsic
 
 from wetshear.dem.capillary import bridge_update, capillary_force, forms_apart
 from wetshear.dem.contact import (
@@ -473,6 +477,76 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
         kin22[b] = acc
 
 
+# Synchronisation of the pair loop's sweeps inside one parallel region (_pair_forces). A
+# region per sweep cost ~1.4 us per launch on 1 thread and ~2.9 us on 2 (an empty call of
+# the pair loop, 4 regions: 5.4 / 11.7 us per step at N = 4000, 6-7 % of the 2-thread
+# step). Instead each thread runs its share of sweep c once sweep c - 1 is finished (a
+# counter per sweep), and a thread that would wait first takes any share of sweep c - 1
+# that nobody has claimed yet (a claim flag per share): so the loop never waits for a
+# thread that has not started, whatever the threading layer does with the region's
+# iterations (fewer threads than shares, nesting); on a full team every thread runs its
+# own shares (they stay on its core). A share writes the same grains whoever runs it, and
+# sweep c starts after every share of sweep c - 1 has finished: the same sums in the same
+# order as one region per sweep (the same bits). Counters and flags are one cache line
+# (8 int64) each; release/acquire atomics order the grains' sums between the threads.
+
+@_intrinsic
+def _load_acquire(typingctx, arr, idx):
+    """arr[idx] (int64), an atomic load with acquire ordering."""
+    sig = _types.int64(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        ptr = _cgutils.get_item_pointer(context, builder, signature.args[0],
+                                        context.make_array(signature.args[0])(context, builder,
+                                                                              args[0]),
+                                        [args[1]])
+        return builder.load_atomic(ptr, "acquire", 8)
+    return sig, codegen
+
+
+@_intrinsic
+def _add_release(typingctx, arr, idx, val):
+    """arr[idx] += val (int64), atomically, with release ordering."""
+    sig = _types.void(arr, idx, _types.int64)
+
+    def codegen(context, builder, signature, args):
+        ptr = _cgutils.get_item_pointer(context, builder, signature.args[0],
+                                        context.make_array(signature.args[0])(context, builder,
+                                                                              args[0]),
+                                        [args[1]])
+        v = context.cast(builder, args[2], signature.args[2], _types.int64)
+        builder.atomic_rmw("add", ptr, v, "release")
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+@_intrinsic
+def _claim(typingctx, arr, idx):
+    """Atomically set arr[idx] from 0 to 1 (int64); True where this call did it."""
+    sig = _types.boolean(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        ptr = _cgutils.get_item_pointer(context, builder, signature.args[0],
+                                        context.make_array(signature.args[0])(context, builder,
+                                                                              args[0]),
+                                        [args[1]])
+        i64 = _ir.IntType(64)
+        res = builder.cmpxchg(ptr, _ir.Constant(i64, 0), _ir.Constant(i64, 1), "acq_rel",
+                              "acquire")
+        return builder.extract_value(res, 1)
+    return sig, codegen
+
+
+@nb.njit(cache=True)
+def sweep_sync(shares):
+    """Work arrays of the sweeps' synchronisation in :func:`_pair_forces` (which zeroes
+    them before each parallel region): finished shares per sweep (a cache line per sweep)
+    and claim flags (a line per share)."""
+    nsweeps = shares.shape[0]
+    nthreads = shares.shape[1] - 1
+    return np.zeros(8 * nsweeps, np.int64), np.zeros(8 * nsweeps * nthreads, np.int64)
+
+
 # Rows of the pair-loop work array ``work[t]`` (N_WORK, CHUNK_ROW) of thread share t (see
 # _pair_forces), indexed by a contact's slot within its chunk (a block's contacts are
 # compacted into act[istart[lo]:q1] and taken CHUNK_SLOTS at a time): the gather writes the
@@ -636,7 +710,7 @@ def _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz):
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, tiles,
-                 sweep_tiles, shares, far):
+                 sweep_tiles, shares, far, sync, claims):
     """Pair forces at the predicted state; updates the per-pair history in place.
 
     Per tile of grains (``tiles[b]:tiles[b + 1]``, see :func:`tile_grid`), over its pairs
@@ -683,11 +757,15 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     bridge, exactly as if they were out of range; a stale bridge flag (a pair back in range)
     sends a pair to pass 2, which resets it. Measured: wet step 1.08-1.12x, same bits.
 
-    Schedule (:func:`tile_schedule`): one parallel sweep per tile colour; sweep c runs the
-    tiles ``sweep_tiles[sweeps[c]:sweeps[c + 1]]``, whose target sets are disjoint, so no
-    two threads ever add to the same grain and every grain's sum is accumulated in an
-    order fixed by the tiles, not by the thread count (the slots, and so the SIMD batches,
-    are fixed by the tiles).
+    Schedule (:func:`tile_schedule`): one sweep per tile colour; sweep c runs the tiles
+    ``sweep_tiles[sweeps[c]:sweeps[c + 1]]``, whose target sets are disjoint, so no two
+    threads ever add to the same grain and every grain's sum is accumulated in an order
+    fixed by the tiles, not by the thread count (the slots, and so the SIMD batches, are
+    fixed by the tiles). All sweeps run in one parallel region: a share of sweep c starts
+    once every share of sweep c - 1 has finished (``sync``, ``claims``: see
+    :func:`sweep_sync`). Measured against a region per sweep (N = 4000, 2 threads, 6
+    interleaved rounds of 800 steps, best segments): dry 1.02-1.06x, wet 1.02-1.07x;
+    1 thread 0.99-1.02x; the same bits.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
@@ -717,10 +795,34 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     shift = delta / L1
     L2d_over_L2 = L2d / L2
     nthreads = shares.shape[1] - 1
-    for c in range(shares.shape[0]):
-        for t in nb.prange(nthreads):  # one share of the sweep per thread
-            rows = work[t]  # this thread's rows (N_WORK, CHUNK_ROW)
-            for m in range(shares[c, t], shares[c, t + 1]):
+    nsweeps = shares.shape[0]
+    # shares finished per sweep, shares claimed: zeroed before the region (plain loops, not
+    # array expressions, which would be parallel regions of their own)
+    for e in range(sync.shape[0]):
+        sync[e] = 0
+    for e in range(claims.shape[0]):
+        claims[e] = 0
+    for t in nb.prange(nthreads):  # one parallel region for all the sweeps (see sweep_sync)
+        rows = work[t]  # this thread's rows (N_WORK, CHUNK_ROW)
+        c = 0
+        while c < nsweeps:
+            # the next share to run: while sweep c - 1 is unfinished, any of its shares
+            # nobody has claimed yet (else wait); then this thread's own share of sweep c
+            # unless another thread took it
+            cc = c
+            u = np.int64(t)
+            if c > 0 and _load_acquire(sync, np.intp(8 * (c - 1))) < nthreads:
+                cc = c - 1
+                u = np.int64(0)
+                while u < nthreads and not _claim(claims, np.intp(8 * (cc * nthreads + u))):
+                    u += 1
+                if u == nthreads:
+                    continue
+            else:
+                c += 1
+                if not _claim(claims, np.intp(8 * (cc * nthreads + u))):
+                    continue
+            for m in range(shares[cc, u], shares[cc, u + 1]):
                 b = sweep_tiles[m]
                 lo = tiles[b]
                 hi = tiles[b + 1]
@@ -849,6 +951,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                         acc += fy * rows[W_DY, q]
                 vir22[b] = acc
                 maxh[b] = hmax
+            _add_release(sync, np.intp(8 * cc), 1)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -1086,13 +1189,14 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     hmax = 0.0
     L2p, L2dp, L2ddp = _cell_predict(cellv, dt, pressure_control)
     _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2p, kin22)
+    sync, claims = sweep_sync(shares)  # the pair loop's sweeps in one region
     for k in range(nsteps):
         t_now = (step0 + k + 1) * dt
         delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
         # --- forces at the predicted state
         _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
                      pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, act,
-                     work, tiles, sweep_tiles, shares, far)
+                     work, tiles, sweep_tiles, shares, far, sync, claims)
         hmax = 0.0
         kin = 0.0
         vir = 0.0
