@@ -763,9 +763,9 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     fixed by the tiles, not by the thread count (the slots, and so the SIMD batches, are
     fixed by the tiles). All sweeps run in one parallel region: a share of sweep c starts
     once every share of sweep c - 1 has finished (``sync``, ``claims``: see
-    :func:`sweep_sync`). Measured against a region per sweep (N = 4000, 2 threads, 6
-    interleaved rounds of 800 steps, best segments): dry 1.02-1.06x, wet 1.02-1.07x;
-    1 thread 0.99-1.02x; the same bits.
+    :func:`sweep_sync`). Measured against a region per sweep (N = 4000, 2 threads,
+    interleaved rounds of 800 steps, best segments): dry 1.00-1.08x (16 rounds, mean
+    1.04x), wet 1.02-1.07x; 1 thread 0.99-1.02x; the same bits.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
