@@ -765,7 +765,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     once every share of sweep c - 1 has finished (``sync``, ``claims``: see
     :func:`sweep_sync`). Measured against a region per sweep (N = 4000, 2 threads,
     interleaved rounds of 800 steps, best segments): dry 1.00-1.08x (16 rounds, mean
-    1.04x), wet 1.02-1.07x; 1 thread 0.99-1.02x; the same bits.
+    1.03x), wet 0.97-1.07x (8 rounds, mean 1.03x); 1 thread 0.99-1.02x; the same bits.
     """
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
