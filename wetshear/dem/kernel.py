@@ -12,8 +12,9 @@ blocks along 2, the default; :func:`tile_grid`: 2-D tiles, slabs along 2 times c
 3, the ``schedule`` parameter). The pair loop runs over the tiles' (i, j > i) list segments;
 the forces of the pairs in range are added in pair order: the reaction on i to i's sum, the
 action on j to j's sum at once when j's tile is a target of i's (:func:`tiles_near`); the
-loop runs one parallel sweep per tile colour (:func:`tile_schedule`), so tiles running at
-the same time never touch the same grain (see :func:`_pair_forces`); which thread runs
+loop runs one sweep per tile colour (:func:`tile_schedule`; all in one parallel region,
+:func:`sweep_sync`), so tiles running at the same time never touch the same grain (see
+:func:`_pair_forces`); which thread runs
 which tiles of a sweep (:func:`sweep_shares`) changes no sum. The few remaining (far) pairs
 store their action per pair and the corrector adds them in the fixed order of a CSR list
 (:func:`neighbours.grain_pair_csr`). The predictor and corrector use blocks of equal grain
