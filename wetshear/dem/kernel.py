@@ -4,7 +4,7 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 :func:`run_steps` advances many steps in one call and returns when the requested number is
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
-Deterministic reductions (always; no atomics, nothing summed in thread order): grains are
+Deterministic reductions (always; no atomic sums, nothing summed in thread order): grains are
 stored in spatial cell order (``DEMSimulation._sort_grains``) and split into tiles of
 consecutive indices, fixed by N, the cell and the list at each list build and stored in the
 state, never by the thread count (:func:`block_grid` and :func:`pair_blocks`: equal-work
