@@ -83,7 +83,7 @@ def test_the_sweeps_never_wait_for_a_share_that_no_thread_runs(warm_kernels):
     forever. The run must finish, with the same bits."""
     env = dict(os.environ, NUMBA_NUM_THREADS="8")
     res = subprocess.run([sys.executable, "-c", SHORT_TEAM], env=env, capture_output=True,
-                         text=True, timeout=600, check=True)
+                         text=True, timeout=240, check=True)
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert len(set(out.values())) == 1, out
 

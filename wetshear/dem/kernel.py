@@ -47,6 +47,7 @@ loops: reading them from arrays inside the pair loop was measured twice as slow.
 from __future__ import annotations
 
 import math
+import platform as _platform
 
 import llvmlite.binding as _llvm
 import numba as nb
@@ -485,22 +486,32 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
 # counter per sweep), and a thread that would wait first takes any share of sweep c - 1
 # that nobody has claimed yet (a claim flag per share): so the loop never waits for a
 # thread that has not started, whatever the threading layer does with the region's
-# iterations (fewer threads than shares, nesting); on a full team every thread runs its
-# own shares (they stay on its core). A share writes the same grains whoever runs it, and
+# iterations (fewer threads than shares, nesting); on a full team every thread mostly runs
+# its own shares (they stay on its core; a thread that is late may find one taken). A share writes the same grains whoever runs it, and
 # sweep c starts after every share of sweep c - 1 has finished: the same sums in the same
 # order as one region per sweep (the same bits). Counters and flags are one cache line
 # (8 int64) each; release/acquire atomics order the grains' sums between the threads.
 
+def _int64_vector(arr):
+    """Whether an intrinsic's array argument is a 1-D int64 array (else no typing)."""
+    return isinstance(arr, _types.Array) and arr.ndim == 1 and arr.dtype == _types.int64
+
+
+def _item_pointer(context, builder, aryty, ary, idx):
+    """Pointer to element ``idx`` of the 1-D array value ``ary``."""
+    return _cgutils.get_item_pointer(context, builder, aryty,
+                                     context.make_array(aryty)(context, builder, ary), [idx])
+
+
 @_intrinsic
 def _load_acquire(typingctx, arr, idx):
     """arr[idx] (int64), an atomic load with acquire ordering."""
+    if not _int64_vector(arr):
+        return None
     sig = _types.int64(arr, idx)
 
     def codegen(context, builder, signature, args):
-        ptr = _cgutils.get_item_pointer(context, builder, signature.args[0],
-                                        context.make_array(signature.args[0])(context, builder,
-                                                                              args[0]),
-                                        [args[1]])
+        ptr = _item_pointer(context, builder, signature.args[0], args[0], args[1])
         return builder.load_atomic(ptr, "acquire", 8)
     return sig, codegen
 
@@ -508,13 +519,12 @@ def _load_acquire(typingctx, arr, idx):
 @_intrinsic
 def _add_release(typingctx, arr, idx, val):
     """arr[idx] += val (int64), atomically, with release ordering."""
+    if not _int64_vector(arr):
+        return None
     sig = _types.void(arr, idx, _types.int64)
 
     def codegen(context, builder, signature, args):
-        ptr = _cgutils.get_item_pointer(context, builder, signature.args[0],
-                                        context.make_array(signature.args[0])(context, builder,
-                                                                              args[0]),
-                                        [args[1]])
+        ptr = _item_pointer(context, builder, signature.args[0], args[0], args[1])
         v = context.cast(builder, args[2], signature.args[2], _types.int64)
         builder.atomic_rmw("add", ptr, v, "release")
         return context.get_dummy_value()
@@ -524,17 +534,33 @@ def _add_release(typingctx, arr, idx, val):
 @_intrinsic
 def _claim(typingctx, arr, idx):
     """Atomically set arr[idx] from 0 to 1 (int64); True where this call did it."""
+    if not _int64_vector(arr):
+        return None
     sig = _types.boolean(arr, idx)
 
     def codegen(context, builder, signature, args):
-        ptr = _cgutils.get_item_pointer(context, builder, signature.args[0],
-                                        context.make_array(signature.args[0])(context, builder,
-                                                                              args[0]),
-                                        [args[1]])
+        ptr = _item_pointer(context, builder, signature.args[0], args[0], args[1])
         i64 = _ir.IntType(64)
         res = builder.cmpxchg(ptr, _ir.Constant(i64, 0), _ir.Constant(i64, 1), "acq_rel",
                               "acquire")
         return builder.extract_value(res, 1)
+    return sig, codegen
+
+
+_X86 = _platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
+
+
+@_intrinsic
+def _spin_pause(typingctx):
+    """The CPU's spin-wait hint (x86 ``pause``; nothing elsewhere)."""
+    sig = _types.void()
+
+    def codegen(context, builder, signature, args):
+        if _X86:
+            fn = _cgutils.get_or_insert_function(builder.module, _ir.FunctionType(
+                _ir.VoidType(), []), "llvm.x86.sse2.pause")
+            builder.call(fn, [])
+        return context.get_dummy_value()
     return sig, codegen
 
 
@@ -797,6 +823,8 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     L2d_over_L2 = L2d / L2
     nthreads = shares.shape[1] - 1
     nsweeps = shares.shape[0]
+    if sync.shape[0] < 8 * nsweeps or claims.shape[0] < 8 * nsweeps * nthreads:
+        raise ValueError("_pair_forces: sync/claims smaller than sweep_sync(shares) makes them")
     # shares finished per sweep, shares claimed: zeroed before the region (plain loops, not
     # array expressions, which would be parallel regions of their own)
     for e in range(sync.shape[0]):
@@ -815,9 +843,13 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
             if c > 0 and _load_acquire(sync, np.intp(8 * (c - 1))) < nthreads:
                 cc = c - 1
                 u = np.int64(0)
-                while u < nthreads and not _claim(claims, np.intp(8 * (cc * nthreads + u))):
+                # test before the compare-and-swap (claims never revert within a call)
+                while u < nthreads and (
+                        _load_acquire(claims, np.intp(8 * (cc * nthreads + u))) != 0
+                        or not _claim(claims, np.intp(8 * (cc * nthreads + u)))):
                     u += 1
                 if u == nthreads:
+                    _spin_pause()
                     continue
             else:
                 c += 1
