@@ -47,7 +47,6 @@ loops: reading them from arrays inside the pair loop was measured twice as slow.
 from __future__ import annotations
 
 import math
-import platform as _platform
 
 import llvmlite.binding as _llvm
 import numba as nb
@@ -547,23 +546,6 @@ def _claim(typingctx, arr, idx):
     return sig, codegen
 
 
-_X86 = _platform.machine().lower() in ("x86_64", "amd64", "i386", "i686")
-
-
-@_intrinsic
-def _spin_pause(typingctx):
-    """The CPU's spin-wait hint (x86 ``pause``; nothing elsewhere)."""
-    sig = _types.void()
-
-    def codegen(context, builder, signature, args):
-        if _X86:
-            fn = _cgutils.get_or_insert_function(builder.module, _ir.FunctionType(
-                _ir.VoidType(), []), "llvm.x86.sse2.pause")
-            builder.call(fn, [])
-        return context.get_dummy_value()
-    return sig, codegen
-
-
 @nb.njit(cache=True)
 def sweep_sync(shares):
     """Work arrays of the sweeps' synchronisation in :func:`_pair_forces` (which zeroes
@@ -849,8 +831,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
                         or not _claim(claims, np.intp(8 * (cc * nthreads + u)))):
                     u += 1
                 if u == nthreads:
-                    _spin_pause()
-                    continue
+                    continue  # (an x86 pause here: the 2-thread step 0.95-1.00x)
             else:
                 c += 1
                 if not _claim(claims, np.intp(8 * (cc * nthreads + u))):
