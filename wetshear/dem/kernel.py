@@ -357,9 +357,10 @@ def thread_plan(sweeps, sweep_tiles, work, tiles, nthreads: int):
     and the corrector's (:func:`corrector_shares`, as many blocks as tiles). Changes no
     sum, only who computes it.
 
-    Measured (N = 4000, dry, 2 threads, 6 interleaved rounds of 800 steps): the step
-    1.06-1.24x (best segments) against consecutive unrotated shares and the corrector's
-    static split. Cycle counters per tile showed why: on 2 threads the tiles next to the
+    Measured (N = 4000, dry, 2 threads, 6 interleaved rounds of 800 steps, best
+    segments): the step 1.00-1.08x against consecutive unrotated shares and the
+    corrector's static split (1.06-1.24x in a noisier hour); `make bench` the same day,
+    2 threads / 1 thread: 1.34-1.69 before, 1.77 after. Cycle counters per tile showed why: on 2 threads the tiles next to the
     boundary between the two threads' grains ran 1.2-1.3x slower than on one (lines
     written by the other core), and with unrotated shares the first thread held both
     such boundaries (the periodic one, through the far pairs, and the middle one)."""
