@@ -12,16 +12,17 @@ blocks along 2, the default; :func:`tile_grid`: 2-D tiles, slabs along 2 times c
 3, the ``schedule`` parameter). The pair loop runs over the tiles' (i, j > i) list segments;
 the forces of the pairs in range are added in pair order: the reaction on i to i's sum, the
 action on j to j's sum at once when j's tile is a target of i's (:func:`tiles_near`); the
-loop runs one sweep per tile colour (:func:`tile_schedule`; all in one parallel region,
-:func:`sweep_sync`), so tiles running at the same time never touch the same grain (see
-:func:`_pair_forces`); which thread runs
-which tiles of a sweep (:func:`sweep_shares`) changes no sum. The few remaining (far) pairs
+loop runs one sweep per tile colour (:func:`tile_schedule`), so tiles running at the same
+time never touch the same grain (see :func:`_pair_share`); which thread runs which tiles of
+a sweep (:func:`sweep_shares`) changes no sum. The few remaining (far) pairs
 store their action per pair and the corrector adds them in the fixed order of a CSR list
 (:func:`neighbours.grain_pair_csr`). The predictor and corrector use blocks of equal grain
 counts, as many as tiles, split over the threads like the pair loop's regions
 (:func:`thread_plan`). Scalar reductions (virial, kinetic sum, max overlap, max
 displacement) use these fixed tiles and blocks, summed serially. Every sum therefore has an
-order fixed by the schedule: results are bitwise identical on 1, 2 or N threads.
+order fixed by the schedule: results are bitwise identical on 1, 2 or N threads. All the
+steps of a :func:`run_steps` call run in one parallel region, phase after phase
+(:func:`_step_region`).
 
 Only pairs that interact are touched at a step: contacts and, wet, pairs in range that
 hold a bridge or can form one apart (:func:`capillary.forms_apart`); the history of a pair
@@ -479,18 +480,9 @@ def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
         kin22[b] = acc
 
 
-# Synchronisation of the pair loop's sweeps inside one parallel region (_pair_forces). A
-# region per sweep cost ~1.4 us per launch on 1 thread and ~2.9 us on 2 (an empty call of
-# the pair loop, 4 regions: 5.4 / 11.7 us per step at N = 4000, 6-7 % of the 2-thread
-# step). Instead each thread runs its share of sweep c once sweep c - 1 is finished (a
-# counter per sweep), and a thread that would wait first takes any share of sweep c - 1
-# that nobody has claimed yet (a claim flag per share): so the loop never waits for a
-# thread that has not started, whatever the threading layer does with the region's
-# iterations (fewer threads than shares, nesting); on a full team every thread mostly runs
-# its own shares (they stay on its core; a thread that is late may find one taken). A share writes the same grains whoever runs it, and
-# sweep c starts after every share of sweep c - 1 has finished: the same sums in the same
-# order as one region per sweep (the same bits). Counters and flags are one cache line
-# (8 int64) each; release/acquire atomics order the grains' sums between the threads.
+# Atomics of the step loop's synchronisation (_step_region): numba has no atomics, so they
+# are LLVM instructions through numba's intrinsic extension API (a numba upgrade should
+# re-run tests/dem/test_threads.py).
 
 def _int64_vector(arr):
     """Whether an intrinsic's array argument is a 1-D int64 array (else no typing)."""
@@ -532,29 +524,30 @@ def _add_release(typingctx, arr, idx, val):
 
 
 @_intrinsic
-def _claim(typingctx, arr, idx):
-    """Atomically set arr[idx] from 0 to 1 (int64); True where this call did it."""
+def _claim(typingctx, arr, idx, expected):
+    """Atomically set arr[idx] (int64) from ``expected`` to ``expected + 1``; True where
+    this call did it."""
     if not _int64_vector(arr):
         return None
-    sig = _types.boolean(arr, idx)
+    sig = _types.boolean(arr, idx, _types.int64)
 
     def codegen(context, builder, signature, args):
         ptr = _item_pointer(context, builder, signature.args[0], args[0], args[1])
-        i64 = _ir.IntType(64)
-        res = builder.cmpxchg(ptr, _ir.Constant(i64, 0), _ir.Constant(i64, 1), "acq_rel",
-                              "acquire")
+        old = context.cast(builder, args[2], signature.args[2], _types.int64)
+        new = builder.add(old, _ir.Constant(_ir.IntType(64), 1))
+        res = builder.cmpxchg(ptr, old, new, "acq_rel", "acquire")
         return builder.extract_value(res, 1)
     return sig, codegen
 
 
 @nb.njit(cache=True)
-def sweep_sync(shares):
-    """Work arrays of the sweeps' synchronisation in :func:`_pair_forces` (which zeroes
-    them before each parallel region): finished shares per sweep (a cache line per sweep)
-    and claim flags (a line per share)."""
-    nsweeps = shares.shape[0]
+def step_sync(shares):
+    """Work arrays of the phases' synchronisation in :func:`_step_region` (which zeroes
+    them): finished shares per phase (a cache line per phase) and the claim counts (a line
+    per share), for the pair loop's sweeps (``shares``) and the three other phases."""
+    nph = shares.shape[0] + 3
     nthreads = shares.shape[1] - 1
-    return np.zeros(8 * nsweeps, np.int64), np.zeros(8 * nsweeps * nthreads, np.int64)
+    return np.zeros(8 * nph, np.int64), np.zeros(8 * nph * nthreads, np.int64)
 
 
 # Rows of the pair-loop work array ``work[t]`` (N_WORK, CHUNK_ROW) of thread share t (see
@@ -717,11 +710,15 @@ def _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz):
     own[i, 5] += wz
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
-def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
-                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, tiles,
-                 sweep_tiles, shares, far, sync, claims):
-    """Pair forces at the predicted state; updates the per-pair history in place.
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir22, maxh, tiles,
+                sweep_tiles):
+    """Pair forces at the predicted state of the tiles ``sweep_tiles[m0:m1]`` (a thread's
+    share of a sweep, see :func:`_step_region`); updates the per-pair history in place;
+    ``rows`` are this thread's work rows (:func:`pair_work`). ``pairs`` = (istart, pi, pj,
+    spring, bridge, cbirth, bbirth, hprev, seen, act, far, pfw) (see :func:`run_steps`),
+    ``cell`` = (L1, L2, L3, L2d, delta, t_now) the predicted cell of step k. (Tuples: a call
+    of more than 30 arguments reaches numba as ``f(*args)``, which it cannot inline.)
 
     Per tile of grains (``tiles[b]:tiles[b + 1]``, see :func:`tile_grid`), over its pairs
     (i, pj[p]), j > i, i.e. the list segments ``istart[lo]:istart[hi]``:
@@ -766,17 +763,9 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     pair's contact history is reset while its bridge lives), they get no force and keep no
     bridge, exactly as if they were out of range; a stale bridge flag (a pair back in range)
     sends a pair to pass 2, which resets it. Measured: wet step 1.08-1.12x, same bits.
-
-    Schedule (:func:`tile_schedule`): one sweep per tile colour; sweep c runs the tiles
-    ``sweep_tiles[sweeps[c]:sweeps[c + 1]]``, whose target sets are disjoint, so no two
-    threads ever add to the same grain and every grain's sum is accumulated in an order
-    fixed by the tiles, not by the thread count (the slots, and so the SIMD batches, are
-    fixed by the tiles). All sweeps run in one parallel region: a share of sweep c starts
-    once every share of sweep c - 1 has finished (``sync``, ``claims``: see
-    :func:`sweep_sync`). Measured against a region per sweep (N = 4000, 2 threads,
-    interleaved rounds of 800 steps, best segments): dry 1.00-1.08x (16 rounds, mean
-    1.03x), wet 0.97-1.07x (8 rounds, mean 1.03x); 1 thread 0.99-1.02x; the same bits.
     """
+    istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, act, far, pfw = pairs
+    L1, L2, L3, L2d, delta, t_now = cell
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
     sqrt_aeff = consts[C_SQRT_AEFF]
@@ -804,169 +793,150 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     ximg = image_velocity_x(1.0, gd, L2)  # 1-velocity of the upper image
     shift = delta / L1
     L2d_over_L2 = L2d / L2
-    nthreads = shares.shape[1] - 1
-    nsweeps = shares.shape[0]
-    if sync.shape[0] < 8 * nsweeps or claims.shape[0] < 8 * nsweeps * nthreads:
-        raise ValueError("_pair_forces: sync/claims smaller than sweep_sync(shares) makes them")
-    # shares finished per sweep, shares claimed: zeroed before the region (plain loops, not
-    # array expressions, which would be parallel regions of their own)
-    for e in range(sync.shape[0]):
-        sync[e] = 0
-    for e in range(claims.shape[0]):
-        claims[e] = 0
-    for t in nb.prange(nthreads):  # one parallel region for all the sweeps (see sweep_sync)
-        rows = work[t]  # this thread's rows (N_WORK, CHUNK_ROW)
-        c = 0
-        while c < nsweeps:
-            # the next share to run: while sweep c - 1 is unfinished, any of its shares
-            # nobody has claimed yet (else wait); then this thread's own share of sweep c
-            # unless another thread took it
-            cc = c
-            u = np.int64(t)
-            if c > 0 and _load_acquire(sync, np.intp(8 * (c - 1))) < nthreads:
-                cc = c - 1
-                u = np.int64(0)
-                # test before the compare-and-swap (claims never revert within a call)
-                while u < nthreads and (
-                        _load_acquire(claims, np.intp(8 * (cc * nthreads + u))) != 0
-                        or not _claim(claims, np.intp(8 * (cc * nthreads + u)))):
-                    u += 1
-                if u == nthreads:
-                    continue  # (an x86 pause here: the 2-thread step 0.95-1.00x)
-            else:
-                c += 1
-                if not _claim(claims, np.intp(8 * (cc * nthreads + u))):
-                    continue
-            for m in range(shares[cc, u], shares[cc, u + 1]):
-                b = sweep_tiles[m]
-                lo = tiles[b]
-                hi = tiles[b + 1]
-                q0 = istart[lo]
-                acc = 0.0  # virial F_2 r_2 of the block's pairs
-                hmax = 0.0
-                # pass 1: branch vectors of all the block's list pairs in one flat loop, and two
-                # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
-                # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
-                # upwards from q0, the other pairs in range (a < r <= a + reach: wet only, the
-                # bridges without contact; a pair without a bridge only if the rule forms
-                # bridges apart) downwards from istart[hi] - 1
-                q = q0
-                qb = istart[hi] - 1
-                if wet:
-                    for p_ in range(istart[lo], istart[hi]):
-                        dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
-                        r2 = dx * dx + dy * dy + dz * dz
-                        act[np.uint64(q)] = p_
-                        act[np.uint64(qb)] = p_
-                        # integer arithmetic, not "and" (a branch per pair)
-                        beyond = np.int64(r2 > a2)
-                        q += 1 - beyond
-                        live = np.int64(bridge[np.uint64(p_)]) | apart
-                        qb -= beyond * (np.int64(r2 <= rint2) & live)
+    for m in range(m0, m1):
+        b = sweep_tiles[m]
+        lo = tiles[b]
+        hi = tiles[b + 1]
+        q0 = istart[lo]
+        acc = 0.0  # virial F_2 r_2 of the block's pairs
+        hmax = 0.0
+        # pass 1: branch vectors of all the block's list pairs in one flat loop, and two
+        # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
+        # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
+        # upwards from q0, the other pairs in range (a < r <= a + reach: wet only, the
+        # bridges without contact; a pair without a bridge only if the rule forms
+        # bridges apart) downwards from istart[hi] - 1
+        q = q0
+        qb = istart[hi] - 1
+        if wet:
+            for p_ in range(istart[lo], istart[hi]):
+                dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
+                r2 = dx * dx + dy * dy + dz * dz
+                act[np.uint64(q)] = p_
+                act[np.uint64(qb)] = p_
+                # integer arithmetic, not "and" (a branch per pair)
+                beyond = np.int64(r2 > a2)
+                q += 1 - beyond
+                live = np.int64(bridge[np.uint64(p_)]) | apart
+                qb -= beyond * (np.int64(r2 <= rint2) & live)
+        else:
+            # dry: reach = 0, only the first class
+            for p_ in range(istart[lo], istart[hi]):
+                dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
+                act[np.uint64(q)] = p_
+                q += 0 if dx * dx + dy * dy + dz * dz > a2 else 1
+        q1 = q
+        # pass 2: bridges without contact (wet): capillary force, contact history reset
+        for q_ in range(qb + 1, istart[hi]):
+            p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
+                                 hprev)
+            dx, dy, dz, _ = _branch(p, s, pi, pj, L1, L2, L3, shift)
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            g = r - a
+            alive_old = bridge[p]
+            alive = bridge_update(rule, alive_old, g, D0)
+            if alive and not alive_old:
+                bbirth[p] = t_now
+            elif not alive:
+                bbirth[p] = -1.0
+            bridge[p] = alive
+            fcap = capillary_force(law, g, F0, c1, c2, c3) if alive else 0.0
+            cbirth[p] = -1.0
+            hprev[p] = 0.0
+            spring[p, 0] = 0.0
+            spring[p, 1] = 0.0
+            spring[p, 2] = 0.0
+            inv = 1.0 / r
+            fy = fcap * (dy * inv)
+            _add_pair_force(p, i, j, far, own, pfw, fcap * (dx * inv), fy,
+                            fcap * (dz * inv), 0.0, 0.0, 0.0)
+            acc += fy * dy
+        # passes 3-5 chunk by chunk of CHUNK_SLOTS slots, in this thread's rows
+        for ch0 in range(q0, q1, CHUNK_SLOTS):
+            ch1 = min(ch0 + CHUNK_SLOTS, q1)
+            # pass 3: gather
+            for q_ in range(ch0, ch1):
+                q = np.uint64(q_ - ch0)
+                p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
+                                     hprev)
+                dx, dy, dz, nimg = _branch(p, s, pi, pj, L1, L2, L3, shift)
+                rows[W_DX, q] = dx
+                rows[W_DY, q] = dy
+                rows[W_DZ, q] = dz
+                # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
+                rows[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + nimg * ximg
+                rows[W_VY, q] = L2 * sd[j, 1] - L2 * sd[i, 1] + L2d_over_L2 * dy
+                rows[W_VZ, q] = L3 * sd[j, 2] - L3 * sd[i, 2]
+                rows[W_WX, q] = w[i, 0] + w[j, 0]
+                rows[W_WY, q] = w[i, 1] + w[j, 1]
+                rows[W_WZ, q] = w[i, 2] + w[j, 2]
+                rows[W_T0, q] = spring[p, 0]
+                rows[W_T1, q] = spring[p, 1]
+                rows[W_T2, q] = spring[p, 2]
+                rows[W_HP, q] = hprev[p]
+                # capillary bridge of a contact (r <= a, g <= 0): every rule keeps or forms
+                # it and every law has its contact value there (capillary.py, tested)
+                if wet and not bridge[p]:
+                    bridge[p] = True
+                    bbirth[p] = t_now
+                rows[W_FCAP, q] = fcap_contact
+            # pass 4: the contact law, SIMD over the slots
+            _contact_batch(0, ch1 - ch0, rows, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
+            # pass 5: scatter
+            for q_ in range(ch0, ch1):
+                q = np.uint64(q_ - ch0)
+                p = np.uint64(act[np.uint64(q_)])
+                i = np.uint64(pi[p])
+                j = np.uint64(pj[p])
+                if rows[W_EXACT, q] != 0.0:
+                    fx, fy, fz, wx, wy, wz, tx, ty, tz, hn, h, _ = _contact(
+                        rows[W_DX, q], rows[W_DY, q], rows[W_DZ, q], rows[W_VX, q],
+                        rows[W_VY, q], rows[W_VZ, q], rows[W_WX, q], rows[W_WY, q],
+                        rows[W_WZ, q], rows[W_T0, q], rows[W_T1, q], rows[W_T2, q],
+                        rows[W_HP, q], rows[W_FCAP, q], a, sqrt_aeff, Et, damp, kt_ratio, mu,
+                        dt, clamp, True)
                 else:
-                    # dry: reach = 0, only the first class
-                    for p_ in range(istart[lo], istart[hi]):
-                        dx, dy, dz, _ = _branch(np.uint64(p_), s, pi, pj, L1, L2, L3, shift)
-                        act[np.uint64(q)] = p_
-                        q += 0 if dx * dx + dy * dy + dz * dz > a2 else 1
-                q1 = q
-                # pass 2: bridges without contact (wet): capillary force, contact history reset
-                for q_ in range(qb + 1, istart[hi]):
-                    p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
-                                         hprev)
-                    dx, dy, dz, _ = _branch(p, s, pi, pj, L1, L2, L3, shift)
-                    r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    g = r - a
-                    alive_old = bridge[p]
-                    alive = bridge_update(rule, alive_old, g, D0)
-                    if alive and not alive_old:
-                        bbirth[p] = t_now
-                    elif not alive:
-                        bbirth[p] = -1.0
-                    bridge[p] = alive
-                    fcap = capillary_force(law, g, F0, c1, c2, c3) if alive else 0.0
+                    fx = rows[W_FX, q]
+                    fy = rows[W_FY, q]
+                    fz = rows[W_FZ, q]
+                    wx = rows[W_MX, q]
+                    wy = rows[W_MY, q]
+                    wz = rows[W_MZ, q]
+                    tx = rows[W_T0N, q]
+                    ty = rows[W_T1N, q]
+                    tz = rows[W_T2N, q]
+                    hn = rows[W_HPN, q]
+                    h = rows[W_H, q]
+                if h > 0.0:
+                    if h > hmax:
+                        hmax = h
+                    if cbirth[p] < 0.0:
+                        cbirth[p] = t_now
+                else:
                     cbirth[p] = -1.0
-                    hprev[p] = 0.0
-                    spring[p, 0] = 0.0
-                    spring[p, 1] = 0.0
-                    spring[p, 2] = 0.0
-                    inv = 1.0 / r
-                    fy = fcap * (dy * inv)
-                    _add_pair_force(p, i, j, far, own, pfw, fcap * (dx * inv), fy,
-                                    fcap * (dz * inv), 0.0, 0.0, 0.0)
-                    acc += fy * dy
-                # passes 3-5 chunk by chunk of CHUNK_SLOTS slots, in this thread's rows
-                for ch0 in range(q0, q1, CHUNK_SLOTS):
-                    ch1 = min(ch0 + CHUNK_SLOTS, q1)
-                    # pass 3: gather
-                    for q_ in range(ch0, ch1):
-                        q = np.uint64(q_ - ch0)
-                        p, i, j = _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth,
-                                             hprev)
-                        dx, dy, dz, nimg = _branch(p, s, pi, pj, L1, L2, L3, shift)
-                        rows[W_DX, q] = dx
-                        rows[W_DY, q] = dy
-                        rows[W_DZ, q] = dz
-                        # relative velocity of j's image w.r.t. i (SPEC §1.4: v = L ds/dt + dL/dt s)
-                        rows[W_VX, q] = L1 * sd[j, 0] - L1 * sd[i, 0] + nimg * ximg
-                        rows[W_VY, q] = L2 * sd[j, 1] - L2 * sd[i, 1] + L2d_over_L2 * dy
-                        rows[W_VZ, q] = L3 * sd[j, 2] - L3 * sd[i, 2]
-                        rows[W_WX, q] = w[i, 0] + w[j, 0]
-                        rows[W_WY, q] = w[i, 1] + w[j, 1]
-                        rows[W_WZ, q] = w[i, 2] + w[j, 2]
-                        rows[W_T0, q] = spring[p, 0]
-                        rows[W_T1, q] = spring[p, 1]
-                        rows[W_T2, q] = spring[p, 2]
-                        rows[W_HP, q] = hprev[p]
-                        # capillary bridge of a contact (r <= a, g <= 0): every rule keeps or forms
-                        # it and every law has its contact value there (capillary.py, tested)
-                        if wet and not bridge[p]:
-                            bridge[p] = True
-                            bbirth[p] = t_now
-                        rows[W_FCAP, q] = fcap_contact
-                    # pass 4: the contact law, SIMD over the slots
-                    _contact_batch(0, ch1 - ch0, rows, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
-                    # pass 5: scatter
-                    for q_ in range(ch0, ch1):
-                        q = np.uint64(q_ - ch0)
-                        p = np.uint64(act[np.uint64(q_)])
-                        i = np.uint64(pi[p])
-                        j = np.uint64(pj[p])
-                        if rows[W_EXACT, q] != 0.0:
-                            fx, fy, fz, wx, wy, wz, tx, ty, tz, hn, h, _ = _contact(
-                                rows[W_DX, q], rows[W_DY, q], rows[W_DZ, q], rows[W_VX, q],
-                                rows[W_VY, q], rows[W_VZ, q], rows[W_WX, q], rows[W_WY, q],
-                                rows[W_WZ, q], rows[W_T0, q], rows[W_T1, q], rows[W_T2, q],
-                                rows[W_HP, q], rows[W_FCAP, q], a, sqrt_aeff, Et, damp, kt_ratio, mu,
-                                dt, clamp, True)
-                        else:
-                            fx = rows[W_FX, q]
-                            fy = rows[W_FY, q]
-                            fz = rows[W_FZ, q]
-                            wx = rows[W_MX, q]
-                            wy = rows[W_MY, q]
-                            wz = rows[W_MZ, q]
-                            tx = rows[W_T0N, q]
-                            ty = rows[W_T1N, q]
-                            tz = rows[W_T2N, q]
-                            hn = rows[W_HPN, q]
-                            h = rows[W_H, q]
-                        if h > 0.0:
-                            if h > hmax:
-                                hmax = h
-                            if cbirth[p] < 0.0:
-                                cbirth[p] = t_now
-                        else:
-                            cbirth[p] = -1.0
-                        spring[p, 0] = tx
-                        spring[p, 1] = ty
-                        spring[p, 2] = tz
-                        hprev[p] = hn
-                        _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz)
-                        acc += fy * rows[W_DY, q]
-                vir22[b] = acc
-                maxh[b] = hmax
-            _add_release(sync, np.intp(8 * cc), 1)
+                spring[p, 0] = tx
+                spring[p, 1] = ty
+                spring[p, 2] = tz
+                hprev[p] = hn
+                _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz)
+                acc += fy * rows[W_DY, q]
+        vir22[b] = acc
+        maxh[b] = hmax
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
+                 consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, tiles,
+                 sweep_tiles, shares, far):
+    """The pair forces of one step, every share of every sweep in order on this thread
+    (:func:`_pair_share`; the step loop runs the same shares in parallel, with the same
+    sums): the two-grain probes of the tests."""
+    pairs = (istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, act, far, pfw)
+    cell = (L1, L2, L3, L2d, delta, t_now)
+    for c in range(shares.shape[0]):
+        for u in range(shares.shape[1] - 1):
+            _pair_share(shares[c, u], shares[c, u + 1], work[0], s, sd, w, pairs, own, k, cell,
+                        consts, flags, vir22, maxh, tiles, sweep_tiles)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -1054,12 +1024,11 @@ def _correct_grains(lo, hi, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, own
         vy2[i] = vy * vy
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
-def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
-                     jentries, seen, k, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2,
-                     L3, delta, gd, L2n, maxd2, kin22, dd2, vy2, cshares):
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def _correct_share(m0, m1, grains, own, pfw, joffsets, jentries, seen, k, coef, sums):
     """Fixed-order per-grain force sum, corrector, non-affine displacement and wrapping of
-    step k, then the predictor of step k + 1, per block of grains: the far-pair sums (a
+    step k, then the predictor of step k + 1, for the blocks m mod nblocks, m0 <= m < m1 (a
+    thread's share, :func:`corrector_shares`), per block of grains: the far-pair sums (a
     scalar loop over the few grains that have far pairs), :func:`_correct_grains` (SIMD),
     the block's partial sums. Measured: the corrector from 23 % to ~19 % of a step
     (N = 4000, dry, 1 thread, perf), the step 1.00-1.05x.
@@ -1071,58 +1040,63 @@ def _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, 
 
     Grain g's force is the sum, in pair order, of the far pairs in range at step ``k``
     where g is the second member (``pfw``, CSR ``joffsets``/``jentries``), then ``own[g]``
-    (its near pairs and its own segment, accumulated by :func:`_pair_forces`), which is
+    (its near pairs and its own segment, accumulated by :func:`_pair_share`), which is
     then zeroed for the next step. The written order is the order of the sums (no
     reassociation, see FASTMATH). L2 is the predicted cell edge of
-    step k, L2n the predicted edge of step k + 1 (kinetic sum ``kin22``)."""
+    step k, L2n the predicted edge of step k + 1 (kinetic sum ``kin22``).
+
+    ``grains`` = (s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp), ``coef`` =
+    (1/(m L1), 1/(m L2), 1/(m L3), 1/I, c_x, c_v, c_b, dt, L1, L2, L3, delta, gamma_dot,
+    L2n), ``sums`` = (kin22, vir22, maxh, maxd2, dd2, vy2) (tuples, see :func:`_pair_share`)."""
+    s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp = grains
+    inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd, L2n = coef
+    kin22, _, _, maxd2, dd2, vy2 = sums
     N = s.shape[0]
     nblocks = kin22.shape[0]
     # flat views (3 N,) and (6 N,) for the SIMD corrector
     fs, fsd, fsdd, fsddd = _flat(s), _flat(sd), _flat(sdd), _flat(sddd)
     fw, fwd, fwdd, fps, fpsd, fpw = _flat(w), _flat(wd), _flat(wdd), _flat(ps), _flat(psd), _flat(pw)
     fdisp, fown = _flat(disp), _flat(own)
-    nthreads = cshares.shape[0] - 1
-    for t in nb.prange(nthreads):  # thread share t: blocks m mod nblocks (corrector_shares)
-        for m in range(cshares[t], cshares[t + 1]):
-            b = m % nblocks
-            lo = b * N // nblocks
-            hi = (b + 1) * N // nblocks
-            # far pairs first, in pair order, then the grain's own sum (the order of the sums)
-            for i in range(lo, hi):
-                if joffsets[i] < joffsets[i + 1]:
-                    fx = 0.0
-                    fy = 0.0
-                    fz = 0.0
-                    tx = 0.0
-                    ty = 0.0
-                    tz = 0.0
-                    for e in range(joffsets[i], joffsets[i + 1]):
-                        q = jentries[e]
-                        if seen[q] == k:
-                            fx += pfw[q, 0]
-                            fy += pfw[q, 1]
-                            fz += pfw[q, 2]
-                            tx += pfw[q, 3]
-                            ty += pfw[q, 4]
-                            tz += pfw[q, 5]
-                    own[i, 0] = fx + own[i, 0]
-                    own[i, 1] = fy + own[i, 1]
-                    own[i, 2] = fz + own[i, 2]
-                    own[i, 3] = tx + own[i, 3]
-                    own[i, 4] = ty + own[i, 4]
-                    own[i, 5] = tz + own[i, 5]
-            _correct_grains(lo, hi, fs, fsd, fsdd, fsddd, fw, fwd, fwdd, fps, fpsd, fpw, fdisp, fown,
-                            inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
-                            L2n, dd2, vy2)
-            own[lo:hi] = 0.0  # for the next step's pair loop
-            dmax = 0.0
-            acc = 0.0
-            for i in range(lo, hi):
-                if dd2[i] > dmax:
-                    dmax = dd2[i]
-                acc += vy2[i]
-            maxd2[b] = dmax
-            kin22[b] = acc
+    for m in range(m0, m1):
+        b = m % nblocks
+        lo = b * N // nblocks
+        hi = (b + 1) * N // nblocks
+        # far pairs first, in pair order, then the grain's own sum (the order of the sums)
+        for i in range(lo, hi):
+            if joffsets[i] < joffsets[i + 1]:
+                fx = 0.0
+                fy = 0.0
+                fz = 0.0
+                tx = 0.0
+                ty = 0.0
+                tz = 0.0
+                for e in range(joffsets[i], joffsets[i + 1]):
+                    q = jentries[e]
+                    if seen[q] == k:
+                        fx += pfw[q, 0]
+                        fy += pfw[q, 1]
+                        fz += pfw[q, 2]
+                        tx += pfw[q, 3]
+                        ty += pfw[q, 4]
+                        tz += pfw[q, 5]
+                own[i, 0] = fx + own[i, 0]
+                own[i, 1] = fy + own[i, 1]
+                own[i, 2] = fz + own[i, 2]
+                own[i, 3] = tx + own[i, 3]
+                own[i, 4] = ty + own[i, 4]
+                own[i, 5] = tz + own[i, 5]
+        _correct_grains(lo, hi, fs, fsd, fsdd, fsddd, fw, fwd, fwdd, fps, fpsd, fpw, fdisp, fown,
+                        inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd,
+                        L2n, dd2, vy2)
+        own[lo:hi] = 0.0  # for the next step's pair loop
+        dmax = 0.0
+        acc = 0.0
+        for i in range(lo, hi):
+            if dd2[i] > dmax:
+                dmax = dd2[i]
+            acc += vy2[i]
+        maxd2[b] = dmax
+        kin22[b] = acc
 
 
 @nb.njit(cache=True)
@@ -1159,11 +1133,238 @@ def _cell_predict(cellv, dt, pressure_control):
             L2dd + dt * L2ddd)
 
 
+# Values one phase of the step loop hands to the next (_step_region), whichever thread runs
+# them: the predicted cell of the current step and of the next, the shear offset of the
+# current step, the virial and largest overlap of the current step.
+(V_L2P, V_L2DP, V_L2DDP, V_L2N, V_L2DN, V_L2DDN, V_DELTA, V_VIR, V_HMAX) = range(9)
+N_STEPV = 9
+# the step loop's outcome: the step it stopped after, and why (STATUS_*)
+(O_LAST, O_STATUS) = range(2)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cell_phase(k, stepv, cellv, kin22, vir22, maxh, consts, flags):
+    """Step k after its pair loop, serial: the sums of the fixed blocks (kinetic, virial,
+    largest overlap), the cell corrector (pressure control) and the cell predictor of
+    step k + 1 (into ``stepv``)."""
+    ntiles = kin22.shape[0]
+    dt = consts[C_DT]
+    mass = consts[C_MASS]
+    P = consts[C_P]
+    cell_mass = consts[C_CELL_MASS]
+    pressure_control = flags[F_CONTROL] == 0
+    cx, cv, cb = _gear_coefficients(flags)
+    L1 = cellv[K_L1]
+    L3 = cellv[K_L3]
+    L2p = stepv[V_L2P]
+    L2dp = stepv[V_L2DP]
+    L2ddp = stepv[V_L2DDP]
+    hmax = 0.0
+    kin = 0.0
+    vir = 0.0
+    for b in range(ntiles):
+        kin += kin22[b]
+        vir += vir22[b]
+        if maxh[b] > hmax:
+            hmax = maxh[b]
+    if pressure_control:
+        volume = L1 * L2p * L3
+        sigma22 = (mass * kin + vir) / volume
+        # M d2L2/dt2 = (Omega/L2)(sigma_22 - P) (SPEC §1.4)
+        da = L1 * L3 * (sigma22 - P) / cell_mass - L2ddp
+        L2ddd = cellv[K_L2DDD]
+        cellv[K_L2] = L2p + cx * dt * dt * da
+        cellv[K_L2D] = L2dp + cv * dt * da
+        cellv[K_L2DD] = L2ddp + da
+        cellv[K_L2DDD] = L2ddd + cb / dt * da
+    cellv[K_DELTA] = stepv[V_DELTA]
+    stepv[V_L2N], stepv[V_L2DN], stepv[V_L2DDN] = _cell_predict(cellv, dt, pressure_control)
+    stepv[V_VIR] = vir
+    stepv[V_HMAX] = hmax
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _end_phase(k, nsteps, step0, stepv, cellv, nlref, kin22, maxd2, consts, outcome):
+    """Step k after its corrector, serial: the failure test, the neighbour-list criterion
+    and the last requested step decide whether the loop stops (``outcome``); else the
+    predicted cell and shear offset of step k + 1 become the current ones."""
+    ntiles = kin22.shape[0]
+    dt = consts[C_DT]
+    gd = consts[C_GAMMA_DOT]
+    dmax2 = 0.0
+    kin_next = 0.0
+    for b in range(ntiles):
+        kin_next += kin22[b]
+        if maxd2[b] > dmax2:
+            dmax2 = maxd2[b]
+    # NaN anywhere propagates into the virial or kinetic sums (comparisons with NaN are
+    # false, so every test is written to fail on NaN)
+    status = -1
+    if (not (stepv[V_HMAX] <= consts[C_OVERLAP_BOUND]) or not (abs(cellv[K_L2]) < 1e300)
+            or not (dmax2 < 1e300) or not (abs(stepv[V_VIR]) < 1e300)
+            or not (abs(kin_next) < 1e300)):
+        status = STATUS_FAILED
+    else:
+        # neighbour-list criterion on non-affine motion (see neighbours.py)
+        dgamma = abs((step0 + k + 1 - nlref[R_STEP]) * dt * gd)
+        dl2 = abs(cellv[K_L2] / nlref[R_L2] - 1.0)
+        if 2.0 * math.sqrt(dmax2) + (dgamma + dl2) * consts[C_RLIST] >= consts[C_SKIN]:
+            status = STATUS_REBUILD
+        elif k == nsteps - 1:
+            status = STATUS_DONE
+    if status >= 0:
+        outcome[O_STATUS] = status
+        outcome[O_LAST] = k
+    stepv[V_L2P] = stepv[V_L2N]
+    stepv[V_L2DP] = stepv[V_L2DN]
+    stepv[V_L2DDP] = stepv[V_L2DDN]
+    stepv[V_DELTA] = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
+
+
+@nb.njit(cache=True, inline="always")
+def _gear_coefficients(flags):
+    """(c_x, c_v, c_b) of the integrator (see the module docstring)."""
+    if flags[F_INTEGRATOR] == 0:
+        return 1.0 / 12.0, 5.0 / 12.0, 1.0
+    return 0.0, 0.5, 0.0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _phase_values(k, step0, stepv, cellv, consts, flags):
+    """The scalars a share of step k needs from the serial phases (the cell, the shear
+    offset, the inverse masses), read through a call: numba's parfor pass hoists a plain
+    load of an array out of the region where it sees no store to that array in the region's
+    own code (the serial phases are calls of their own, compiled without fastmath, as
+    the step loop's serial part always was). (L1, L2p, L3, L2dp, delta of the pair loop,
+    t_now, 1/(m L1), 1/(m L2p), 1/(m L3), 1/I, c_x, c_v, c_b, delta of the corrector, L2n)."""
+    dt = consts[C_DT]
+    mass = consts[C_MASS]
+    L1 = cellv[K_L1]
+    L3 = cellv[K_L3]
+    L2p = stepv[V_L2P]
+    cx, cv, cb = _gear_coefficients(flags)
+    return (L1, L2p, L3, stepv[V_L2DP], stepv[V_DELTA], (step0 + k + 1) * dt, 1.0 / (mass * L1),
+            1.0 / (mass * L2p), 1.0 / (mass * L3), 1.0 / consts[C_INERTIA], cx, cv, cb,
+            cellv[K_DELTA], stepv[V_L2N])
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def _phase(ph, k, u, rows, nsteps, step0, grains, pairs, own, cellv, nlref, joffsets, jentries,
+           consts, flags, tiles, sweep_tiles, shares, cshares, sums, stepv, outcome):
+    """Share u of phase ph of step k (see :func:`_step_region`; inlined there, so that the
+    pair loop and the corrector are compiled into the region itself, where numba declares
+    the arrays free of aliases: as separate functions both ran 1.5x slower). ``grains``,
+    ``pairs``, ``sums``: see :func:`_pair_share` and :func:`_correct_share`."""
+    nsweeps = shares.shape[0]
+    kin22, vir22, maxh, maxd2, _, _ = sums
+    if ph == nsweeps:
+        _cell_phase(k, stepv, cellv, kin22, vir22, maxh, consts, flags)
+    elif ph == nsweeps + 2:
+        _end_phase(k, nsteps, step0, stepv, cellv, nlref, kin22, maxd2, consts, outcome)
+    else:
+        (L1, L2p, L3, L2dp, delta, t_now, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, delta_c,
+         L2n) = _phase_values(k, step0, stepv, cellv, consts, flags)
+        if ph < nsweeps:
+            _pair_share(shares[ph, u], shares[ph, u + 1], rows, grains[7], grains[8], grains[9],
+                        pairs, own, k, (L1, L2p, L3, L2dp, delta, t_now), consts, flags, vir22,
+                        maxh, tiles, sweep_tiles)
+        else:
+            _correct_share(cshares[u], cshares[u + 1], grains, own, pairs[11], joffsets,
+                           jentries, pairs[8], k, (inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb,
+                                                   consts[C_DT], L1, L2p, L3, delta_c,
+                                                   consts[C_GAMMA_DOT], L2n), sums)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+def _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv, nlref, disp,
+                 istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, pfw, own, act, work,
+                 joffsets, jentries, consts, flags, tiles, sweep_tiles, shares, cshares, far,
+                 kin22, vir22, maxh, maxd2, dd2, vy2, stepv, outcome, sync, claims):
+    """Steps 0 .. (at most) nsteps - 1 in one parallel region, as a sequence of phases per
+    step: the pair loop's sweeps (each split into thread shares, :func:`_pair_share`), the
+    cell (serial, :func:`_cell_phase`), the corrector and predictor (thread shares,
+    :func:`_correct_share`), the end of the step (serial, :func:`_end_phase`: stop or go
+    on). A phase starts once every share of the phase before has finished.
+
+    Each thread runs its own share of each phase (the serial ones: thread 0). A thread
+    whose next phase cannot start yet first runs any share of the unfinished phase that
+    nobody has claimed (``claims``: a compare-and-swap of the share's step count), else
+    waits (``sync``: the shares finished per phase, over all steps). So the loop never
+    waits for a thread that has not started, whatever the threading layer does with the
+    region's iterations (fewer threads than shares, nesting); on a full team every thread
+    mostly runs its own shares, which stay in its core's cache. A share writes the same
+    grains whoever runs it, and every phase follows the one before: the same sums in the
+    same order as one thread running the phases in turn (the same bits). Counters and
+    flags are one cache line (8 int64) each; release/acquire atomics order the phases'
+    writes between the threads.
+
+    Sweeps (:func:`tile_schedule`): one per tile colour; sweep c runs the tiles
+    ``sweep_tiles[sweeps[c]:sweeps[c + 1]]``, whose target sets are disjoint, so no two
+    threads ever add to the same grain and every grain's sum is accumulated in an order
+    fixed by the tiles, not by the thread count (the slots, and so the SIMD batches, are
+    fixed by the tiles).
+
+    Measured (N = 4000, 2 threads): a parallel region cost ~1.4 us per launch on 1 thread
+    and ~2.9 us on 2 (an empty call of the pair loop, 4 regions: 5.4 / 11.7 us per step,
+    6-7 % of the 2-thread step); one region for the pair loop's sweeps, dry 1.00-1.08x
+    against a region per sweep (16 rounds, mean 1.03x), wet 0.97-1.07x (8 rounds, mean
+    1.03x); one region for all the steps of a call: see docs/benchmarks.md."""
+    nthreads = shares.shape[1] - 1
+    nsweeps = shares.shape[0]
+    nph = nsweeps + 3
+    if sync.shape[0] < 8 * nph or claims.shape[0] < 8 * nph * nthreads:
+        raise ValueError("_step_region: sync/claims smaller than step_sync(shares) makes them")
+    for e in range(sync.shape[0]):  # plain loops: an array expression is a region of its own
+        sync[e] = 0
+    for e in range(claims.shape[0]):
+        claims[e] = 0
+    for t in nb.prange(nthreads):
+        rows = work[t]  # this thread's work rows (N_WORK, CHUNK_ROW)
+        g = 0  # this thread's next phase, counted over the steps: step g // nph
+        while True:
+            ph = -1  # the phase, step and share to run, if any
+            if g > 0:
+                kp = (g - 1) // nph
+                pp = g - 1 - kp * nph
+                n_pp = nthreads if pp < nsweeps or pp == nsweeps + 1 else 1
+                if _load_acquire(sync, np.intp(8 * pp)) < (kp + 1) * n_pp:
+                    # the phase before is unfinished: run a share of it nobody has claimed
+                    # (test before the compare-and-swap), else wait
+                    u = 0
+                    while u < n_pp and (
+                            _load_acquire(claims, np.intp(8 * (pp * nthreads + u))) != kp
+                            or not _claim(claims, np.intp(8 * (pp * nthreads + u)), kp)):
+                        u += 1
+                    if u == n_pp:
+                        continue  # (an x86 pause in the wait: the 2-thread step 0.95-1.00x)
+                    ph = pp
+                    k = kp
+                # the step the loop stopped after (an atomic load: numba's parfor pass
+                # hoists a plain load of an array out of the region where it sees no
+                # store to it in the region's own code)
+                elif pp == nsweeps + 2 and _load_acquire(outcome, np.intp(O_LAST)) == kp:
+                    break
+            if ph < 0:
+                k = g // nph
+                u = np.int64(t)  # (the prange index may be unsigned: unified with int64 as float)
+                g += 1
+                n_ph = nthreads if g - 1 - k * nph < nsweeps or g - 1 - k * nph == nsweeps + 1 else 1
+                if t < n_ph and _claim(claims, np.intp(8 * ((g - 1 - k * nph) * nthreads + t)), k):
+                    ph = g - 1 - k * nph
+            if ph >= 0:
+                _phase(ph, k, u, rows, nsteps, step0,
+                       (s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp),
+                       (istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, act, far, pfw),
+                       own, cellv, nlref, joffsets, jentries, consts, flags, tiles, sweep_tiles,
+                       shares, cshares, (kin22, vir22, maxh, maxd2, dd2, vy2), stepv, outcome)
+                _add_release(sync, np.intp(8 * ph), 1)
+
+
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
               istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags,
               tiles, sweep_tiles, shares, cshares, far):
-    """Advance up to ``nsteps`` steps from step index ``step0``.
+    """Advance up to ``nsteps`` steps from step index ``step0`` (:func:`_step_region`).
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
     be rebuilt before the next step, 2 = failure (NaN, or overlap above the bound).
@@ -1171,21 +1372,9 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     N = s.shape[0]
     M = pj.shape[0]
     ntiles = tiles.shape[0] - 1  # pair-loop tiles (tile_grid); the corrector's blocks: as many
+    if nsteps <= 0:
+        return 0, STATUS_DONE, 0.0
     dt = consts[C_DT]
-    gd = consts[C_GAMMA_DOT]
-    mass = consts[C_MASS]
-    inertia = consts[C_INERTIA]
-    P = consts[C_P]
-    cell_mass = consts[C_CELL_MASS]
-    skin = consts[C_SKIN]
-    r_list = consts[C_RLIST]
-    bound = consts[C_OVERLAP_BOUND]
-    gear = flags[F_INTEGRATOR] == 0
-    pressure_control = flags[F_CONTROL] == 0
-    if gear:
-        cx, cv, cb = 1.0 / 12.0, 5.0 / 12.0, 1.0
-    else:
-        cx, cv, cb = 0.0, 0.5, 0.0
     pfw = np.empty((M, 6))  # rows of the far pairs in range at the current step
     act, work = pair_work(M, shares.shape[1] - 1)  # slots of the pairs in range; rows per thread
     own = np.zeros((N, 6))  # per-grain sums of the pair loop (zeroed by the corrector)
@@ -1199,66 +1388,19 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     maxd2 = np.zeros(ntiles)
     dd2 = np.empty(N)  # per-grain squared displacement and kinetic term (corrector)
     vy2 = np.empty(N)
-    L1 = cellv[K_L1]
-    L3 = cellv[K_L3]
-    hmax = 0.0
-    L2p, L2dp, L2ddp = _cell_predict(cellv, dt, pressure_control)
-    _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2p, kin22)
-    sync, claims = sweep_sync(shares)  # the pair loop's sweeps in one region
-    for k in range(nsteps):
-        t_now = (step0 + k + 1) * dt
-        delta = cellv[K_DELTA] + gd * cellv[K_L2] * dt  # dDelta/dt = gamma_dot L2 (T3.3)
-        # --- forces at the predicted state
-        _pair_forces(ps, psd, pw, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k,
-                     pfw, own, consts, flags, L1, L2p, L3, L2dp, delta, t_now, vir22, maxh, pi, act,
-                     work, tiles, sweep_tiles, shares, far, sync, claims)
-        hmax = 0.0
-        kin = 0.0
-        vir = 0.0
-        for b in range(ntiles):
-            kin += kin22[b]
-            vir += vir22[b]
-            if maxh[b] > hmax:
-                hmax = maxh[b]
-        # --- cell corrector, then the cell predictor of the next step
-        if pressure_control:
-            volume = L1 * L2p * L3
-            sigma22 = (mass * kin + vir) / volume
-            # M d2L2/dt2 = (Omega/L2)(sigma_22 - P) (SPEC §1.4)
-            da = L1 * L3 * (sigma22 - P) / cell_mass - L2ddp
-            L2ddd = cellv[K_L2DDD]
-            cellv[K_L2] = L2p + cx * dt * dt * da
-            cellv[K_L2D] = L2dp + cv * dt * da
-            cellv[K_L2DD] = L2ddp + da
-            cellv[K_L2DDD] = L2ddd + cb / dt * da
-        cellv[K_DELTA] = delta
-        L2n, L2dn, L2ddn = _cell_predict(cellv, dt, pressure_control)
-        # --- grain corrector and the grain predictor of the next step
-        _correct_predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, pfw, own, joffsets,
-                         jentries, seen, k, 1.0 / (mass * L1), 1.0 / (mass * L2p),
-                         1.0 / (mass * L3), 1.0 / inertia, cx, cv, cb, dt, L1, L2p, L3, delta, gd,
-                         L2n, maxd2, kin22, dd2, vy2, cshares)
-        L2p, L2dp, L2ddp = L2n, L2dn, L2ddn
-        dmax2 = 0.0
-        kin_next = 0.0
-        for b in range(ntiles):
-            kin_next += kin22[b]
-            if maxd2[b] > dmax2:
-                dmax2 = maxd2[b]
-        # NaN anywhere propagates into the virial or kinetic sums (comparisons with NaN
-        # are false, so every test is written to fail on NaN)
-        if (not (hmax <= bound) or not (abs(cellv[K_L2]) < 1e300) or not (dmax2 < 1e300)
-                or not (abs(vir) < 1e300) or not (abs(kin_next) < 1e300)):
-            _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev)
-            return k + 1, STATUS_FAILED, hmax
-        # --- neighbour-list criterion on non-affine motion (see neighbours.py)
-        dgamma = abs((step0 + k + 1 - nlref[R_STEP]) * dt * gd)
-        dl2 = abs(cellv[K_L2] / nlref[R_L2] - 1.0)
-        if 2.0 * math.sqrt(dmax2) + (dgamma + dl2) * r_list >= skin:
-            _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev)
-            return k + 1, STATUS_REBUILD, hmax
-    _reset_stale_history(seen, nsteps - 1, spring, bridge, cbirth, bbirth, hprev)
-    return nsteps, STATUS_DONE, hmax
+    stepv = np.zeros(N_STEPV)
+    outcome = np.full(2, -1, np.int64)
+    stepv[V_L2P], stepv[V_L2DP], stepv[V_L2DDP] = _cell_predict(cellv, dt, flags[F_CONTROL] == 0)
+    stepv[V_DELTA] = cellv[K_DELTA] + consts[C_GAMMA_DOT] * cellv[K_L2] * dt
+    _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, stepv[V_L2P], kin22)
+    sync, claims = step_sync(shares)
+    _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv, nlref, disp,
+                 istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, pfw, own, act, work,
+                 joffsets, jentries, consts, flags, tiles, sweep_tiles, shares, cshares, far,
+                 kin22, vir22, maxh, maxd2, dd2, vy2, stepv, outcome, sync, claims)
+    last = outcome[O_LAST]
+    _reset_stale_history(seen, last, spring, bridge, cbirth, bbirth, hprev)
+    return last + 1, outcome[O_STATUS], stepv[V_HMAX]
 
 
 @nb.njit(cache=True)
