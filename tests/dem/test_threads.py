@@ -75,12 +75,13 @@ SHORT_TEAM = textwrap.dedent("""
 """)
 
 
-def test_the_sweeps_never_wait_for_a_share_that_no_thread_runs(warm_kernels):
-    """The pair loop runs its sweeps in one parallel region (kernel.sweep_sync): a thread
-    that would wait for an unfinished sweep runs the unclaimed shares of it itself. With
-    more shares than threads (a threading layer that gives fewer threads than asked) the
-    region's iterations run one after another on a thread; a plain barrier would then wait
-    forever. The run must finish, with the same bits."""
+def test_the_step_loop_never_waits_for_a_share_that_no_thread_runs(warm_kernels):
+    """The steps of a run_steps call run in one parallel region, phase after phase
+    (kernel._step_region, kernel.step_sync): a thread that would wait for an unfinished
+    phase runs the unclaimed shares of it itself. With more shares than threads (a
+    threading layer that gives fewer threads than asked) the region's iterations run one
+    after another on a thread; a plain barrier would then wait forever. The run must
+    finish, with the same bits."""
     env = dict(os.environ, NUMBA_NUM_THREADS="8")
     res = subprocess.run([sys.executable, "-c", SHORT_TEAM], env=env, capture_output=True,
                          text=True, timeout=240, check=True)
