@@ -1308,7 +1308,9 @@ def _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv
     and ~2.9 us on 2 (an empty call of the pair loop, 4 regions: 5.4 / 11.7 us per step,
     6-7 % of the 2-thread step); one region for the pair loop's sweeps, dry 1.00-1.08x
     against a region per sweep (16 rounds, mean 1.03x), wet 0.97-1.07x (8 rounds, mean
-    1.03x); one region for all the steps of a call: see docs/benchmarks.md."""
+    1.03x); one region for all the steps of a call, with the pair loop and corrector
+    inlined, against that: 1 thread 1.04-1.05x, 2 threads 1.03-1.08x (dry; same bits on
+    any thread count, a new rounding: docs/benchmarks.md, session 9)."""
     nthreads = shares.shape[1] - 1
     nsweeps = shares.shape[0]
     nph = nsweeps + 3
