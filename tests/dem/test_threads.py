@@ -61,9 +61,10 @@ SHORT_TEAM = textwrap.dedent("""
         if shares:  # the engine plans this many shares, numba runs `threads` threads
             numba.get_num_threads = lambda: shares
         try:
-            sim.advance_steps(300)
+            sim.advance_steps(700)  # through a list rebuild: a call that stops early
         finally:
             numba.get_num_threads = real
+        assert sim.rebuilds >= 1
         st = sim.state()
         h = hashlib.sha256()
         for k in sorted(st):
