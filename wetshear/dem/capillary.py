@@ -21,7 +21,7 @@ law constants c1..c3 prepared once in Python by :func:`law_constants`:
 In contact (g <= 0) every law takes its g = 0 value and every rule keeps or forms the
 bridge: the step kernel relies on this (a contact's bridge force is one constant per run;
 ``tests/dem/test_capillary.py`` checks it for every law and rule). A new law or rule must
-keep that property or change the contact branch of ``kernel._pair_forces``.
+keep that property or change the contact branch of ``kernel._pair_share``.
 
 Bridge rules ``rule(alive, g, D0) -> alive`` (per-pair persistent flag):
 ``hysteresis`` forms at contact (g <= 0), breaks when g > D0; ``no_hysteresis`` exists
@@ -102,7 +102,7 @@ def bridge_update(rule, alive, g, D0):
 def forms_apart(rule):
     """Whether rule ``rule`` can form a bridge between grains apart (0 < g <= D0): the pair
     loop skips a pair in range without contact and without a bridge where it cannot
-    (``kernel._pair_forces`` pass 1); ``tests/dem/test_capillary.py`` checks this against
+    (``kernel._pair_share`` pass 1); ``tests/dem/test_capillary.py`` checks this against
     :func:`bridge_update` for every rule."""
     return rule == 1
 

@@ -122,7 +122,7 @@ class DEMSimulation(Simulation):
     deterministic : bool
         Accepted for the protocol; the reductions are always fixed-order, bitwise
         identical on any thread count, at no measurable cost (see
-        :func:`wetshear.dem.kernel._pair_forces`).
+        :func:`wetshear.dem.kernel._pair_share`).
     """
 
     name = "dem"

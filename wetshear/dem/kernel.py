@@ -116,7 +116,7 @@ N_CELL = 7
 # indices into the list reference vector
 (R_STEP, R_L2) = range(2)
 
-# Tiles of the pair loop (see _pair_forces and DEMSimulation._sort_grains). Grains are stored
+# Tiles of the pair loop (see _pair_share and DEMSimulation._sort_grains). Grains are stored
 # in cell order, slabs along 2 major, then cells along 3, then along 1 (cells at least r_list
 # wide, so a grain's partners lie in its own slab and the next ones). A tile is a contiguous
 # range of grain indices: row r, column c, tile t = r * n_cols + c. A pair (i, j > i) adds
@@ -457,7 +457,7 @@ def _gear_derivatives(a, b, da, cb_dt):
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, L2, kin22):
     """Predictor of the first step of a :func:`run_steps` call (later steps are predicted
-    by :func:`_correct_predict`, with the same expressions and the same bits); kinetic sum
+    by :func:`_correct_share`, with the same expressions and the same bits); kinetic sum
     of m v_2^2 per block (mass factored out) at the predicted state, with the peculiar
     velocity v_2 = L2 ds_2/dt (see :func:`_kinetic_vy`)."""
     N = s.shape[0]
@@ -551,7 +551,7 @@ def step_sync(shares):
 
 
 # Rows of the pair-loop work array ``work[t]`` (N_WORK, CHUNK_ROW) of thread share t (see
-# _pair_forces), indexed by a contact's slot within its chunk (a block's contacts are
+# _pair_share), indexed by a contact's slot within its chunk (a block's contacts are
 # compacted into act[istart[lo]:q1] and taken CHUNK_SLOTS at a time): the gather writes the
 # branch vector, relative velocity, spin sum, history and capillary force, the contact
 # batch the forces, torques, new history, overlap and exact-path flag.
@@ -572,7 +572,7 @@ CHUNK_ROW = CHUNK_SLOTS + 8
 
 @nb.njit(cache=True)
 def pair_work(M, nthreads):
-    """Work arrays of :func:`_pair_forces` for a list of M pairs and ``nthreads`` thread
+    """Work arrays of :func:`_pair_share` for a list of M pairs and ``nthreads`` thread
     shares: (act (M,), work (nthreads, N_WORK, CHUNK_ROW))."""
     return np.empty(M, np.int64), np.empty((nthreads, N_WORK, CHUNK_ROW))
 
@@ -641,7 +641,7 @@ def _contact_batch(q0, q1, work, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp
     """:func:`_contact` over the slots q0 <= q < q1 of one chunk, rows of ``work`` in,
     rows out (structure of arrays, unsigned slot index, no indirection: the loop compiles
     to SIMD code, see :data:`LLVM_OPTIONS`). The exact-path flag row is 1.0 where the
-    series rotation does not hold (:func:`_pair_forces` redoes those pairs exactly)."""
+    series rotation does not hold (:func:`_pair_share` redoes those pairs exactly)."""
     for q_ in range(q0, q1):
         q = np.uint64(q_)
         fx, fy, fz, mx, my, mz, tx, ty, tz, hn, h, need = _contact(
@@ -687,7 +687,7 @@ def _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth, hprev):
 def _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz):
     """Force (fx, fy, fz) exerted by i on j and (wx, wy, wz) = (r/2) n x T: the action on j
     into ``own[j]`` (near pair) or ``pfw[p]`` (far pair, ``far[p]``: gathered by the
-    corrector), the reaction on i into ``own[i]`` (see :func:`_pair_forces`)."""
+    corrector), the reaction on i into ``own[i]`` (see :func:`_pair_share`)."""
     if not far[p]:
         own[j, 0] += fx
         own[j, 1] += fy
@@ -943,7 +943,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
 def _correct_grains(lo, hi, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp, own, inv_mL1,
                     inv_mL2, inv_mL3, inv_I, cx, cv, cb, dt, L1, L2, L3, delta, gd, L2n, dd2, vy2):
     """Corrector, non-affine displacement and wrapping of grains lo <= i < hi with the
-    summed forces ``own[i]``, then their predictor (see :func:`_correct_predict`); per grain
+    summed forces ``own[i]``, then their predictor (see :func:`_correct_share`); per grain
     the squared displacement into ``dd2[i]`` and the kinetic term into ``vy2[i]``.
 
     Flat (3 N,) views with unsigned indices, no branch (the wrap as arithmetic,
@@ -1265,14 +1265,22 @@ def _phase(ph, k, u, rows, nsteps, step0, grains, pairs, own, cellv, nlref, joff
         (L1, L2p, L3, L2dp, delta, t_now, inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, delta_c,
          L2n) = _phase_values(k, step0, stepv, cellv, consts, flags)
         if ph < nsweeps:
-            _pair_share(shares[ph, u], shares[ph, u + 1], rows, grains[7], grains[8], grains[9],
-                        pairs, own, k, (L1, L2p, L3, L2dp, delta, t_now), consts, flags, vir22,
-                        maxh, tiles, sweep_tiles)
+            ps, psd, pw = grains[7:10]
+            _pair_share(shares[ph, u], shares[ph, u + 1], rows, ps, psd, pw, pairs, own, k,
+                        (L1, L2p, L3, L2dp, delta, t_now), consts, flags, vir22, maxh, tiles,
+                        sweep_tiles)
         else:
-            _correct_share(cshares[u], cshares[u + 1], grains, own, pairs[11], joffsets,
-                           jentries, pairs[8], k, (inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb,
-                                                   consts[C_DT], L1, L2p, L3, delta_c,
-                                                   consts[C_GAMMA_DOT], L2n), sums)
+            seen, pfw = pairs[8], pairs[11]
+            _correct_share(cshares[u], cshares[u + 1], grains, own, pfw, joffsets, jentries,
+                           seen, k, (inv_mL1, inv_mL2, inv_mL3, inv_I, cx, cv, cb, consts[C_DT],
+                                     L1, L2p, L3, delta_c, consts[C_GAMMA_DOT], L2n), sums)
+
+
+@nb.njit(cache=True, inline="always")
+def _phase_shares(ph, nsweeps, nthreads):
+    """Shares of phase ph of a step (:func:`_step_region`): one per thread for the sweeps
+    and the corrector, one for the serial phases (the cell, the end of the step)."""
+    return nthreads if ph < nsweeps or ph == nsweeps + 1 else 1
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
@@ -1328,7 +1336,7 @@ def _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv
             if g > 0:
                 kp = (g - 1) // nph
                 pp = g - 1 - kp * nph
-                n_pp = nthreads if pp < nsweeps or pp == nsweeps + 1 else 1
+                n_pp = _phase_shares(pp, nsweeps, nthreads)
                 if _load_acquire(sync, np.intp(8 * pp)) < (kp + 1) * n_pp:
                     # the phase before is unfinished: run a share of it nobody has claimed
                     # (test before the compare-and-swap), else wait
@@ -1346,13 +1354,14 @@ def _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv
                 # store to it in the region's own code)
                 elif pp == nsweeps + 2 and _load_acquire(outcome, np.intp(O_LAST)) == kp:
                     break
-            if ph < 0:
+            if ph < 0:  # this thread's own share of its next phase
                 k = g // nph
+                own_ph = g - k * nph
                 u = np.int64(t)  # (the prange index may be unsigned: unified with int64 as float)
                 g += 1
-                n_ph = nthreads if g - 1 - k * nph < nsweeps or g - 1 - k * nph == nsweeps + 1 else 1
-                if t < n_ph and _claim(claims, np.intp(8 * ((g - 1 - k * nph) * nthreads + t)), k):
-                    ph = g - 1 - k * nph
+                if (t < _phase_shares(own_ph, nsweeps, nthreads)
+                        and _claim(claims, np.intp(8 * (own_ph * nthreads + t)), k)):
+                    ph = own_ph
             if ph >= 0:
                 _phase(ph, k, u, rows, nsteps, step0,
                        (s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp),
