@@ -36,7 +36,7 @@ import numpy as np
 from wetshear.dem import kernel as K
 from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
 from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
-from wetshear.dem.neighbours import grain_pair_csr, renumber_pairs, transfer_history
+from wetshear.dem.neighbours import carry_history, cell_order, grain_pair_csr, take_rows
 from wetshear.dem.params import DEMParams
 from wetshear.engine import Simulation, State
 from wetshear.errors import RunFailure
@@ -275,53 +275,42 @@ class DEMSimulation(Simulation):
                 f"{M} pairs for N = {N} (bound {bound} for list reach {self.r_list:.3g} a)")
 
     def _rebuild(self) -> None:
-        a = self._a
-        cell = a["cell"]
-        self._check_cell()
-        a["nl_ref"][K.R_STEP] = self._steps
-        a["nl_ref"][K.R_L2] = cell[K.K_L2]
-        self._sort_grains()
-        pi, pj = pairs_within_unit(a["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3],
-                                   cell[K.K_DELTA], self.r_list)
-        self._check_pairs(pi.shape[0])
-        (a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
-         a["sqrt_overlap_prev"]) = transfer_history(
-            a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
-            a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
-        a["pair_i"], a["pair_j"] = pi, pj
-        a["nl_disp"][:] = 0.0
-        self._set_tiles()
-        self._csr()
-        self.rebuilds += 1
-
-    def _sort_grains(self) -> None:
-        """Store grains in spatial cell order (2 slabs major, then 3, then 1) at every list
-        rebuild, so that the pair loop reads neighbours from nearby memory.
+        """Neighbour-list build: the grains stored in spatial cell order (slabs along 2
+        major, then 3, then 1), so that the pair loop reads neighbours from nearby memory;
+        the new list of the sorted grains; the pair history carried from the old list; the
+        tiles and index structures of the step loop. The state arrays are replaced only once
+        everything is computed (a build that fails leaves the state as it was).
 
         Measured (N = 4000, I = 0.1, idle 2-core machine): grains in random order ran at
         2.5e6 (1 thread) / 3.7e6 (2 threads) particle-steps/s, in cell order at 3.0e6 / 5.8e6.
         Order along the flow direction decays with shear but slab membership (the major key)
         only changes by non-affine diffusion. The permutation is a function of the state
         alone (deterministic); ``grain_id`` keeps each grain's identity and the public
-        accessors (positions, velocities, configuration) return grains in id order. Pair
-        history is carried by remapping the old list to the new order (a pair whose members
-        swap roles flips its tangential force, which is the force exerted by i on j)."""
+        accessors (positions, velocities, configuration) return grains in id order.
+
+        The sort and the history carry are compiled (:func:`neighbours.cell_order`,
+        :func:`neighbours.take_rows`, :func:`neighbours.carry_history`, parallel where the
+        work is per grain or per pair): measured 1.9 -> 0.5 ms of serial work per build on 2
+        threads (docs/benchmarks.md, session 10), the same arrays bit for bit."""
         a = self._a
-        s = a["s"]
-        N = s.shape[0]
-        ncell, c = self._list_cells()
-        key = (c[:, 1] * ncell[2] + c[:, 2]) * ncell[0] + c[:, 0]
-        order = np.argsort(key, kind="stable")
-        if np.array_equal(order, np.arange(N)):
-            return
-        for k in _GRAIN_KEYS:
-            a[k] = np.ascontiguousarray(a[k][order])
-        new_index = np.empty(N, np.int64)
-        new_index[order] = np.arange(N)
-        (a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"], a["contact_birth"],
-         a["bridge_birth"], a["sqrt_overlap_prev"]) = renumber_pairs(
-            a["pair_i"], a["pair_j"], new_index, a["tangential_spring"], a["bridge_alive"],
-            a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
+        cell = a["cell"]
+        self._check_cell()
+        a["nl_ref"][K.R_STEP] = self._steps
+        a["nl_ref"][K.R_L2] = cell[K.K_L2]
+        order, new_index = cell_order(a["s"], *(int(n) for n in self._cell_counts()))
+        grains = {k: take_rows(a[k], order) for k in _GRAIN_KEYS if k != "grain_id"}
+        grains["grain_id"] = a["grain_id"][order]
+        pi, pj = pairs_within_unit(grains["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3],
+                                   cell[K.K_DELTA], self.r_list)
+        self._check_pairs(pi.shape[0])
+        history = carry_history(a["pair_i"], a["pair_j"], new_index, pi, pj,
+                                *(a[k] for k in _PAIR_KEYS[2:]))
+        a.update(grains)
+        a.update(zip(_PAIR_KEYS, (pi, pj, *history), strict=True))
+        a["nl_disp"][:] = 0.0
+        self._set_tiles()
+        self._csr()
+        self.rebuilds += 1
 
     def _cell_counts(self) -> np.ndarray:
         """Cell counts (3,) of the spatial sort: edges >= r_list, with L2 of the last list
@@ -581,9 +570,10 @@ class DEMSimulation(Simulation):
         reach = max(self.D0, 0.1) + 0.02
         if full:
             pi, pj = pairs_within_unit(a["s"], L1, L2, L3, delta, DIAMETER + reach)
-            spring, bridge, cbirth, bbirth, _ = transfer_history(
-                a["pair_i"], a["pair_j"], pi, pj, self.params.N, a["tangential_spring"],
-                a["bridge_alive"], a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"])
+            spring, bridge, cbirth, bbirth, _ = carry_history(
+                a["pair_i"], a["pair_j"], np.arange(self.params.N), pi, pj,
+                a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
+                a["sqrt_overlap_prev"])
         else:
             pi, pj = a["pair_i"], a["pair_j"]
             spring, bridge = a["tangential_spring"], a["bridge_alive"]

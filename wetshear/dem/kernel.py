@@ -5,7 +5,7 @@ gather, corrector, cell (L2) control, wrapping and the neighbour-list criterion.
 done, when the neighbour list must be rebuilt, or on failure (no Python per step).
 
 Deterministic reductions (always; no atomic sums, nothing summed in thread order): grains are
-stored in spatial cell order (``DEMSimulation._sort_grains``) and split into tiles of
+stored in spatial cell order (``DEMSimulation._rebuild``) and split into tiles of
 consecutive indices, fixed by N, the cell and the list at each list build and stored in the
 state, never by the thread count (:func:`block_grid` and :func:`pair_blocks`: equal-work
 blocks along 2, the default; :func:`tile_grid`: 2-D tiles, slabs along 2 times columns along
@@ -116,7 +116,7 @@ N_CELL = 7
 # indices into the list reference vector
 (R_STEP, R_L2) = range(2)
 
-# Tiles of the pair loop (see _pair_share and DEMSimulation._sort_grains). Grains are stored
+# Tiles of the pair loop (see _pair_share and DEMSimulation._rebuild). Grains are stored
 # in cell order, slabs along 2 major, then cells along 3, then along 1 (cells at least r_list
 # wide, so a grain's partners lie in its own slab and the next ones). A tile is a contiguous
 # range of grain indices: row r, column c, tile t = r * n_cols + c. A pair (i, j > i) adds

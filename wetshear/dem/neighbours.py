@@ -17,7 +17,7 @@ across the sheared boundary shared with the other searches; every candidate is t
 :func:`wetshear.space.lees_edwards.nearest_image`).
 
 Per-pair history (tangential spring, bridge flag, contact/bridge birth times, previous
-overlap) is carried from the old list to the new one by :func:`transfer_history`.
+overlap) is carried from the old list to the new one by :func:`carry_history`.
 """
 
 from __future__ import annotations
@@ -46,87 +46,99 @@ def _take_history(q, p, flip, spring, bridge, cbirth, bbirth, hprev, sp, br, cb,
 
 
 @nb.njit(cache=True)
-def transfer_history(old_i, old_j, new_i, new_j, N, spring, bridge, cbirth, bbirth, hprev):
-    """Carry per-pair history from the old (i, j)-sorted list to the new one.
+def cell_order(s, n1, n2, n3):
+    """Spatial cell order of the grains at ``s`` (N, 3) unit positions: (order, new_index),
+    ``order[m]`` the grain stored m-th, ``new_index[g]`` grain g's new place. Cells
+    ``min(int(s n), n - 1)`` per direction (n1, n2, n3), key (c2 n3 + c3) n1 + c1 (slabs
+    along 2 major, then 3, then 1), grains of one cell in their current order: a stable
+    counting sort, the permutation ``numpy.argsort(key, kind="stable")`` gives
+    (tests/dem/test_neighbours.py) in O(N). Measured at N = 4000: 0.03 ms against 0.3 ms for
+    numpy's cells and stable argsort."""
+    N = s.shape[0]
+    key = np.empty(N, np.int64)
+    count = np.zeros(n1 * n2 * n3 + 1, np.int64)
+    for g in range(N):
+        c1 = min(np.int64(s[g, 0] * n1), n1 - 1)
+        c2 = min(np.int64(s[g, 1] * n2), n2 - 1)
+        c3 = min(np.int64(s[g, 2] * n3), n3 - 1)
+        key[g] = (c2 * n3 + c3) * n1 + c1
+        count[key[g] + 1] += 1
+    for c in range(n1 * n2 * n3):
+        count[c + 1] += count[c]
+    order = np.empty(N, np.int64)
+    new_index = np.empty(N, np.int64)
+    for g in range(N):
+        m = count[key[g]]
+        count[key[g]] += 1
+        order[m] = g
+        new_index[g] = m
+    return order, new_index
+
+
+@nb.njit(cache=True, parallel=True)
+def take_rows(x, order):
+    """``x[order]`` (rows of a 2-D array in a new order), parallel over rows."""
+    out = np.empty_like(x)
+    for m in nb.prange(order.shape[0]):
+        for c in range(x.shape[1]):
+            out[m, c] = x[order[m], c]
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def carry_history(old_i, old_j, new_index, new_i, new_j, spring, bridge, cbirth, bbirth, hprev):
+    """Per-pair history of the old (i, j)-sorted list carried to the new one, with the
+    grains renumbered (grain g of the old list is ``new_index[g]`` of the new one; the
+    identity where they were not). Old pair (i, j) becomes (min, max) of its new indices;
+    where they swapped roles its tangential spring (the force exerted by i on j) changes
+    sign. Pairs of the new list absent from the old one start fresh.
 
     spring (M_old, 3), bridge (M_old,) bool, cbirth/bbirth (M_old,) birth times (-1 = none),
-    hprev (M_old,) sqrt of the previous overlap (Elata–Berryman). Pairs absent from the old list start fresh.
-    Returns the arrays for the new list.
-    """
-    M = new_i.shape[0]
-    sp = np.zeros((M, 3))
-    br = np.zeros(M, np.bool_)
-    cb = -np.ones(M)
-    bb = -np.ones(M)
-    hp = np.zeros(M)
-    # start offset of each grain's segment in the old list
-    start = np.zeros(N + 1, np.int64)
-    for p in range(old_i.shape[0]):
-        start[old_i[p] + 1] += 1
-    for k in range(N):
-        start[k + 1] += start[k]
-    for q in range(M):
-        i = new_i[q]
-        j = new_j[q]
-        for p in range(start[i], start[i + 1]):
-            if old_j[p] == j:
-                _take_history(q, p, False, spring, bridge, cbirth, bbirth, hprev, sp, br, cb, bb,
-                              hp)
-                break
-    return sp, br, cb, bb, hp
+    hprev (M_old,) sqrt of the previous overlap (Elata–Berryman). Returns the arrays for the
+    new list (spring, bridge, cbirth, bbirth, hprev).
 
-
-@nb.njit(cache=True)
-def renumber_pairs(pi, pj, new_index, spring, bridge, cbirth, bbirth, hprev):
-    """The (i, j)-sorted pair list and its history after the grains are renumbered
-    (grain g becomes ``new_index[g]``): each pair's members renumbered and swapped so that
-    i < j (its tangential spring, the force exerted by i on j, then changes sign), the list
-    sorted again by (i, j) (a counting sort by i, then each grain's few partners by j).
-    Returns (pi, pj, spring, bridge, cbirth, bbirth, hprev) of the renumbered list.
-
-    One O(M) pass in place of numpy's lexsort and fancy indexing: the spatial sort of every
-    list build from 2.4 to 1.1 ms at N = 4000 (the whole rebuild 5.8 -> 4.5 ms)."""
+    One pass over the old pairs, each looking up its few partners in the new list (parallel:
+    every new slot receives at most one old pair, so any thread count gives the same
+    arrays). It replaces a renumbering of the old list (counting sort by i, insertion sort
+    by j) followed by a search of it for each new pair: measured at N = 4000, 0.66 ms of
+    every list build on one thread."""
     N = new_index.shape[0]
-    M = pi.shape[0]
-    start = np.zeros(N + 1, np.int64)
-    for p in range(M):
-        start[min(new_index[pi[p]], new_index[pj[p]]) + 1] += 1
-    for g in range(N):
-        start[g + 1] += start[g]
-    fill = start[:N].copy()
-    order = np.empty(M, np.int64)  # old pair of each new slot
-    ni = np.empty(M, np.int64)
-    nj = np.empty(M, np.int64)
-    for p in range(M):
-        a = new_index[pi[p]]
-        b = new_index[pj[p]]
-        i = min(a, b)
-        q = fill[i]
-        fill[i] += 1
-        ni[q] = i
-        nj[q] = max(a, b)
-        order[q] = p
-    for g in range(N):  # insertion sort of each grain's partners by j
-        for q in range(start[g] + 1, start[g + 1]):
-            j = nj[q]
-            o = order[q]
-            r = q
-            while r > start[g] and nj[r - 1] > j:
-                nj[r] = nj[r - 1]
-                order[r] = order[r - 1]
-                r -= 1
-            nj[r] = j
-            order[r] = o
+    M = new_i.shape[0]
     sp = np.empty((M, 3))
     br = np.empty(M, np.bool_)
     cb = np.empty(M)
     bb = np.empty(M)
     hp = np.empty(M)
+    # start offset of each grain's segment in the new list
+    start = np.zeros(N + 1, np.int64)
     for q in range(M):
-        p = order[q]
-        _take_history(q, p, new_index[pi[p]] > new_index[pj[p]], spring, bridge, cbirth, bbirth,
-                      hprev, sp, br, cb, bb, hp)
-    return ni, nj, sp, br, cb, bb, hp
+        start[new_i[q] + 1] += 1
+    for g in range(N):
+        start[g + 1] += start[g]
+    nchunks = min(M, 256)
+    for c in nb.prange(nchunks):
+        for q in range(c * M // nchunks, (c + 1) * M // nchunks):
+            sp[q, 0] = 0.0
+            sp[q, 1] = 0.0
+            sp[q, 2] = 0.0
+            br[q] = False
+            cb[q] = -1.0
+            bb[q] = -1.0
+            hp[q] = 0.0
+    Mold = old_i.shape[0]
+    nchunks = min(Mold, 256)
+    for c in nb.prange(nchunks):
+        for p in range(c * Mold // nchunks, (c + 1) * Mold // nchunks):
+            a = new_index[old_i[p]]
+            b = new_index[old_j[p]]
+            i = min(a, b)
+            j = max(a, b)
+            for q in range(start[i], start[i + 1]):
+                if new_j[q] == j:
+                    _take_history(q, p, a > b, spring, bridge, cbirth, bbirth, hprev, sp, br,
+                                  cb, bb, hp)
+                    break
+    return sp, br, cb, bb, hp
 
 
 @nb.njit(cache=True)
