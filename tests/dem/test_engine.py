@@ -111,14 +111,15 @@ def test_neighbour_list_contains_every_interacting_pair(sheared_wet):
     sim = sheared_wet
     a = sim._a
     L1, L2, L3, _, delta = sim._cellview()
-    listed = set(zip(a["pair_i"].tolist(), a["pair_j"].tolist(), strict=True))
+    listed = {frozenset(p) for p in zip(a["pair_i"].tolist(), a["pair_j"].tolist(), strict=True)}
+    assert len(listed) == a["pair_i"].shape[0]  # each pair once
     s = a["s"]
     reach = 1.0 + sim.D0
     for i in range(N):
         for j in range(i + 1, N):
             dx, dy, dz, _ = nearest_image(*s[i], *s[j], L1, L2, L3, delta)
             if dx * dx + dy * dy + dz * dz < reach**2:
-                assert (i, j) in listed
+                assert frozenset((i, j)) in listed
 
 
 def test_stress_parts_add_up_and_sample_has_the_dataset_columns(sheared_wet):

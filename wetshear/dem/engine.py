@@ -36,7 +36,13 @@ import numpy as np
 from wetshear.dem import kernel as K
 from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
 from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
-from wetshear.dem.neighbours import carry_history, cell_order, grain_pair_csr, take_rows
+from wetshear.dem.neighbours import (
+    carry_history,
+    cell_order,
+    grain_pair_csr,
+    orient_pairs,
+    take_rows,
+)
 from wetshear.dem.params import DEMParams
 from wetshear.engine import Simulation, State
 from wetshear.errors import RunFailure
@@ -279,7 +285,9 @@ class DEMSimulation(Simulation):
         major, then 3, then 1), so that the pair loop reads neighbours from nearby memory;
         the new list of the sorted grains; the pair history carried from the old list; the
         tiles and index structures of the step loop. The state arrays are replaced only once
-        everything is computed (a build that fails leaves the state as it was).
+        everything is computed (a build that fails leaves the state as it was). Pairs across
+        the periodic boundary along 2 are stored from their upper grain
+        (:func:`neighbours.orient_pairs`).
 
         Measured (N = 4000, I = 0.1, idle 2-core machine): grains in random order ran at
         2.5e6 (1 thread) / 3.7e6 (2 threads) particle-steps/s, in cell order at 3.0e6 / 5.8e6.
@@ -300,8 +308,9 @@ class DEMSimulation(Simulation):
         order, new_index = cell_order(a["s"], *(int(n) for n in self._cell_counts()))
         grains = {k: take_rows(a[k], order) for k in _GRAIN_KEYS if k != "grain_id"}
         grains["grain_id"] = a["grain_id"][order]
-        pi, pj = pairs_within_unit(grains["s"], cell[K.K_L1], cell[K.K_L2], cell[K.K_L3],
-                                   cell[K.K_DELTA], self.r_list)
+        pi, pj = orient_pairs(*pairs_within_unit(grains["s"], cell[K.K_L1], cell[K.K_L2],
+                                                 cell[K.K_L3], cell[K.K_DELTA], self.r_list),
+                              grains["s"])
         self._check_pairs(pi.shape[0])
         history = carry_history(a["pair_i"], a["pair_j"], new_index, pi, pj,
                                 *(a[k] for k in _PAIR_KEYS[2:]))

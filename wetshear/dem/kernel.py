@@ -119,11 +119,13 @@ N_CELL = 7
 # Tiles of the pair loop (see _pair_share and DEMSimulation._rebuild). Grains are stored
 # in cell order, slabs along 2 major, then cells along 3, then along 1 (cells at least r_list
 # wide, so a grain's partners lie in its own slab and the next ones). A tile is a contiguous
-# range of grain indices: row r, column c, tile t = r * n_cols + c. A pair (i, j > i) adds
-# its action on j to j's sum during i's tile's turn when j's tile is one of its targets,
-# rows r .. r + R - 1 and columns c - 1 .. c + 1 (:func:`tiles_near`), else it is stored per
-# pair for the corrector (far). Tiles are coloured by (row mod R, col mod 3): tiles of one
-# colour have disjoint targets, so one colour is one parallel sweep. Two kinds of grid:
+# range of grain indices: row r, column c, tile t = r * n_cols + c. A pair (i, j) of the
+# list (j > i, or across the periodic boundary along 2 from the upper grain,
+# :func:`neighbours.orient_pairs`) adds its action on j to j's sum during i's tile's turn
+# when j's tile is one of its targets, rows r .. r + R - 1 (periodic) and columns
+# c - 1 .. c + 1 (:func:`tiles_near`), else it is stored per pair for the corrector (far).
+# Tiles are coloured by (row mod R, col mod 3): tiles of one colour have disjoint targets,
+# so one colour is one parallel sweep. Two kinds of grid:
 # * blocks (n_cols = 1, R = BLOCK_PHASES): rows are consecutive grains of equal work, at
 #   least 1/3 of a slab each (:func:`pair_blocks`), BLOCK_PHASES sweeps of ~ n_slabs 3/4
 #   rows; the finest load balance and the fewest passes over memory (the default);
@@ -215,17 +217,22 @@ def pair_blocks(pi, N, nblocks):
 @nb.njit(cache=True, inline="always")
 def tiles_near(ti, tj, n_rows, n_cols, R):
     """Whether tile ``tj`` is a target of tile ``ti`` (see the grid comment above): rows
-    r .. r + R - 1 (not periodic), columns c - 1, c, c + 1 (periodic when n_cols >= 3;
-    every column when n_cols <= 2).
+    r .. r + R - 1 (periodic when n_rows is a multiple of R, always so for blocks),
+    columns c - 1, c, c + 1 (periodic when n_cols >= 3; every column when n_cols <= 2).
 
     Two tiles of one colour (row mod R, col mod 3, see :func:`tile_schedule`) have disjoint
     target sets, each holding the tile itself, so a sweep never writes a grain from two
-    tiles. This holds for any contiguous partition of the grains into tiles: the geometry
-    of the sort only decides how few pairs are far (those across the periodic boundary
-    along 2: a few per cent)."""
+    tiles (the periodic rows keep this because the row colours then repeat with the
+    period). This holds for any contiguous partition of the grains into tiles: the geometry
+    of the sort only decides how few pairs are far (those of a tile more than R - 1 rows
+    away: a few per mille, see :func:`neighbours.orient_pairs` for the pairs across the
+    periodic boundary along 2)."""
     ri = ti // n_cols
     rj = tj // n_cols
-    if rj < ri or rj >= ri + R:
+    dr = rj - ri
+    if dr < 0 and n_rows % R == 0:
+        dr += n_rows
+    if dr < 0 or dr >= R:
         return False
     if n_cols < 3:
         return True

@@ -1,9 +1,11 @@
 """Half Verlet neighbour list with a skin, correct across the Lees–Edwards boundary.
 
-The list holds every unordered pair (i < j) whose nearest-image centre distance is below
+The list holds every unordered pair once whose nearest-image centre distance is below
 ``r_list = a + reach + skin`` at build time, where ``reach = max(0, D0)`` is the largest
-gap at which pairs interact (capillary rupture distance; 0 when dry). Pairs are sorted by
-(i, j) so that the build, and therefore the trajectory, is deterministic.
+gap at which pairs interact (capillary rupture distance; 0 when dry): as (i, j > i), or
+from the upper grain across the periodic boundary along 2 (:func:`orient_pairs`), sorted
+by (first, second) member so that the build, and therefore the trajectory, is
+deterministic.
 
 Rebuild criterion (checked by the step kernel): the list stays complete while
 ``2 max_i |d_i| + (|gamma - gamma_ref| + |L2/L2_ref - 1|) r_list < skin``, with d_i the
@@ -85,13 +87,65 @@ def take_rows(x, order):
     return out
 
 
+@nb.njit(cache=True)
+def orient_pairs(pi, pj, s):
+    """The list in the order of the step loop: a pair across the periodic boundary along 2
+    (|s_j,2 - s_i,2| > 1/2 in unit coordinates) is stored from its upper grain (the one at
+    the larger s_2), every other pair as (i, j > i); then sorted by (first, second) (a
+    counting sort by the first member, then each grain's few partners by the second).
+    Returns (pi, pj).
+
+    Why: the grains are stored by slabs along 2 and the pair loop adds the action on the
+    second member during the first member's tile (:func:`kernel.tiles_near`, whose rows are
+    periodic): stored from the lower grain, a pair across the boundary joins the first and
+    the last slabs, which no tile's targets span, and was gathered per pair by the
+    corrector (10 % of the corrector at N = 4000, all in one thread's share on 2 threads);
+    from the upper grain it is an ordinary near pair of the last tiles."""
+    N = s.shape[0]
+    M = pi.shape[0]
+    fi = np.empty(M, np.int64)
+    fj = np.empty(M, np.int64)
+    start = np.zeros(N + 1, np.int64)
+    for p in range(M):
+        i = pi[p]
+        j = pj[p]
+        lo = min(i, j)
+        hi = max(i, j)
+        if s[hi, 1] - s[lo, 1] > 0.5:  # across the boundary with hi the upper grain
+            lo, hi = hi, lo
+        # (across it with lo the upper grain: (lo, hi) as it is)
+        fi[p] = lo
+        fj[p] = hi
+        start[lo + 1] += 1
+    for g in range(N):
+        start[g + 1] += start[g]
+    fill = start[:N].copy()
+    oi = np.empty(M, np.int64)
+    oj = np.empty(M, np.int64)
+    for p in range(M):
+        q = fill[fi[p]]
+        fill[fi[p]] += 1
+        oi[q] = fi[p]
+        oj[q] = fj[p]
+    for g in range(N):  # insertion sort of each grain's partners
+        for q in range(start[g] + 1, start[g + 1]):
+            j = oj[q]
+            r = q
+            while r > start[g] and oj[r - 1] > j:
+                oj[r] = oj[r - 1]
+                r -= 1
+            oj[r] = j
+    return oi, oj
+
+
 @nb.njit(cache=True, parallel=True)
 def carry_history(old_i, old_j, new_index, new_i, new_j, spring, bridge, cbirth, bbirth, hprev):
-    """Per-pair history of the old (i, j)-sorted list carried to the new one, with the
-    grains renumbered (grain g of the old list is ``new_index[g]`` of the new one; the
-    identity where they were not). Old pair (i, j) becomes (min, max) of its new indices;
-    where they swapped roles its tangential spring (the force exerted by i on j) changes
-    sign. Pairs of the new list absent from the old one start fresh.
+    """Per-pair history of the old list carried to the new one, with the grains renumbered
+    (grain g of the old list is ``new_index[g]`` of the new one; the identity where they
+    were not). Both lists sorted by (first, second) member, in any orientation (pairs i < j,
+    or oriented by :func:`orient_pairs`). A pair stored the other way round in the new list
+    has its tangential spring (the force exerted by the first member on the second)
+    reversed. Pairs of the new list absent from the old one start fresh.
 
     spring (M_old, 3), bridge (M_old,) bool, cbirth/bbirth (M_old,) birth times (-1 = none),
     hprev (M_old,) sqrt of the previous overlap (Elata–Berryman). Returns the arrays for the
@@ -100,8 +154,8 @@ def carry_history(old_i, old_j, new_index, new_i, new_j, spring, bridge, cbirth,
     One pass over the old pairs, each looking up its few partners in the new list (parallel:
     every new slot receives at most one old pair, so any thread count gives the same
     arrays). It replaces a renumbering of the old list (counting sort by i, insertion sort
-    by j) followed by a search of it for each new pair: measured at N = 4000, 0.66 ms of
-    every list build on one thread."""
+    by j) followed by a search of it for each new pair: measured at N = 4000, 0.66 -> 0.24
+    ms of every list build on 2 threads (0.43 ms on 1)."""
     N = new_index.shape[0]
     M = new_i.shape[0]
     sp = np.empty((M, 3))
@@ -131,13 +185,19 @@ def carry_history(old_i, old_j, new_index, new_i, new_j, spring, bridge, cbirth,
         for p in range(c * Mold // nchunks, (c + 1) * Mold // nchunks):
             a = new_index[old_i[p]]
             b = new_index[old_j[p]]
-            i = min(a, b)
-            j = max(a, b)
-            for q in range(start[i], start[i + 1]):
-                if new_j[q] == j:
-                    _take_history(q, p, a > b, spring, bridge, cbirth, bbirth, hprev, sp, br,
+            found = False
+            for q in range(start[a], start[a + 1]):
+                if new_j[q] == b:
+                    _take_history(q, p, False, spring, bridge, cbirth, bbirth, hprev, sp, br,
                                   cb, bb, hp)
+                    found = True
                     break
+            if not found:
+                for q in range(start[b], start[b + 1]):
+                    if new_j[q] == a:
+                        _take_history(q, p, True, spring, bridge, cbirth, bbirth, hprev, sp, br,
+                                      cb, bb, hp)
+                        break
     return sp, br, cb, bb, hp
 
 
