@@ -190,9 +190,11 @@ def pair_blocks(pi, N, nblocks):
     grain, so that the blocks of a sweep take the same time. A function of the list (built
     from the state at each rebuild) and of :func:`block_grid`, never of the thread count.
 
-    Equal grain counts gave blocks of 239 to 760 list pairs at N = 4000 (the first cell
-    slab holds the pairs across the periodic boundary along 2 as well as its own), which
-    capped the 2-thread speed-up of the pair loop at ~1.7 by load imbalance alone."""
+    Equal grain counts gave blocks of 239 to 760 list pairs at N = 4000 (one end slab holds
+    the pairs across the periodic boundary along 2 as well as its own: the first one when
+    they were stored from their lower grain, the last one since
+    :func:`neighbours.orient_pairs`), which capped the 2-thread speed-up of the pair loop
+    at ~1.7 by load imbalance alone."""
     M = pi.shape[0]
     cost = np.ones(N, np.int64)
     for p in range(M):
@@ -317,7 +319,7 @@ def rotated_sweeps(sweeps, sweep_tiles, work, nthreads):
     """``sweep_tiles`` with each sweep's tiles rotated (storage order kept, cyclically) to
     start at the tile holding 1/(2 nthreads) of the sweep's ``work``: split into
     consecutive shares (:func:`sweep_shares`), the cell's periodic boundary along 2 (the
-    first and last rows, joined by the far pairs) then lies inside the last thread's
+    last rows, whose targets wrap to the first ones) then lies inside the last thread's
     share instead of between the first and the last thread. Unchanged on one thread.
     Changes no sum: the tiles of a sweep write disjoint grains."""
     out = sweep_tiles.copy()
@@ -750,8 +752,8 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
     Forces (passes 2 and 5): the reaction on i is added to ``own[i]`` (N, 6) = (force on i,
     -torque on i), the action on j (force exerted by i on j, (r/2) n x T) to ``own[j]``
     when j's tile is a target of i's (near pair, :func:`tiles_near`), else (``far[p]``)
-    stored in ``pfw`` (M, 6) for the fixed-order gather of the corrector (far pair: the
-    periodic wrap along 2, mostly).
+    stored in ``pfw`` (M, 6) for the fixed-order gather of the corrector (far pair: a
+    partner more than R - 1 rows away, 0.6 % of the list at N = 4000).
 
     Measured on one thread, N = 4000, I = 0.1 (docs/benchmarks.md): 1.17-1.22x dry,
     1.2-1.25x wet against the single-pass scalar loop; the batch alone is 2.2-2.6x faster
@@ -1110,8 +1112,9 @@ def _correct_share(m0, m1, grains, own, pfw, joffsets, jentries, seen, k, coef, 
 def far_pairs(pi, pj, tiles, n_cols, R):
     """Mask of the pairs whose action on j is gathered by the corrector: j's tile is not a
     target of i's (:func:`tiles_near`; ``tiles`` the grain boundaries of the pair-loop
-    tiles). With grains in spatial cell order these are mostly the pairs across the
-    periodic boundary along 2 (a few per cent of the list)."""
+    tiles). With grains in spatial cell order and the pairs across the periodic boundary
+    along 2 stored from their upper grain (:func:`neighbours.orient_pairs`), 117 of 18000
+    list pairs at N = 4000 (717 with those pairs stored from the lower grain)."""
     ntiles = tiles.shape[0] - 1
     N = tiles[ntiles]
     n_rows = ntiles // n_cols
