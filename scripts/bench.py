@@ -7,8 +7,9 @@ ratios): N = 4000 dry and wet (P* = 1, V = 1e-3 a^3) on 1 and 2 threads, plus dr
 N = 1000, 16000 and 32000 for the scaling of the cost per particle-step with N
 (Gear-3, normal-stress control, I = 0.1, dt = 5e-4, skin 0.2 a; start states: see
 :mod:`wetshear.bench.dem`). Prints the table, the ratios the issue asks for
-(2 threads / 1 thread, wet / dry) and the cost-growth exponent b of seconds per step ~ N^b
-(b = 1: cost per particle-step flat in N).
+(2 threads / 1 thread, wet / dry: the median of per-round ratios, and beside it the ratio
+of the two cases' fastest segments, the same ratio on an undisturbed machine) and the
+cost-growth exponent b of seconds per step ~ N^b (b = 1: cost per particle-step flat in N).
 
     python scripts/bench.py [--quick] [--rounds R] [--json out.json]
 
@@ -65,11 +66,13 @@ def main(argv=None) -> int:
         return None
 
     def ratio(a, b):
-        """median over rounds of (cost per particle-step of b) / (that of a): speed a / speed b"""
+        """speed a / speed b: the median over rounds of (cost per particle-step of b) / (that
+        of a), its range, and the ratio of the two cases' fastest segments (what each case
+        runs at when the machine leaves it alone: interference only ever adds time)"""
         ta = np.array(a["round_seconds"]) / a["N"]
         tb = np.array(b["round_seconds"]) / b["N"]
         q = tb / ta
-        return float(np.median(q)), float(q.min()), float(q.max())
+        return float(np.median(q)), float(q.min()), float(q.max()), float(tb.min() / ta.min())
 
     d1, d2, w1, w2 = (row(4000, math.inf, 1), row(4000, math.inf, 2),
                       row(4000, 1.0, 1), row(4000, 1.0, 2))
@@ -79,9 +82,10 @@ def main(argv=None) -> int:
                                ("2 threads / 1 thread, wet", w2, w1, ">= 1.85"),
                                ("wet / dry, 1 thread", w1, d1, ">= 0.7")):
         if a and b:
-            m, lo, hi = ratio(a, b)
-            summary[name] = {"median": m, "min": lo, "max": hi}
-            print(f"{name}: {m:.2f} (rounds {lo:.2f}-{hi:.2f}; target {target})")
+            m, lo, hi, best = ratio(a, b)
+            summary[name] = {"median": m, "min": lo, "max": hi, "best_segments": best}
+            print(f"{name}: {m:.2f} (rounds {lo:.2f}-{hi:.2f}; fastest segments {best:.2f}; "
+                  f"target {target})")
     scale = [(r["N"], np.array(r["round_seconds"])) for r in rows
              if r["threads"] == 1 and r["Pstar"] == "inf"]
     if len(scale) >= 2:

@@ -68,6 +68,7 @@ from wetshear.dem.contact import (
     objective_rotation_series,
     zeta_damping,
 )
+from wetshear.dem.neighbours import fresh_history
 from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import (
     affine_velocity,
@@ -400,18 +401,6 @@ TINY = 1.0e-150
 STATUS_DONE, STATUS_REBUILD, STATUS_FAILED = 0, 1, 2
 
 
-@nb.njit(cache=True, inline="always")
-def _fresh(p, spring, bridge, cbirth, bbirth, hprev):
-    """Pair p's history as for a pair that has never interacted."""
-    spring[p, 0] = 0.0
-    spring[p, 1] = 0.0
-    spring[p, 2] = 0.0
-    bridge[p] = False
-    cbirth[p] = -1.0
-    bbirth[p] = -1.0
-    hprev[p] = 0.0
-
-
 @nb.njit(cache=True)
 def _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev):
     """Reset the history of every pair not within range at step ``k`` (the last step taken).
@@ -421,7 +410,7 @@ def _reset_stale_history(seen, k, spring, bridge, cbirth, bbirth, hprev):
     if it had been reset at the step it left the range."""
     for p in range(seen.shape[0]):
         if seen[p] != k:
-            _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+            fresh_history(p, spring, bridge, cbirth, bbirth, hprev)
 
 
 @nb.njit(cache=True, inline="always")
@@ -687,7 +676,7 @@ def _slot_pair(q_, act, pi, pj, seen, k, spring, bridge, cbirth, bbirth, hprev):
     history is reset first if it was out of range at step k - 1 (lazy reset)."""
     p = np.uint64(act[np.uint64(q_)])
     if seen[p] != k - 1:
-        _fresh(p, spring, bridge, cbirth, bbirth, hprev)
+        fresh_history(p, spring, bridge, cbirth, bbirth, hprev)
     seen[p] = k
     return p, np.uint64(pi[p]), np.uint64(pj[p])
 

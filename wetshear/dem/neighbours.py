@@ -29,6 +29,18 @@ import numpy as np
 
 
 @nb.njit(cache=True, inline="always")
+def fresh_history(p, spring, bridge, cbirth, bbirth, hprev):
+    """Pair p's history as for a pair that has never interacted."""
+    spring[p, 0] = 0.0
+    spring[p, 1] = 0.0
+    spring[p, 2] = 0.0
+    bridge[p] = False
+    cbirth[p] = -1.0
+    bbirth[p] = -1.0
+    hprev[p] = 0.0
+
+
+@nb.njit(cache=True, inline="always")
 def _take_history(q, p, flip, spring, bridge, cbirth, bbirth, hprev, sp, br, cb, bb, hp):
     """Pair p's history into slot q of the new arrays (sp, br, cb, bb, hp); ``flip``: the
     members swapped roles, so the tangential spring (the force exerted by i on j) changes
@@ -172,13 +184,7 @@ def carry_history(old_i, old_j, new_index, new_i, new_j, spring, bridge, cbirth,
     nchunks = min(M, 256)
     for c in nb.prange(nchunks):
         for q in range(c * M // nchunks, (c + 1) * M // nchunks):
-            sp[q, 0] = 0.0
-            sp[q, 1] = 0.0
-            sp[q, 2] = 0.0
-            br[q] = False
-            cb[q] = -1.0
-            bb[q] = -1.0
-            hp[q] = 0.0
+            fresh_history(q, sp, br, cb, bb, hp)
     Mold = old_i.shape[0]
     nchunks = min(Mold, 256)
     for c in nb.prange(nchunks):
