@@ -35,9 +35,13 @@ def slice_centres(n_slices: int = N_SLICES) -> np.ndarray:
 
 
 def _cap(t: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Volume of a sphere of radius r below height t (measured from its centre)."""
+    """Volume of a sphere of radius r below height t (measured from its centre).
+
+    Cubes as products: numpy's ``**`` has fast paths for squares, not for cubes, and
+    ``t**3`` went through ``pow`` (at N = 4000 this function took 2.4 ms of the 9.5 ms of a
+    ``dem`` sample; 0.2 ms as products)."""
     t = np.clip(t, -r, r)
-    return np.pi * (r**2 * (t + r) - (t**3 + r**3) / 3.0)
+    return np.pi * (r * r * (t + r) - (t * t * t + r * r * r) / 3.0)
 
 
 def slice_weights(x2: np.ndarray, radius: np.ndarray, L2: float,
