@@ -589,7 +589,7 @@ class DEMSimulation(Simulation):
             cbirth, bbirth = a["contact_birth"], a["bridge_birth"]
         branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge)
         if not full:
-            keep = gap < reach
+            keep = np.flatnonzero(gap < reach)  # indices: one count, not one per array
             pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth = (
                 x[keep] for x in (pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth))
         n = branch / np.linalg.norm(branch, axis=1)[:, None]

@@ -12,6 +12,7 @@ Conventions (SPEC): soil-mechanics signs (compression positive); direction 1 = f
 from __future__ import annotations
 
 from dataclasses import MISSING, dataclass, fields
+from functools import cached_property
 
 import numpy as np
 
@@ -67,9 +68,10 @@ class PairData:
         """(M,) bool: pairs that carry a force (contacts and bridges)."""
         return self.contact | self.bridge
 
-    @property
+    @cached_property
     def normal(self) -> np.ndarray:
-        """(M, 3) unit vectors n_ij along the branch vector."""
+        """(M, 3) unit vectors n_ij along the branch vector (computed once per snapshot: a
+        sample reads it several times)."""
         return self.branch / np.linalg.norm(self.branch, axis=1)[:, None]
 
 
