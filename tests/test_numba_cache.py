@@ -53,4 +53,5 @@ def test_the_dependencies_are_the_modules_of_the_njit_code_called():
     from wetshear.numba_cache import njit_dependencies
 
     assert njit_dependencies(vars(kernel)) == {"wetshear.dem.capillary", "wetshear.dem.contact",
+                                               "wetshear.dem.neighbours",
                                                "wetshear.space.lees_edwards"}
