@@ -252,3 +252,19 @@ def test_coincident_grains_fail_the_run_cleanly(warm_kernels):
     sim.set_configuration(np.full((2, 3), 5.0), np.full(3, 10.0))
     with pytest.raises(RunFailure, match="failed at step 1"):
         sim.advance_steps(5)
+
+
+def test_a_failed_list_build_leaves_the_state_as_it_was(sheared_wet, monkeypatch):
+    """A list build that fails (here its size check) raises RunFailure before any state
+    array is replaced: the grains' order, the list, its history and the list reference."""
+    import wetshear.dem.engine as engine
+
+    sim = sheared_wet
+    before = sim.state()
+    monkeypatch.setattr(engine, "max_pairs", lambda *args: 0)
+    with pytest.raises(RunFailure, match="neighbour list too large"):
+        sim._rebuild()
+    after = sim.state()
+    assert before.keys() == after.keys()
+    for key in before:
+        np.testing.assert_array_equal(after[key], before[key], err_msg=key)

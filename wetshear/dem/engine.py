@@ -303,9 +303,7 @@ class DEMSimulation(Simulation):
         a = self._a
         cell = a["cell"]
         self._check_cell()
-        a["nl_ref"][K.R_STEP] = self._steps
-        a["nl_ref"][K.R_L2] = cell[K.K_L2]
-        order, new_index = cell_order(a["s"], *(int(n) for n in self._cell_counts()))
+        order, new_index = cell_order(a["s"], *(int(n) for n in self._cell_counts(cell[K.K_L2])))
         grains = {k: take_rows(a[k], order) for k in _GRAIN_KEYS if k != "grain_id"}
         grains["grain_id"] = a["grain_id"][order]
         pi, pj = orient_pairs(*pairs_within_unit(grains["s"], cell[K.K_L1], cell[K.K_L2],
@@ -317,15 +315,18 @@ class DEMSimulation(Simulation):
         a.update(grains)
         a.update(zip(_PAIR_KEYS, (pi, pj, *history), strict=True))
         a["nl_disp"][:] = 0.0
+        a["nl_ref"][K.R_STEP] = self._steps
+        a["nl_ref"][K.R_L2] = cell[K.K_L2]
         self._set_tiles()
         self._csr()
         self.rebuilds += 1
 
-    def _cell_counts(self) -> np.ndarray:
-        """Cell counts (3,) of the spatial sort: edges >= r_list, with L2 of the last list
-        build (``nl_ref``, which a build sets first)."""
+    def _cell_counts(self, L2: float | None = None) -> np.ndarray:
+        """Cell counts (3,) of the spatial sort: edges >= r_list, with ``L2`` (default: L2
+        of the last list build, ``nl_ref``)."""
         cell = self._a["cell"]
-        edges = np.array([cell[K.K_L1], self._a["nl_ref"][K.R_L2], cell[K.K_L3]])
+        L2 = self._a["nl_ref"][K.R_L2] if L2 is None else L2
+        edges = np.array([cell[K.K_L1], L2, cell[K.K_L3]])
         return np.maximum(1, (edges / self.r_list).astype(np.int64))
 
     def _list_cells(self) -> tuple[np.ndarray, np.ndarray]:
