@@ -570,9 +570,11 @@ class DEMSimulation(Simulation):
         """Snapshot (:class:`wetshear.measure.configuration.Configuration`).
 
         ``full=True``: every pair of gap below max(D0, 0.1 a) + 0.02 a (a fresh list, history
-        copied from the engine's), as needed for z(h). ``full=False``: the pairs of the
-        engine's own list with gap below that bound — complete for every interacting pair
-        (contacts, bridges), cheaper (used for the per-sample scalars)."""
+        copied from the engine's), as needed for z(h). ``full=False``: the interacting pairs
+        (contacts, bridges) of the engine's own list, which holds every one of them: all
+        that the stress and the per-sample scalars read (a pair without contact and bridge
+        carries no force), and cheaper (dry at N = 4000: 6400 pairs instead of the 15 400
+        of gap below the bound)."""
         from wetshear.measure.configuration import Configuration, PairData
 
         a = self._a
@@ -590,7 +592,7 @@ class DEMSimulation(Simulation):
             cbirth, bbirth = a["contact_birth"], a["bridge_birth"]
         branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge)
         if not full:
-            keep = np.flatnonzero(gap < reach)  # indices: one count, not one per array
+            keep = np.flatnonzero(contact | bridge)  # indices: one count, not one per array
             pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth = (
                 x[keep] for x in (pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth))
         n = branch / np.linalg.norm(branch, axis=1)[:, None]
