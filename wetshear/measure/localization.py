@@ -69,9 +69,11 @@ def slice_weights(x2: np.ndarray, radius: np.ndarray, L2: float,
     dz = L2 / n_slices
     K = int(np.ceil(2.0 * radius.max() / dz)) + 2 if len(radius) else 1
     k0 = np.floor((x2 - radius) / dz).astype(np.int64)
-    k = k0[:, None] + np.arange(K)[None, :]
-    lo = k * dz - x2[:, None]
-    vol = _cap(lo + dz, radius[:, None]) - _cap(lo, radius[:, None])
+    k = k0[:, None] + np.arange(K + 1)[None, :]
+    # the grain's volume below each slice edge k dz, once per edge: slice k holds the
+    # difference between its upper and its lower edge
+    vol = np.diff(_cap(k * dz - x2[:, None], radius[:, None]), axis=1)
+    k = k[:, :K]
     image = -np.floor_divide(k, n_slices)
     return vol, np.mod(k, n_slices), image
 
