@@ -17,7 +17,8 @@ cost-growth exponent b of seconds per step ~ N^b (b = 1: cost per particle-step 
 Then the control of the 2-thread speed-up, dry and wet
 (:func:`wetshear.bench.dem.run_concurrency_control`): two independent 1-thread processes at
 once against one alone, the machine's own two-core throughput on this problem, and 2 threads
-against it (10 rounds, quick 2).
+against it (10 rounds, quick 2); last, what one sample (``sample()``) costs in steps, dry and
+wet, N = 4000, 1 thread (:func:`wetshear.bench.dem.run_sample_cost`).
 Same-run ratios against LAMMPS: ``scripts/bench_dem_vs_lammps.py``.
 Timings on a shared machine: only ratios from the same run mean anything.
 """
@@ -34,7 +35,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from wetshear.bench.dem import run_concurrency_control, run_interleaved_subprocess  # noqa: E402
+from wetshear.bench.dem import (  # noqa: E402
+    run_concurrency_control,
+    run_interleaved_subprocess,
+    run_sample_cost,
+)
 
 
 def main(argv=None) -> int:
@@ -110,6 +115,13 @@ def main(argv=None) -> int:
                         ("efficiency", "2 threads / two processes")):
             q = ctl[k]
             print(f"  {what}: {q['median']:.2f} (rounds {q['min']:.2f}-{q['max']:.2f})")
+    # what a sample costs against a step (1 thread): the runner samples every
+    # sample.every_strain, i.e. every ~36 steps at I = 0.562 with every_strain = 0.01
+    for name, Pstar in (("dry", math.inf), ("wet", 1.0)):
+        sc = run_sample_cost(4000, Pstar, repeats=5 if args.quick else 20)
+        summary[f"sample cost, {name}"] = sc
+        print(f"sample(), {name}, N = 4000, 1 thread: {1e3 * sc['sample_seconds']:.2f} ms, "
+              f"the time of {sc['steps_per_sample']:.1f} steps", flush=True)
     if args.json:
         args.json.write_text(json.dumps({"cases": rows, "summary": summary}, indent=1))
     return 0

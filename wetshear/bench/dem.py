@@ -274,6 +274,32 @@ def bench_command(N: int | None = None, threads: int = 1, Pstar: float = math.in
     return result
 
 
+def run_sample_cost(N: int = 4000, Pstar: float = math.inf, repeats: int = 20,
+                    steps: int = 200) -> dict:
+    """The cost of one sample (``DEMSimulation.sample()``: the stress and the per-sample
+    scalars the runner records every ``sample.every_strain``) against that of a step, on 1
+    thread, after the benchmark's warm-up: ``sample_seconds`` (median of ``repeats``),
+    ``step_seconds`` (``steps`` steps), and ``steps_per_sample`` = their ratio, the number
+    of steps whose time one sample costs (at I = 0.562 and every_strain = 0.01 a sample
+    comes every ~36 steps)."""
+    _select_threading_layer()
+    _compile(Pstar, "pressure", "gear3", BENCH_DT, 1)
+    sim, origin = make_simulation(N, 1, Pstar)
+    sim.advance_steps(default_warmup(origin))
+    sim.sample()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim.sample()
+        times.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    sim.advance_steps(steps)
+    step = (time.perf_counter() - t0) / steps
+    sample = float(np.median(times))
+    return {"N": N, "Pstar": Pstar if math.isfinite(Pstar) else "inf",
+            "sample_seconds": sample, "step_seconds": step, "steps_per_sample": sample / step}
+
+
 def run_interleaved(cases: list[dict], rounds: int = 10, particle_steps: float = 2e6,
                     progress=print, warmup: int | None = None) -> list[dict]:
     """Time several benchmark cases in one process, alternating their segments.
