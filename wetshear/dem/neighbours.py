@@ -66,8 +66,8 @@ def cell_order(s, n1, n2, n3):
     ``min(int(s n), n - 1)`` per direction (n1, n2, n3), key (c2 n3 + c3) n1 + c1 (slabs
     along 2 major, then 3, then 1), grains of one cell in their current order: a stable
     counting sort, the permutation ``numpy.argsort(key, kind="stable")`` gives
-    (tests/dem/test_neighbours.py) in O(N). Measured at N = 4000: 0.03 ms against 0.3 ms for
-    numpy's cells and stable argsort."""
+    (tests/dem/test_neighbours.py) in O(N). Measured at N = 4000: 0.05 ms against 0.22 ms
+    for numpy's cells and stable argsort."""
     N = s.shape[0]
     key = np.empty(N, np.int64)
     count = np.zeros(n1 * n2 * n3 + 1, np.int64)
@@ -111,8 +111,9 @@ def orient_pairs(pi, pj, s):
     second member during the first member's tile (:func:`kernel.tiles_near`, whose rows are
     periodic): stored from the lower grain, a pair across the boundary joins the first and
     the last slabs, which no tile's targets span, and was gathered per pair by the
-    corrector (10 % of the corrector at N = 4000, all in one thread's share on 2 threads);
-    from the upper grain it is an ordinary near pair of the last tiles."""
+    corrector (717 of 18 000 list pairs at N = 4000, all in one thread's share on 2
+    threads: that thread's corrector ran 3-5 us per step longer than the other's); from the
+    upper grain it is an ordinary near pair of the last tiles (117 far pairs left)."""
     N = s.shape[0]
     M = pi.shape[0]
     fi = np.empty(M, np.int64)
