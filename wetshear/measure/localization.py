@@ -22,8 +22,10 @@ linear band of thickness H between two rigid blocks (T2.10).
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
+from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import affine_velocity, image_velocity_x
 
 N_SLICES = 100
@@ -34,48 +36,54 @@ def slice_centres(n_slices: int = N_SLICES) -> np.ndarray:
     return (np.arange(n_slices) + 0.5) / n_slices
 
 
-def _cap(t: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Volume of a sphere of radius r below height t (measured from its centre).
-
-    Cubes as products: numpy's ``**`` has fast paths for squares, not for cubes, and
-    ``t**3`` went through ``pow`` (at N = 4000 this function took 2.4 ms of the 9.5 ms of a
-    ``dem`` sample; 0.2 ms as products)."""
-    t = np.clip(t, -r, r)
+@nb.njit(cache=True, inline="always")
+def _below(t, r):
+    """Volume of a sphere of radius r below height t (measured from its centre)."""
+    t = min(max(t, -r), r)
     return np.pi * (r * r * (t + r) - (t * t * t + r * r * r) / 3.0)
 
 
-def slice_weights(x2: np.ndarray, radius: np.ndarray, L2: float,
-                  n_slices: int = N_SLICES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Volume of each grain inside each slice it overlaps, periodic along 2.
+@nb.njit(cache=True)
+def slice_sums(x2, radius, density, v1, shear_rate, L2, n_slices):
+    """Mass, 1-momentum and solid volume per slice (each (n_slices,)), each grain shared
+    between the slices it overlaps by the volume of the sphere inside each, periodic along
+    2 (T2.3).
 
-    Each grain is cut by the slices of a window of ``K`` consecutive slice indices around it
-    (K covers its diameter); an index outside [0, n_slices) belongs to the periodic image
-    of the grain shifted by -floor(k / n_slices) L2 (+L2 for the part below 0).
+    Each grain is cut by the slices of a window of ``K`` consecutive slice indices k around
+    it (K covers its diameter): its volume in slice k is the difference of its volumes below
+    the edges (k + 1) dz and k dz; an index outside [0, n_slices) is the slice k mod
+    n_slices of the periodic image displaced by -floor(k / n_slices) L2, whose 1-velocity
+    is v1 - floor(k / n_slices) gamma_dot L2 (Lees–Edwards). Sums in grain order, then
+    slice order.
 
-    Parameters
-    ----------
-    x2 : (N,) positions along 2 in [0, L2) (length units)
-    radius : (N,) grain radii
-    L2 : cell height
-
-    Returns
-    -------
-    volume : (N, K) float64 — volume of grain i in slice ``slices[i, m]``
-    slices : (N, K) int64 — slice index in [0, n_slices)
-    image : (N, K) int64 — image shift in units of L2 (-1, 0 or +1)
-    """
-    x2 = np.asarray(x2, float)
-    radius = np.asarray(radius, float)
+    x2 : (N,) positions along 2 in [0, L2); radius, density (mass per volume), v1 (N,).
+    Compiled, with the operations and the order of sums of the numpy form it replaces
+    ((N, K) arrays of volumes and bincounts): :func:`profiles` at N = 4000 from 1.4 to
+    0.4 ms, the same profiles bit for bit."""
+    mass = np.zeros(n_slices)
+    momentum = np.zeros(n_slices)
+    solid = np.zeros(n_slices)
+    N = x2.shape[0]
+    if N == 0:
+        return mass, momentum, solid
     dz = L2 / n_slices
-    K = int(np.ceil(2.0 * radius.max() / dz)) + 2 if len(radius) else 1
-    k0 = np.floor((x2 - radius) / dz).astype(np.int64)
-    k = k0[:, None] + np.arange(K + 1)[None, :]
-    # the grain's volume below each slice edge k dz, once per edge: slice k holds the
-    # difference between its upper and its lower edge
-    vol = np.diff(_cap(k * dz - x2[:, None], radius[:, None]), axis=1)
-    k = k[:, :K]
-    image = -np.floor_divide(k, n_slices)
-    return vol, np.mod(k, n_slices), image
+    K = int(np.ceil(2.0 * radius.max() / dz)) + 2
+    for i in range(N):
+        r = radius[i]
+        k0 = np.int64(np.floor((x2[i] - r) / dz))
+        below = _below(k0 * dz - x2[i], r)
+        for m in range(K):
+            k = k0 + m
+            above = _below((k + 1) * dz - x2[i], r)
+            vol = above - below
+            below = above
+            image = -(k // n_slices)
+            sl = k % n_slices
+            w = density[i] * vol
+            mass[sl] += w
+            momentum[sl] += w * (v1[i] + image_velocity_x(image, shear_rate, L2))
+            solid[sl] += vol
+    return mass, momentum, solid
 
 
 def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarray,
@@ -96,21 +104,15 @@ def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarra
     """
     L1, L2, L3 = (float(b) for b in box)
     radius = 0.5 * np.asarray(diameters, float)
-    vol, sl, image = slice_weights(np.asarray(positions)[:, 1], radius, L2, n_slices)
     density = np.asarray(masses, float) / (4.0 / 3.0 * np.pi * radius**3)
+    x2 = np.ascontiguousarray(np.asarray(positions, float)[:, 1])
     v1 = np.array(velocities, float)[:, 0]
     m = np.asarray(masses, float)
     if len(m):
         # centre-of-mass frame (T1.15): mean of v1 - gamma_dot x2 removed
-        x2 = np.asarray(positions, float)[:, 1]
         v1 -= np.sum(m * (v1 - affine_velocity(x2, shear_rate))) / m.sum()
-    # The image displaced by image*L2 moves image*gamma_dot*L2 faster along 1 (Lees–Edwards).
-    v_img = v1[:, None] + image_velocity_x(image, shear_rate, L2)
-    mass_w = density[:, None] * vol
-    flat = sl.ravel()
-    mass = np.bincount(flat, weights=mass_w.ravel(), minlength=n_slices)
-    momentum = np.bincount(flat, weights=(mass_w * v_img).ravel(), minlength=n_slices)
-    solid = np.bincount(flat, weights=vol.ravel(), minlength=n_slices)
+    mass, momentum, solid = slice_sums(x2, radius, density, v1, float(shear_rate), L2,
+                                       int(n_slices))
     with np.errstate(invalid="ignore", divide="ignore"):
         u = momentum / mass / (shear_rate * L2) if shear_rate != 0 else np.full(n_slices, np.nan)
     return {"velocity_profile": u,
@@ -187,3 +189,8 @@ class Localization:
     @property
     def band_thickness(self) -> float:
         return band_thickness(self._r["delta"])
+
+
+# numba caches this module's compiled code keyed on this file only: recompile when the njit
+# code it calls from other modules changes (see wetshear.numba_cache)
+refresh_if_changed(globals())
