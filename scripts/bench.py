@@ -8,7 +8,7 @@ N = 1000, 16000 and 32000 for the scaling of the cost per particle-step with N
 (Gear-3, normal-stress control, I = 0.1, dt = 5e-4, skin 0.2 a; start states: see
 :mod:`wetshear.bench.dem`). Prints the table, the ratios the issue asks for
 (2 threads / 1 thread, wet / dry: the median of per-round ratios, and beside it the ratio
-of the two cases' fastest segments, the same ratio on an undisturbed machine) and the
+of the two cases' fastest segments, an estimate of it on an undisturbed machine) and the
 cost-growth exponent b of seconds per step ~ N^b (b = 1: cost per particle-step flat in N).
 
     python scripts/bench.py [--quick] [--rounds R] [--json out.json]
