@@ -579,8 +579,8 @@ class DEMSimulation(Simulation):
 
         a = self._a
         L1, L2, L3, L2d, delta = self._cellview()
-        reach = max(self.D0, 0.1) + 0.02
         if full:
+            reach = max(self.D0, 0.1) + 0.02
             pi, pj = pairs_within_unit(a["s"], L1, L2, L3, delta, DIAMETER + reach)
             spring, bridge, cbirth, bbirth, _ = carry_history(
                 a["pair_i"], a["pair_j"], np.arange(self.params.N), pi, pj,
