@@ -4,7 +4,8 @@
 All rows run in one fresh subprocess with their timed segments interleaved round by round
 (this VM's speed drifts by +-30 % from minute to minute; ratios are medians of per-round
 ratios): N = 4000 dry and wet (P* = 1, V = 1e-3 a^3) on 1 and 2 threads, plus dry 1 thread at
-N = 1000, 16000 and 32000 for the scaling of the cost per particle-step with N
+N = 1000, 16000 and 32000 for the scaling of the cost per particle-step with N, and dry
+2 threads at N = 16000 (the 2-thread speed-up against N)
 (Gear-3, normal-stress control, I = 0.1, dt = 5e-4, skin 0.2 a; start states: see
 :mod:`wetshear.bench.dem`). Prints the table, the ratios the issue asks for
 (2 threads / 1 thread, wet / dry: the median of per-round ratios, and beside it the ratio
@@ -13,12 +14,14 @@ cost-growth exponent b of seconds per step ~ N^b (b = 1: cost per particle-step 
 
     python scripts/bench.py [--quick] [--rounds R] [--json out.json]
 
-``--quick``: 3 rounds, N = 4000 plus one N = 16000 row for the exponent (a smoke test).
+``--quick``: 3 rounds, N = 4000 plus N = 16000 rows (1 thread for the exponent, and
+2 threads) (a smoke test).
 Then the control of the 2-thread speed-up, dry and wet
 (:func:`wetshear.bench.dem.run_concurrency_control`): two independent 1-thread processes at
 once against one alone, the machine's own two-core throughput on this problem, and 2 threads
-against it (10 rounds, quick 2); last, what one sample (``sample()``) costs in steps, dry and
-wet, N = 4000, 1 thread (:func:`wetshear.bench.dem.run_sample_cost`).
+against it (10 rounds, quick 2; dry also at N = 16000 unless quick); last, what one sample
+(``sample()``) costs in steps, dry and wet, N = 4000, 1 thread
+(:func:`wetshear.bench.dem.run_sample_cost`).
 Same-run ratios against LAMMPS: ``scripts/bench_dem_vs_lammps.py``.
 Timings on a shared machine: only ratios from the same run mean anything.
 """
@@ -51,6 +54,10 @@ def main(argv=None) -> int:
     cases = [dict(N=4000, threads=t, Pstar=p) for p in (math.inf, 1.0) for t in (1, 2)]
     cases += [dict(N=n, threads=1, Pstar=math.inf)
               for n in ((16000,) if args.quick else (1000, 16000, 32000))]
+    # the 2-thread speed-up against N: the thread-boundary traffic is a surface effect
+    # (one slab of grains on each side of each of the two boundaries between the threads'
+    # regions), a smaller share of the step as N grows
+    cases += [dict(N=16000, threads=2, Pstar=math.inf)]
     rounds = args.rounds or (3 if args.quick else 20)
     print(f"dem benchmark: {len(cases)} cases in one process, {rounds} interleaved rounds "
           f"(ratios are medians of per-round ratios)", flush=True)
@@ -85,7 +92,9 @@ def main(argv=None) -> int:
     # targets of issue 15
     for name, a, b, target in (("2 threads / 1 thread, dry", d2, d1, ">= 1.85"),
                                ("2 threads / 1 thread, wet", w2, w1, ">= 1.85"),
-                               ("wet / dry, 1 thread", w1, d1, ">= 0.7")):
+                               ("wet / dry, 1 thread", w1, d1, ">= 0.7"),
+                               ("2 threads / 1 thread, dry, N = 16000", row(16000, math.inf, 2),
+                                row(16000, math.inf, 1), ">= 1.85")):
         if a and b:
             m, lo, hi, best = ratio(a, b)
             summary[name] = {"median": m, "min": lo, "max": hi, "best_segments": best}
@@ -103,13 +112,17 @@ def main(argv=None) -> int:
     # the machine's own two-core throughput on the same problem, the ceiling of the
     # 2-thread speed-up (see run_concurrency_control)
     crounds = 2 if args.quick else 10
-    for name, Pstar in (("dry", math.inf), ("wet", 1.0)):
+    controls = [("dry", math.inf, 4000), ("wet", 1.0, 4000)]
+    if not args.quick:
+        controls.append(("dry", math.inf, 16000))
+    for name, Pstar, N in controls:
         print(f"control, {name}: two independent 1-thread processes at once against one alone, "
-              f"and 2 threads, N = 4000, {crounds} rounds", flush=True)
-        ctl = run_concurrency_control(4000, Pstar, crounds, particle_steps=1e7,
+              f"and 2 threads, N = {N}, {crounds} rounds", flush=True)
+        ctl = run_concurrency_control(N, Pstar, crounds, particle_steps=1e7,
                                       progress=lambda m: None)
-        summary[f"control, {name}"] = {k: {kk: v for kk, v in ctl[k].items() if kk != "rounds"}
-                                      for k in ("processes", "threads", "efficiency")}
+        key = f"control, {name}" + ("" if N == 4000 else f", N = {N}")
+        summary[key] = {k: {kk: v for kk, v in ctl[k].items() if kk != "rounds"}
+                        for k in ("processes", "threads", "efficiency")}
         for k, what in (("processes", "two 1-thread processes / one (the machine's ceiling)"),
                         ("threads", "2 threads / 1 thread"),
                         ("efficiency", "2 threads / two processes")):
