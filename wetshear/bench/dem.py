@@ -154,6 +154,15 @@ def default_warmup(origin: str, dt: float = BENCH_DT) -> int:
     return 2000 if origin == "lammps" else int(round(0.5 / (BENCH_I * dt)))
 
 
+def _warmed_up(N: int, threads: int, Pstar: float, warmup: int | None = None, **kw):
+    """(sim, origin, warm-up steps): :func:`make_simulation` advanced by ``warmup`` steps
+    (default: :func:`default_warmup` of its start state)."""
+    sim, origin = make_simulation(N, threads, Pstar, **kw)
+    nwarm = warmup if warmup is not None else default_warmup(origin)
+    sim.advance_steps(nwarm)
+    return sim, origin, nwarm
+
+
 def _select_threading_layer() -> None:
     # Measured on the shared 2-core machine under load (load average 3-5), N = 4000, dry,
     # 2 threads: OpenMP with GNU's default wait policy 0.2 - 0.35e6 particle-steps/s (threads
@@ -284,8 +293,7 @@ def run_sample_cost(N: int = 4000, Pstar: float = math.inf, repeats: int = 20,
     comes every ~36 steps)."""
     _select_threading_layer()
     _compile(Pstar, "pressure", "gear3", BENCH_DT, 1)
-    sim, origin = make_simulation(N, 1, Pstar)
-    sim.advance_steps(default_warmup(origin))
+    sim, _, _ = _warmed_up(N, 1, Pstar)
     sim.sample()
     times = []
     for _ in range(repeats):
@@ -331,9 +339,7 @@ def run_interleaved(cases: list[dict], rounds: int = 10, particle_steps: float =
                  threads)
         compile_seconds = time.perf_counter() - t0
         cache_hits = int(sum(K.run_steps.stats.cache_hits.values()))
-        sim, origin = make_simulation(N, threads, Pstar, **kw)
-        nwarm = warmup if warmup is not None else default_warmup(origin)
-        sim.advance_steps(nwarm)
+        sim, origin, nwarm = _warmed_up(N, threads, Pstar, warmup, **kw)
         steps = max(50, int(particle_steps // N))
         sims.append(dict(sim=sim, N=N, threads=threads, Pstar=Pstar, origin=origin, steps=steps,
                          warmup=nwarm, compile_seconds=compile_seconds, cache_hits=cache_hits,
@@ -392,8 +398,7 @@ def _control_worker(conn, N: int, threads: int, Pstar: float, warmup: int | None
     """One process of :func:`run_concurrency_control`: build and warm up its simulation,
     then, for each number of steps received, advance that many and send back the seconds."""
     _select_threading_layer()
-    sim, origin = make_simulation(N, threads, Pstar)
-    sim.advance_steps(warmup if warmup is not None else default_warmup(origin))
+    sim, origin, _ = _warmed_up(N, threads, Pstar, warmup)
     conn.send(("ready", origin))
     while True:
         steps = conn.recv()
