@@ -11,6 +11,13 @@ Pressure control: the epsdot row of Xi enforces sigma_22 = P at every instant;
 L2 evolves as dL2/dt = -epsdot L2 and the Lees–Edwards shift as dDelta/dt = gamma_dot L2.
 Rate control (fixed volume): no epsdot unknown.
 
+General case (SPEC §2.7, ``tangential_lubrication: true`` or ``mu > 0``): 6 unknowns per
+grain (translations and rotations), the pair drag on the mid-gap relative velocity, the
+one-body rotational drag and frictional contacts with an objective tangential spring
+(:mod:`wetshear.suspension.general`); the tangential spring state is advanced with the same
+trapezoidal rule (predicted for the second solve, averaged for the move). With both off the
+central-force code path runs unchanged (same bits, same checkpoints).
+
 Signs: soil mechanics (compression positive) for every stored stress, so sigma_12 < 0 for
 gamma_dot > 0; ``eta_r = -sigma_12 / (eta0 gamma_dot)`` (the usual, positive, relative
 viscosity) and ``mu = |sigma_12| / sigma_22``.
@@ -28,6 +35,7 @@ from wetshear.measure.configuration import Configuration, PairData
 from wetshear.space.lees_edwards import affine_velocities as affine_velocity
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.space.neighbours import find_pairs
+from wetshear.suspension import general as gen
 from wetshear.suspension import resistance as rs
 from wetshear.suspension.packing import random_configuration, species_diameters
 from wetshear.suspension.params import SuspensionParams
@@ -83,11 +91,18 @@ class SuspensionSimulation(Simulation):
         self.kn = float(p.kappa) * P_REF  # K_N = kappa a P with a = 1
         self.gauge = not p.stokes_drag
         self.reach = float(p.g_max + p.solver.skin)
+        self.rotations = p.rotations
+        self.block = gen.NB if self.rotations else 3
+        self.friction = p.mu > 0.0
+        self.kt = float(p.tangential_stiffness) * self.kn
+        # tangential contact dashpot K_T tau_c, tau_c = contact_relaxation / gamma_dot
+        self.dashpot = self.kt * float(p.contact_relaxation) / self.gamma_dot
         self.external_force: np.ndarray | None = None  # (N, 3) test/extension hook
+        self.external_torque: np.ndarray | None = None  # (N, 3), general case only
         self.timers = {"build": 0.0, "factorize": 0.0, "solve": 0.0, "other": 0.0}
         self._solver = PreconditionedSolver(
             resolve_backend(p.solver.backend), p.solver.rtol, refactor_threshold(p),
-            p.solver.max_iterations, constraint_rows=[3 * p.N] if self.pressure else [],
+            p.solver.max_iterations, constraint_rows=[self.block * p.N] if self.pressure else [],
             constraint_rtol=p.solver.constraint_rtol)
         self._cache = None
         self.last_dt = 0.0
@@ -121,8 +136,10 @@ class SuspensionSimulation(Simulation):
         self._steps = 0
         self._reset_counters()
         self._drag = 3.0 * np.pi * d if p.stokes_drag else np.zeros(p.N)
+        self._rdrag = np.pi * d**3
         wrap_positions(self._pos, *self._box, self._shift)
         self._u = np.zeros(self.ndof)
+        self._pi = None
         self._rebuild_list()
 
     def _reset_counters(self, limits=None, mark=None, window=None, dt_next=None) -> None:
@@ -137,9 +154,10 @@ class SuspensionSimulation(Simulation):
 
     @property
     def ndof(self) -> int:
-        return 3 * self.params.N + (1 if self.pressure else 0)
+        return self.block * self.params.N + (1 if self.pressure else 0)
 
     def _rebuild_list(self) -> None:
+        old = (self._pi, getattr(self, "_pj", None))
         try:
             self._pi, self._pj = find_pairs(self._pos, self._diam, self._box, self._shift, self.reach)
         except ValueError as exc:
@@ -148,10 +166,23 @@ class SuspensionSimulation(Simulation):
                                  key="N", value=self.params.N, hint="use more grains") from exc
             raise RunFailure(f"the cell became too thin (L2 = {self._box[1]:.3g})") from exc
         (self._indptr, self._indices, self._diag_ptr, self._pair_ptr,
-         self._eps_ptr) = rs.build_pattern(self.params.N, self._pi, self._pj, self.pressure)
-        self._solver.set_pattern(self._indptr, self._indices)
+         self._eps_ptr) = self._pattern()
+        self._solver.set_pattern(self._indptr, self._indices, self.block)
         self._list_disp = np.zeros((self.params.N, 3))
         self._list_strain = 0.0
+        if self.rotations:
+            # the tangential springs follow their pairs into the new list
+            if old[0] is None:
+                self._xt = np.zeros((self._pi.shape[0], 3))
+                self._slide = np.zeros(self._pi.shape[0], bool)
+            else:
+                self._xt, self._slide = gen.carry_history(
+                    old[0], old[1], self._pi, self._pj, self.params.N, self._xt, self._slide)
+
+    def _pattern(self):
+        if self.rotations:
+            return rs.build_pattern(self.params.N, self._pi, self._pj, self.pressure, self.block)
+        return rs.build_pattern(self.params.N, self._pi, self._pj, self.pressure)
 
     def _list_valid(self) -> bool:
         # pairs outside the list were beyond (1 + g_max + skin) d; they stay beyond the cutoff
@@ -177,7 +208,8 @@ class SuspensionSimulation(Simulation):
             "needs_refactor": np.array(bool(s.needs_refactor)),
             "dt_limits": self._limits.copy(), "sample_mark": self._mark.copy(),
             "sample_window": self._window.copy(), "dt_next": self._dt_next.copy(),
-        }
+        } | ({"tangential_displacement": self._xt.copy(), "sliding": self._slide.copy()}
+             if self.rotations else {})
 
     def load_state(self, state: State) -> None:
         p = self.params
@@ -191,11 +223,15 @@ class SuspensionSimulation(Simulation):
         self._reset_counters(state.get("dt_limits"), state.get("sample_mark"),
                              state.get("sample_window"), state.get("dt_next"))
         self._drag = 3.0 * np.pi * self._diam if p.stokes_drag else np.zeros(p.N)
+        self._rdrag = np.pi * self._diam**3
         self._pi = np.array(state["pairs_i"], dtype=np.int64)
         self._pj = np.array(state["pairs_j"], dtype=np.int64)
         (self._indptr, self._indices, self._diag_ptr, self._pair_ptr,
-         self._eps_ptr) = rs.build_pattern(p.N, self._pi, self._pj, self.pressure)
-        self._solver.set_pattern(self._indptr, self._indices)
+         self._eps_ptr) = self._pattern()
+        self._solver.set_pattern(self._indptr, self._indices, self.block)
+        if self.rotations:
+            self._xt = np.array(state["tangential_displacement"], dtype=float).reshape(-1, 3)
+            self._slide = np.array(state["sliding"], dtype=bool)
         self._list_disp = np.array(state["list_displacement"], dtype=float)
         self._list_strain = float(state["list_strain"])
         self._u = np.array(state["solution"], dtype=float)
@@ -228,8 +264,13 @@ class SuspensionSimulation(Simulation):
             self.step()
 
     # -- the physics ----------------------------------------------------------------------
-    def _system(self, pos, box, shift):
-        """Geometry, pair resistances, and the assembled system at one configuration."""
+    def _system(self, pos, box, shift, predict=None):
+        """Geometry, pair resistances, and the assembled system at one configuration.
+
+        General case: the tangential springs are those of the current state, or, with
+        ``predict = (s1, u1, dt)``, those the Euler predictor carries them to."""
+        if self.rotations:
+            return self._system_general(pos, box, shift, predict)
         p = self.params
         t0 = _time.perf_counter()
         r, gap = rs.pair_geometry(pos, self._diam, box[0], box[1], box[2], shift, self._pi, self._pj)
@@ -242,6 +283,62 @@ class SuspensionSimulation(Simulation):
         self.timers["build"] += _time.perf_counter() - t0
         return {"r": r, "gap": gap, "R": R, "nrm": nrm, "xi": xin, "data": data, "b": b, "fc": fc,
                 "P_omega": P_omega}
+
+    def _system_general(self, pos, box, shift, predict=None):
+        p = self.params
+        t0 = _time.perf_counter()
+        r, gap = rs.pair_geometry(pos, self._diam, box[0], box[1], box[2], shift, self._pi, self._pj)
+        if predict is None:
+            xt, slide = self._xt, self._slide
+        else:
+            s1, u1, dt = predict
+            nrm0 = r / (gap + 0.5 * (self._diam[self._pi] + self._diam[self._pj]))[:, None]
+            xt, slide = self._advance_springs(s1, u1, s1, u1, dt, gap, nrm0)
+        nrm, lev, xin, xit, xid = gen.pair_coefficients(
+            r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max, p.tangential_lubrication,
+            self.dashpot, slide, self.friction)
+        fcon = gen.contact_forces(gap, nrm, xt, self.kn, self.kt)
+        N = p.N
+        f_ext = np.zeros((N, 6))
+        if self.external_force is not None:
+            f_ext[:, :3] = self.external_force
+        if self.external_torque is not None:
+            f_ext[:, 3:] = self.external_torque
+        P_omega = P_REF * float(np.prod(box))
+        data, b = gen.assemble(self._indices.shape[0], N, self.pressure, self._pi, self._pj, r, nrm,
+                               lev, xin, xit, xid, fcon, self._diag_ptr, self._pair_ptr,
+                               self._eps_ptr, self._drag, self._rdrag, self.gamma_dot, P_omega,
+                               f_ext)
+        fc = np.where(gap < 0.0, self.kn * (-gap), 0.0)
+        self.timers["build"] += _time.perf_counter() - t0
+        return {"r": r, "gap": gap, "nrm": nrm, "lev": lev, "xi": xin, "xit": xit, "xid": xid,
+                "fcon": fcon, "data": data, "b": b, "fc": fc, "P_omega": P_omega,
+                "xt": xt, "slide": slide}
+
+    def _relative_velocity(self, sysm, u):
+        """dV at the mid-gap points (general case), cached in the system."""
+        if "dv" not in sysm or sysm["dv_of"] is not u:
+            sysm["dv"] = gen.relative_velocities(self._pi, self._pj, sysm["r"], sysm["nrm"],
+                                                 sysm["lev"], u, self.params.N, self.pressure,
+                                                 self.gamma_dot)
+            sysm["dv_of"] = u
+        return sysm["dv"]
+
+    def _advance_springs(self, sa, ua, sb, ub, dt, gap, nrm):
+        """Tangential springs after a move of dt from the current state, with the mean of the
+        relative velocities (and spins) of solutions ``ua`` of system ``sa`` and ``ub`` of
+        ``sb``; ``sb`` is the system at the end of the move (the predictor passes the same
+        system twice: Euler), whose dashpot counts in the stick/slip test."""
+        if not self.friction:
+            return self._xt, self._slide
+        N = self.params.N
+        dva = self._relative_velocity(sa, ua)
+        dvb = self._relative_velocity(sb, ub)
+        wa = ua[:gen.NB * N].reshape(N, gen.NB)[:, 3:]
+        wb = ub[:gen.NB * N].reshape(N, gen.NB)[:, 3:]
+        return gen.update_tangential(self._pi, self._pj, self._xt, 0.5 * (dva + dvb),
+                                     np.ascontiguousarray(0.5 * (wa + wb)), dt, gap, nrm, dvb,
+                                     sb["xid"], self.kn, self.kt, self.params.mu)
 
     def _solve(self, sysm, x0, update=True):
         s = self._solver
@@ -256,9 +353,17 @@ class SuspensionSimulation(Simulation):
 
     def _split(self, u):
         N = self.params.N
-        vt = u[:3 * N].reshape(N, 3)
-        eps = float(u[3 * N]) if self.pressure else 0.0
+        nb = self.block
+        vt = u[:nb * N].reshape(N, nb)
+        if nb != 3:
+            vt = np.ascontiguousarray(vt[:, :3])
+        eps = float(u[nb * N]) if self.pressure else 0.0
         return vt, eps
+
+    def _omega(self, u):
+        """Angular velocities (N, 3) of the general case."""
+        N = self.params.N
+        return np.ascontiguousarray(u[:gen.NB * N].reshape(N, gen.NB)[:, 3:])
 
     def _choose_dt(self, sysm, vt, eps):
         """dt and the index (LIMITERS) of the constraint that set it.
@@ -282,6 +387,12 @@ class SuspensionSimulation(Simulation):
         if np.any(contact):
             # explicit-predictor stability of the stiff contact modes: dt K_N / xi_N <= c
             cands.append((p.solver.contact_stability * float(np.min(sysm["xi"][contact])) / self.kn, 3))
+            if self.friction:
+                # explicit update of the sticking tangential springs: dt K_T/(xi_T + gamma_T) <= c
+                stick = contact & ~sysm["slide"]
+                if np.any(stick):
+                    res = sysm["xit"][stick] + sysm["xid"][stick]
+                    cands.append((p.solver.contact_stability * float(np.min(res)) / self.kt, 3))
         dt, which = min(cands)
         if not dt < inf:
             raise RunFailure("nothing moves: no time scale for the adaptive step")
@@ -305,7 +416,7 @@ class SuspensionSimulation(Simulation):
             box_p = box0.copy()
             box_p[1] = box0[1] * (1.0 - e1 * dt)
             sh_p = sh0 + gd * box0[1] * dt
-            s2 = self._system(pos_p, box_p, sh_p)
+            s2 = self._system(pos_p, box_p, sh_p, predict=(s1, u1, dt) if self.rotations else None)
             u2 = self._solve(s2, u1)
             vt2, e2 = self._split(u2)
             if p.dt_rule != "error":
@@ -328,7 +439,11 @@ class SuspensionSimulation(Simulation):
         box[1] = box0[1] - 0.5 * dt * (e1 * box0[1] + e2 * box_p[1])
         shift = (sh0 + 0.5 * dt * gd * (box0[1] + box_p[1])) % box[0]
         wrap_positions(pos, box[0], box[1], box[2], shift)
-        self._check_moves(s1, pos, box, shift)
+        r_new, gap_new = self._check_moves(s1, pos, box, shift)
+        if self.rotations:
+            dmean = 0.5 * (self._diam[self._pi] + self._diam[self._pj])
+            self._xt, self._slide = self._advance_springs(s1, u1, s2, u2, dt, gap_new,
+                                                          r_new / (gap_new + dmean)[:, None])
         self._pos, self._box, self._shift = pos, box, shift
         self._u = u2
         self._time += dt
@@ -361,6 +476,7 @@ class SuspensionSimulation(Simulation):
             raise RunFailure("positions became NaN or inf")
         if box[1] <= 0.0 or not np.isfinite(box[1]):
             raise RunFailure("the cell height L2 collapsed")
+        return r, gap
 
     # -- run information ------------------------------------------------------------------
     def run_window(self) -> dict[str, float]:
@@ -399,20 +515,69 @@ class SuspensionSimulation(Simulation):
         sysm = self._system(self._pos, self._box, self._shift)
         u = self._solve(sysm, self._u, update=False)
         vt, eps = self._split(u)
-        fh, fcn = rs.pair_forces(self._pi, self._pj, sysm["r"], sysm["R"], sysm["nrm"], sysm["fc"],
-                                 vt, self.gamma_dot, eps)
-        m = {"sys": sysm, "vt": vt, "eps": eps, "fh": fh, "fc": fcn}
+        if self.rotations:
+            dv = self._relative_velocity(sysm, u)
+            fn, ft, fcn, fct = gen.pair_forces(sysm["nrm"], sysm["xi"], sysm["xit"], sysm["xid"],
+                                               sysm["fcon"], dv)
+            m = {"sys": sysm, "vt": vt, "eps": eps, "fh": fn + ft, "fc": fcn, "fh_t": ft,
+                 "fc_t": fct, "dv": dv, "omega": self._omega(u)}
+        else:
+            fh, fcn = rs.pair_forces(self._pi, self._pj, sysm["r"], sysm["R"], sysm["nrm"],
+                                     sysm["fc"], vt, self.gamma_dot, eps)
+            m = {"sys": sysm, "vt": vt, "eps": eps, "fh": fh, "fc": fcn}
         self._cache = (self._steps, m)
         return m
 
     def stress(self) -> dict[str, np.ndarray]:
-        """Stress tensors (3, 3), compression positive: total, hydrodynamic, contact."""
+        """Stress tensors (3, 3), compression positive: total, hydrodynamic, contact.
+
+        General case (SPEC §2.7): ``sigma = (1/Omega) sum_pairs F_ij (x) r_ij`` is not
+        symmetric; the tensors returned are its symmetric parts, and ``antisymmetric`` is
+        the antisymmetric part of the pair sum, ``one_body_antisymmetric`` that of the
+        one-body rotational drag torques T_i = -c_r (omega_i - omega_inf) on the grains,
+        ``(1/(2 Omega)) eps_abk sum_i T_i,k``. With every torque balanced the two cancel
+        (the lever arms add up to |r_ij|, so sum_pairs r_ij x F_ij = sum_i T_i), which
+        :meth:`sample` reports."""
         m = self._measure()
         vol = float(np.prod(self._box))
         r = m["sys"]["r"]
         sh = np.einsum("pa,pb->ab", m["fh"], r) / vol
         sc = np.einsum("pa,pb->ab", m["fc"], r) / vol
-        return {"total": sh + sc, "hydro": sh, "contact": sc}
+        if not self.rotations:
+            return {"total": sh + sc, "hydro": sh, "contact": sc}
+        full = sh + sc
+        out = {"total": 0.5 * (full + full.T), "hydro": 0.5 * (sh + sh.T),
+               "contact": 0.5 * (sc + sc.T), "antisymmetric": 0.5 * (full - full.T)}
+        for name, f in (("hydro_tangential", m["fh_t"]), ("contact_tangential", m["fc_t"])):
+            t = np.einsum("pa,pb->ab", f, r) / vol
+            out[name] = 0.5 * (t + t.T)
+        torque = -self._rdrag[:, None] * (m["omega"] - np.array([0.0, 0.0, -0.5 * self.gamma_dot]))
+        tt = torque.sum(axis=0)
+        eps3 = np.zeros((3, 3, 3))
+        eps3[0, 1, 2] = eps3[1, 2, 0] = eps3[2, 0, 1] = 1.0
+        eps3[0, 2, 1] = eps3[2, 1, 0] = eps3[1, 0, 2] = -1.0
+        out["one_body_antisymmetric"] = np.einsum("abk,k->ab", eps3, tt) / (2.0 * vol)
+        return out
+
+    def _dissipation(self, m):
+        """(one-body, pair) dissipation rates at the measured instant."""
+        sysm = m["sys"]
+        vt, eps = m["vt"], m["eps"]
+        if self.rotations:
+            dw = m["omega"].copy()
+            dw[:, 2] += 0.5 * self.gamma_dot
+            drag_diss = float(np.sum(self._drag[:, None] * vt**2) + np.sum(self._rdrag[:, None] * dw**2))
+            dv = m["dv"]
+            dn = np.sum(dv * sysm["nrm"], axis=1)
+            dt2 = np.sum(dv * dv, axis=1) - dn * dn
+            pair_diss = float(np.sum(sysm["xi"] * dn * dn + (sysm["xit"] + sysm["xid"]) * dt2))
+            return drag_diss, pair_diss
+        drag_diss = float(np.sum(self._drag[:, None] * vt**2))
+        dv = (vt[self._pi] - vt[self._pj])
+        dv[:, 0] -= self.gamma_dot * sysm["r"][:, 1]
+        dv[:, 1] += eps * sysm["r"][:, 1]
+        pair_diss = float(np.einsum("pa,pab,pb->", dv, sysm["R"], dv))
+        return drag_diss, pair_diss
 
     def sample(self) -> dict[str, float]:
         p = self.params
@@ -426,12 +591,8 @@ class SuspensionSimulation(Simulation):
         near = gap <= p.g_max * dmean
         cont = gap < 0.0
         nrm = sysm["nrm"]
-        vt, eps = m["vt"], m["eps"]
-        drag_diss = float(np.sum(self._drag[:, None] * vt**2))
-        dv = (vt[self._pi] - vt[self._pj])
-        dv[:, 0] -= self.gamma_dot * sysm["r"][:, 1]
-        dv[:, 1] += eps * sysm["r"][:, 1]
-        pair_diss = float(np.einsum("pa,pab,pb->", dv, sysm["R"], dv))
+        eps = m["eps"]
+        drag_diss, pair_diss = self._dissipation(m)
         total_diss = drag_diss + pair_diss
         N = p.N
         out = {
@@ -450,12 +611,34 @@ class SuspensionSimulation(Simulation):
             "L2": float(self._box[1]),
         }
         out.update(self.run_window())
+        if self.rotations:
+            out.update(self._general_columns(st, m, cont))
         for tag, sel in (("_near", near), ("_c", cont)):
             nn = nrm[sel]
             k = max(nn.shape[0], 1)
             for name, (a, b) in (("F11", (0, 0)), ("F22", (1, 1)), ("F33", (2, 2)), ("F12", (0, 1))):
                 out[name + tag] = float(np.sum(nn[:, a] * nn[:, b]) / k)
         return {k: float(v) for k, v in out.items()}
+
+    def _general_columns(self, st, m, cont) -> dict[str, float]:
+        """Sample columns of the general case (SPEC §2.7): the tangential shares of sigma_12,
+        sliding contacts, the antisymmetric stress and the grains' spin."""
+        s12 = st["total"][0, 1]
+        share = (lambda x: x / s12) if s12 != 0 else (lambda x: float("nan"))  # noqa: E731
+        n_c = int(np.count_nonzero(cont))
+        asym = st["antisymmetric"]
+        spin = m["omega"][:, 2] + 0.5 * self.gamma_dot
+        return {
+            "sigma12_lubrication_share": share(st["hydro"][0, 1]),
+            "sigma12_tangential_lubrication_share": share(st["hydro_tangential"][0, 1]),
+            "sigma12_friction_share": share(st["contact_tangential"][0, 1]),
+            "sliding_fraction": (float(np.count_nonzero(m["sys"]["slide"] & cont)) / n_c
+                                 if n_c else float("nan")),
+            # pair sum alone: the one-body rotational drag's share; with it: the torque balance
+            "sigma_antisymmetric_pair": float(asym[0, 1]) / P_REF,
+            "sigma_antisymmetric": float(np.max(np.abs(asym + st["one_body_antisymmetric"]))) / P_REF,
+            "spin_excess": float(np.mean(spin)) / self.gamma_dot,
+        }
 
     def microstructure(self) -> dict[str, np.ndarray]:
         """The engine-independent microstructure arrays (velocity and Phi profiles, z(h),
@@ -474,6 +657,8 @@ class SuspensionSimulation(Simulation):
         nrm = sysm["nrm"][keep]
         fhn = np.sum(fh * nrm, axis=1)
         ftan = fh - fhn[:, None] * nrm
+        if self.rotations:
+            ftan = ftan + m["fc_t"][keep]
         gap = sysm["gap"][keep]
         M = int(np.count_nonzero(keep))
         pairs = PairData(i=self._pi[keep].copy(), j=self._pj[keep].copy(), branch=sysm["r"][keep].copy(),

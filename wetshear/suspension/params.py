@@ -72,9 +72,24 @@ class SuspensionParams(BaseModel):
     g_min: float = Field(1.0e-4, gt=0.0, description="lubrication regularisation gap / a")
     g_max: float = Field(0.1, gt=0.0, description="lubrication cutoff gap / a")
     tangential_lubrication: bool = Field(
-        False, description="tangential log term xi_T (SPEC §2.1); not implemented yet: only "
-                           "false is accepted")
-    stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3)")
+        False, description="tangential log term xi_T = (pi eta0 a/2) ln(a/(2g)) of the pair drag "
+                           "(SPEC §2.1, §2.7); switches on the rotations (6 unknowns per grain, "
+                           "torque balance)")
+    stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3); "
+                                                "with rotations also the rotational drag pi eta0 a_i^3 "
+                                                "(SPEC §2.7)")
+    mu: float = Field(0.0, ge=0.0, le=10.0, json_schema_extra={"identity_neutral": 0.0},
+                      description="Coulomb friction coefficient of the contacts (SPEC §2.7); "
+                                  "mu > 0 switches on the rotations and the tangential contact spring")
+    tangential_stiffness: float = Field(
+        0.5, gt=0.0, le=10.0, json_schema_extra={"identity_neutral": 0.5},
+        description="K_T / K_N of the tangential contact spring (LF-DEM's 0.5); used when mu > 0")
+    contact_relaxation: float = Field(
+        1.0e-3, gt=0.0, le=0.1, json_schema_extra={"identity_neutral": 1.0e-3},
+        description="relaxation time of the tangential contact spring, in strain units: a "
+                    "sticking contact has the dashpot K_T * contact_relaxation / gamma_dot in the "
+                    "resistance matrix, so that the stiff spring does not make dt collapse "
+                    "(LF-DEM's model, SPEC §2.7); used when mu > 0")
     x_obj: float = Field(0.01, gt=0.0, le=0.2, description="adaptive-dt target (SPEC §2.4)")
     dt_rule: Literal["error", "rate"] = Field(
         "error",
@@ -102,17 +117,6 @@ class SuspensionParams(BaseModel):
             raise ValueError("must be a finite number")
         return v
 
-    @field_validator("tangential_lubrication")
-    @classmethod
-    def _no_tangential(cls, v):
-        if v:
-            raise ValueError(
-                "not implemented yet: tangential lubrication (xi_T = (pi eta0 a/2) ln(a/(2g)), "
-                "SPEC §2.1) couples translations and rotations and needs the rotational "
-                "unknowns and the torque balance (6N - 2 unknowns), which the suspension "
-                "engine does not have; use tangential_lubrication: false")
-        return v
-
     @field_validator("aspect")
     @classmethod
     def _aspect(cls, v):
@@ -124,4 +128,15 @@ class SuspensionParams(BaseModel):
     def _gaps(self):
         if not self.g_min < self.g_max:
             raise ValueError("g_min must be smaller than g_max")
+        if self.rotations and not self.stokes_drag:
+            raise ValueError(
+                "stokes_drag: false is allowed only for the central-force case: with rotations "
+                "(tangential_lubrication: true or mu > 0) the pair-only resistance matrix is "
+                "singular (rolling without sliding), and the one-body rotational drag that makes "
+                "it definite comes with stokes_drag (SPEC §2.7)")
         return self
+
+    @property
+    def rotations(self) -> bool:
+        """The general case of SPEC §2.7 (6 unknowns per grain): xi_T or friction on."""
+        return bool(self.tangential_lubrication or self.mu > 0.0)

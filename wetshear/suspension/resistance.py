@@ -28,10 +28,11 @@ Pair laws for grains of diameters d_i, d_j (mean d = (d_i+d_j)/2; gaps scaled wi
 monodisperse grains reproduce SPEC §2.1 with a = d):
 ``xi_N = 6 pi eta0 a_red^2 / g`` with ``a_red = d_i d_j / (2 (d_i + d_j))`` (Jeffrey–Onishi
 leading squeeze term; = 3 pi eta0 a^2 / (8 g) for equal spheres), the tangent line at
-``g_min d`` below it, 0 beyond ``g_max d``; contacts ``f_c = K_N (-g)`` for g < 0;
-The tangential term xi_T of SPEC §2.1 is not implemented (it needs rotational unknowns and
-a torque balance); the parameter model refuses ``tangential_lubrication: true``, so R is
-``xi_N n n`` (normal part only).
+``g_min d`` below it, 0 beyond ``g_max d``; contacts ``f_c = K_N (-g)`` for g < 0.
+This module is the central-force special case (R = xi_N n n, 3 unknowns per grain). The
+general case with rotations, tangential lubrication and frictional contacts (SPEC §2.7) is
+:mod:`wetshear.suspension.general`; it shares the pattern builder (``block = 6``), the pair
+geometry and the dt-rule kernels, which depend on the centres' motion only.
 """
 
 from __future__ import annotations
@@ -97,15 +98,18 @@ def pair_resistance(r, gap, diam, pi, pj, g_min, g_max):
 
 
 @njit(cache=True)
-def build_pattern(n_grains, pi, pj, pressure):
+def build_pattern(n_grains, pi, pj, pressure, block=3):
     """CSC pattern of the lower triangle for a pair list sorted by (i, j), i < j.
 
-    Returns indptr (ndof+1,), indices (nnz,), diag_ptr (N, 3), pair_ptr (M, 3), eps_ptr (3N,)
-    where diag_ptr[i, k] is the data index of (3i+k, 3i+k) (rows 3i+k..3i+2 follow),
-    pair_ptr[p, k] that of (3j, 3i+k) (rows 3j..3j+2 follow), eps_ptr[c] that of (3N, c)."""
+    ``block`` unknowns per grain (3: translations; 6: translations and rotations, SPEC §2.7),
+    then epsdot under pressure control. Returns indptr (ndof+1,), indices (nnz,),
+    diag_ptr (N, block), pair_ptr (M, block), eps_ptr (block N,) where diag_ptr[i, k] is the
+    data index of (b i+k, b i+k) (rows b i+k..b i+b-1 follow), pair_ptr[p, k] that of
+    (b j, b i+k) (rows b j..b j+b-1 follow), eps_ptr[c] that of (b N, c)."""
     m = pi.shape[0]
+    nb = block
     pe = 1 if pressure else 0
-    ndof = 3 * n_grains + pe
+    ndof = nb * n_grains + pe
     up = np.zeros(n_grains, np.int64)
     for p in range(m):
         up[pi[p]] += 1
@@ -114,36 +118,36 @@ def build_pattern(n_grains, pi, pj, pressure):
         first[i + 1] = first[i] + up[i]
     indptr = np.zeros(ndof + 1, np.int64)
     for i in range(n_grains):
-        for k in range(3):
-            c = 3 * i + k
-            indptr[c + 1] = indptr[c] + (3 - k) + 3 * up[i] + pe
+        for k in range(nb):
+            c = nb * i + k
+            indptr[c + 1] = indptr[c] + (nb - k) + nb * up[i] + pe
     if pressure:
         indptr[ndof] = indptr[ndof - 1] + 1
     nnz = indptr[ndof]
     indices = np.empty(nnz, np.int64)
-    diag_ptr = np.empty((n_grains, 3), np.int64)
-    pair_ptr = np.empty((m, 3), np.int64)
-    eps_ptr = np.full(3 * n_grains, -1, np.int64)
+    diag_ptr = np.empty((n_grains, nb), np.int64)
+    pair_ptr = np.empty((m, nb), np.int64)
+    eps_ptr = np.full(nb * n_grains, -1, np.int64)
     for i in range(n_grains):
-        for k in range(3):
-            c = 3 * i + k
+        for k in range(nb):
+            c = nb * i + k
             q = indptr[c]
             diag_ptr[i, k] = q
-            for l in range(k, 3):
-                indices[q] = 3 * i + l
+            for l in range(k, nb):
+                indices[q] = nb * i + l
                 q += 1
             for p in range(first[i], first[i + 1]):
                 j = pj[p]
                 pair_ptr[p, k] = q
-                for l in range(3):
-                    indices[q] = 3 * j + l
+                for l in range(nb):
+                    indices[q] = nb * j + l
                     q += 1
             if pressure:
                 eps_ptr[c] = q
-                indices[q] = 3 * n_grains
+                indices[q] = nb * n_grains
                 q += 1
     if pressure:
-        indices[nnz - 1] = 3 * n_grains
+        indices[nnz - 1] = nb * n_grains
     return indptr, indices, diag_ptr, pair_ptr, eps_ptr
 
 

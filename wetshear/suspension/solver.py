@@ -131,7 +131,7 @@ def _cvx_int(a: np.ndarray):
 class _Cholmod:
     """CHOLMOD (cvxopt) supernodal L L^T of a fixed lower-triangle pattern."""
 
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, n: int):
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, n: int, block: int = 3):
         _single_thread_blas()
         cols = np.repeat(np.arange(n), np.diff(indptr))
         self.A = _cvx_spmatrix(1.0, _cvx_int(indices), _cvx_int(cols), (n, n))
@@ -142,7 +142,7 @@ class _Cholmod:
         if not np.array_equal(ccs_rows, indices if self.order is None else indices[order]):
             raise RuntimeError("cvxopt changed the sparsity pattern (duplicate entries?)")
         _cholmod.options["supernodal"] = 2
-        p = nested_dissection(indptr, indices, n)
+        p = nested_dissection(indptr, indices, n, block)
         self.F = (_cholmod.symbolic(self.A, p=_cvx_int(p), uplo="L") if p is not None
                   else _cholmod.symbolic(self.A, uplo="L"))
 
@@ -190,6 +190,7 @@ class PreconditionedSolver:
         self.max_iterations = int(max_iterations)
         self.indptr = None
         self.indices = None
+        self.block = 3
         self.factor = None  # callable r -> A0^{-1} r
         self.factor_data = None  # data of the matrix the factor was computed from
         self._symbolic = None
@@ -199,8 +200,11 @@ class PreconditionedSolver:
         self.last_iterations = 0
 
     # -- pattern and factor -------------------------------------------------------------------
-    def set_pattern(self, indptr: np.ndarray, indices: np.ndarray) -> None:
-        """A new sparsity pattern (after a pair-list rebuild): analysis and factor are stale."""
+    def set_pattern(self, indptr: np.ndarray, indices: np.ndarray, block: int = 3) -> None:
+        """A new sparsity pattern (after a pair-list rebuild): analysis and factor are stale.
+
+        ``block``: unknowns per grain (3, or 6 with rotations), for the ordering."""
+        self.block = int(block)
         self.indptr = indptr
         self.indices = indices
         self.n = indptr.shape[0] - 1
@@ -216,7 +220,7 @@ class PreconditionedSolver:
         t0 = time.perf_counter()
         if self.backend == "cholmod":
             if self._symbolic is None:
-                self._symbolic = _Cholmod(self.indptr, self.indices, self.n)
+                self._symbolic = _Cholmod(self.indptr, self.indices, self.n, self.block)
                 self.counts["analyses"] += 1
             try:
                 self._symbolic.factorize(data)
