@@ -91,12 +91,18 @@ def test_parameters_are_explicit_and_strict():
         model(g_min=0.2, g_max=0.1)
 
 
-def test_tangential_lubrication_is_refused_until_implemented():
-    # SPEC §2.1: xi_T couples translations and rotations (6N - 2 unknowns, torque balance);
-    # the engine has translations only, so the option must not silently run a wrong model
-    assert SuspensionParams().tangential_lubrication is False
-    with pytest.raises(ValidationError, match="not implemented yet: tangential lubrication"):
-        SuspensionParams(tangential_lubrication=True)
+def test_tangential_lubrication_and_friction_switch_on_the_rotations():
+    # SPEC §2.7: xi_T and friction couple translations and rotations (6 unknowns per grain
+    # and a torque balance); the defaults keep the central-force case (3 per grain)
+    assert SuspensionParams().tangential_lubrication is False and SuspensionParams().mu == 0.0
+    assert not SuspensionParams().rotations
+    for kw in ({"tangential_lubrication": True}, {"mu": 0.3}):
+        p = SuspensionParams(N=20, **kw)
+        assert p.rotations
+        assert SuspensionSimulation(p).ndof == 6 * 20 + 1
+    assert SuspensionSimulation(SuspensionParams(N=20)).ndof == 3 * 20 + 1
+    with pytest.raises(ValidationError):
+        SuspensionParams(mu=-0.1)
 
 
 def test_microstructure_arrays_keep_their_shapes(warm_kernels):

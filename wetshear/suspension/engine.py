@@ -293,7 +293,7 @@ class SuspensionSimulation(Simulation):
         else:
             s1, u1, dt = predict
             nrm0 = r / (gap + 0.5 * (self._diam[self._pi] + self._diam[self._pj]))[:, None]
-            xt, slide = self._advance_springs(s1, u1, s1, u1, dt, gap, nrm0)
+            xt, slide = self._advance_springs(s1, u1, None, None, dt, gap, nrm0)
         nrm, lev, xin, xit, xid = gen.pair_coefficients(
             r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max, p.tangential_lubrication,
             self.dashpot, slide, self.friction)
@@ -325,20 +325,28 @@ class SuspensionSimulation(Simulation):
         return sysm["dv"]
 
     def _advance_springs(self, sa, ua, sb, ub, dt, gap, nrm):
-        """Tangential springs after a move of dt from the current state, with the mean of the
-        relative velocities (and spins) of solutions ``ua`` of system ``sa`` and ``ub`` of
-        ``sb``; ``sb`` is the system at the end of the move (the predictor passes the same
-        system twice: Euler), whose dashpot counts in the stick/slip test."""
+        """Tangential springs after a move of dt from the current state.
+
+        Corrector (``sb, ub`` given: the system at the end of the move and its solution):
+        the mean of the relative velocities (and spins) of ``ua`` and ``ub``, and the
+        stick/slip test on the spring plus the dashpot force of ``sb``. Predictor (``sb`` is
+        None): Euler with ``ua`` and the test on the spring force alone (the dashpot force
+        at the predicted state is what the second solve finds; the force at t would count
+        the load the dashpot passes to the spring twice)."""
         if not self.friction:
             return self._xt, self._slide
         N = self.params.N
         dva = self._relative_velocity(sa, ua)
-        dvb = self._relative_velocity(sb, ub)
         wa = ua[:gen.NB * N].reshape(N, gen.NB)[:, 3:]
-        wb = ub[:gen.NB * N].reshape(N, gen.NB)[:, 3:]
-        return gen.update_tangential(self._pi, self._pj, self._xt, 0.5 * (dva + dvb),
-                                     np.ascontiguousarray(0.5 * (wa + wb)), dt, gap, nrm, dvb,
-                                     sb["xid"], self.kn, self.kt, self.params.mu)
+        if sb is None:
+            dv, w, dv_end, dashpot_end = dva, np.ascontiguousarray(wa), dva, np.zeros(dva.shape[0])
+        else:
+            dvb = self._relative_velocity(sb, ub)
+            wb = ub[:gen.NB * N].reshape(N, gen.NB)[:, 3:]
+            dv, w = 0.5 * (dva + dvb), np.ascontiguousarray(0.5 * (wa + wb))
+            dv_end, dashpot_end = dvb, sb["xid"]
+        return gen.update_tangential(self._pi, self._pj, self._xt, dv, w, dt, gap, nrm, dv_end,
+                                     dashpot_end, self.kn, self.kt, self.params.mu)
 
     def _solve(self, sysm, x0, update=True):
         s = self._solver
@@ -350,6 +358,7 @@ class SuspensionSimulation(Simulation):
         if not np.all(np.isfinite(u)):
             raise RunFailure("the velocity solve returned NaN or inf")
         return u
+
 
     def _split(self, u):
         N = self.params.N
