@@ -425,7 +425,10 @@ class SuspensionSimulation(Simulation):
             box_p = box0.copy()
             box_p[1] = box0[1] * (1.0 - e1 * dt)
             sh_p = sh0 + gd * box0[1] * dt
-            s2 = self._system(pos_p, box_p, sh_p, predict=(s1, u1, dt) if self.rotations else None)
+            if self.rotations:
+                s2 = self._system(pos_p, box_p, sh_p, predict=(s1, u1, dt))
+            else:
+                s2 = self._system(pos_p, box_p, sh_p)
             u2 = self._solve(s2, u1)
             vt2, e2 = self._split(u2)
             if p.dt_rule != "error":
