@@ -7,12 +7,16 @@
    strain, CPU minutes per unit strain, time split per step, limiter shares.
 2. The cost per step against N (500, 1372, 4000; rate control at Phi = 0.55) and its
    exponent.
+3. Frictional grains (issue 26, SPEC §2.7: mu = 0.5, tangential lubrication, 6 unknowns
+   per grain) against the frictionless engine, each chained from its own fresh packing
+   (Vi = 0.01, then 1e-3), N = 500 and 1372: CPU minutes per unit strain and their ratio
+   (target <= 3).
 
 One core (the engine has no threaded part: cvxopt's bundled OpenBLAS is single-threaded).
 Settling strains are short at the low Vi (0.2 and 0.1), so those windows still carry some
 compaction; docs/benchmarks.md gives the campaign's steady-window figures next to them.
 
-    python scripts/bench_suspension.py [--quick] [--json out.json]
+    python scripts/bench_suspension.py [--quick] [--only friction] [--json out.json]
 """
 
 from __future__ import annotations
@@ -38,6 +42,31 @@ def _print(rows) -> None:
               f"{r['Phi']:>6.3f} {r['mu']:>6.3f}", flush=True)
 
 
+FRICTION = {"mu": 0.5, "tangential_lubrication": True}
+
+
+def friction_rows(Ns, f: float, **kw) -> list[tuple[dict, dict]]:
+    """(frictionless, frictional) records of the same chain Vi = 0.01 -> 1e-3 per N."""
+    sched = [(0.01, 1.0 * f, 0.2 * f), (1e-3, 0.2 * f, 0.1 * f)]
+    out = []
+    for N in Ns:
+        plain = steady_chain(N, sched, **kw)
+        fric = steady_chain(N, sched, **FRICTION, **kw)
+        out += list(zip(plain, fric, strict=True))
+    return out
+
+
+def _print_friction(pairs) -> None:
+    print("\nfrictional (mu = 0.5, xi_T on) against frictionless, same chain (CPU time):")
+    print(f"{'N':>5} {'Vi':>7} {'steps/strain':>21} {'ms/step':>15} {'cpu min/strain':>17} {'ratio':>6}")
+    for a, b in pairs:
+        r = b["cpu_minutes_per_unit_strain"] / a["cpu_minutes_per_unit_strain"]
+        print(f"{a['N']:>5} {a['Vi']:>7g} {a['steps_per_unit_strain']:>10.0f} {b['steps_per_unit_strain']:>10.0f} "
+              f"{1e3 * a['cpu_seconds_per_step']:>7.2f} {1e3 * b['cpu_seconds_per_step']:>7.2f} "
+              f"{a['cpu_minutes_per_unit_strain']:>8.2f} {b['cpu_minutes_per_unit_strain']:>8.2f} {r:>6.2f}",
+              flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -45,10 +74,17 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path)
     ap.add_argument("--dt-rule", choices=("rate", "error"), default="error",
                     help="adaptive-dt rule (SuspensionParams.dt_rule; default: the engine's)")
+    ap.add_argument("--only", choices=("friction",), help="only the frictional comparison")
     args = ap.parse_args(argv)
     N = 500 if args.quick else 1372
     f = 0.5 if args.quick else 1.0
     kw = {"dt_rule": args.dt_rule}
+    if args.only == "friction":
+        pairs = friction_rows((500,) if args.quick else (500, 1372), f, **kw)
+        _print_friction(pairs)
+        if args.json:
+            args.json.write_text(json.dumps({"friction": pairs}, indent=1))
+        return 0
     rows = steady_chain(N, [(0.1, 1.0 * f, 0.3 * f)], **kw)
     rows += steady_chain(N, [(0.01, 1.5 * f, 0.3 * f), (1e-3, 0.2 * f, 0.2 * f),
                              (5e-4, 0.1 * f, 0.1 * f)], **kw)
@@ -60,8 +96,10 @@ def main(argv=None) -> int:
     for r in sc:
         print(f"  N = {r['N']:>5}: {1e3 * r['seconds_per_step']:8.2f} ms/step")
     print(f"  seconds per step ~ N^{sc[0]['cost_exponent']:.2f}")
+    pairs = friction_rows((500,) if args.quick else (500, 1372), f, **kw)
+    _print_friction(pairs)
     if args.json:
-        args.json.write_text(json.dumps({"steady": rows, "scaling": sc}, indent=1))
+        args.json.write_text(json.dumps({"steady": rows, "scaling": sc, "friction": pairs}, indent=1))
     return 0
 
 

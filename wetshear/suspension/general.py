@@ -179,6 +179,9 @@ def assemble(nnz, n_grains, pressure, pi, pj, r, nrm, lev, xin, xit, xid, fcon, 
     K = np.empty((13, 13))
     w = np.empty(3)
     for p in range(m):
+        if xin[p] == 0.0 and xit[p] == 0.0 and xid[p] == 0.0 \
+                and fcon[p, 0] == 0.0 and fcon[p, 1] == 0.0 and fcon[p, 2] == 0.0:
+            continue  # listed but beyond the cutoff: an explicit zero of the pattern
         i = pi[p]
         j = pj[p]
         y = r[p, 1]
