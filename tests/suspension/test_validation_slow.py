@@ -24,3 +24,50 @@ def test_relative_viscosity_matches_lfdem_at_phi_055():
         etas.append(sim.sample()["eta_r"])
     res = blocking(np.array(etas))
     assert abs(res.mean - 11.5) < 2.0 * np.hypot(1.0, res.err)
+
+
+def _frictional_window(params, start, strain, n=100, seed=1):
+    """Shear ``strain`` from ``start`` (a fresh packing when None), sampling n times; means
+    and blocking error bars of mu*, Phi, and the largest antisymmetric-stress residual."""
+    sim = SuspensionSimulation(params)
+    sim.initialize(seed, start=start)
+    s0 = sim.strain
+    rows = []
+    while sim.strain < s0 + strain:
+        sim.advance_to(sim.strain + strain / n)
+        rows.append(sim.sample())
+    out = {c: blocking(np.array([r[c] for r in rows])) for c in ("mu", "Phi")}
+    if params.rotations:
+        out["asym"] = max(r["sigma_antisymmetric"] for r in rows)
+        out["sliding"] = float(np.nanmean([r["sliding_fraction"] for r in rows]))
+    return out, sim.state()
+
+
+@pytest.mark.slow
+def test_friction_raises_mu_and_lowers_phi_and_keeps_the_stress_symmetric():
+    # SPEC §2.7: friction lowers the jamming fraction and raises the friction coefficient
+    # of a suspension (Mari et al. 2014); N = 300, Vi = 0.05, strain 1.5 to settle, 1.5 measured
+    base = dict(N=300, Vi=0.05)
+    plain_start = _frictional_window(SuspensionParams(**base), None, 1.5, n=10)[1]
+    plain, _ = _frictional_window(SuspensionParams(**base), plain_start, 1.5)
+    fric_p = SuspensionParams(**base, mu=0.5, tangential_lubrication=True)
+    fric_start = _frictional_window(fric_p, None, 1.5, n=10)[1]
+    fric, _ = _frictional_window(fric_p, fric_start, 1.5)
+    print("frictionless", plain, "\nfrictional", fric)
+    assert fric["mu"].mean - plain["mu"].mean > 3 * np.hypot(fric["mu"].err, plain["mu"].err)
+    assert plain["Phi"].mean - fric["Phi"].mean > 3 * np.hypot(fric["Phi"].err, plain["Phi"].err)
+    assert fric["asym"] < 1e-4 and 0.0 < fric["sliding"] < 1.0
+
+
+@pytest.mark.slow
+def test_contact_relaxation_time_does_not_move_the_frictional_rheology():
+    # the tangential contact dashpot (K_T tau_c, tau_c = contact_relaxation / gamma_dot) is a
+    # numerical device (SPEC §2.7): halving tau_c from one steady start must leave mu*, Phi
+    # within two combined error bars (95 %: the windows decorrelate, as in test_dt_rule)
+    base = dict(N=300, Vi=0.05, mu=0.5, tangential_lubrication=True)
+    start = _frictional_window(SuspensionParams(**base), None, 1.5, n=10)[1]
+    a, _ = _frictional_window(SuspensionParams(**base), start, 1.5)
+    b, _ = _frictional_window(SuspensionParams(**base, contact_relaxation=5e-4), start, 1.5)
+    print("tau_c 1e-3", a, "\ntau_c 5e-4", b)
+    for c in ("mu", "Phi"):
+        assert abs(a[c].mean - b[c].mean) < 2 * np.hypot(a[c].err, b[c].err), c
