@@ -210,3 +210,121 @@ def test_string_axis_is_categorical_with_its_values_as_ticks(tmp_path, drawn):
     ax = drawn["vs_capillary_law"]["axes"][0]
     assert ax["xticklabels"] == ["maugis", "soulie"] and ax["xlabel"] == "capillary.law"
     assert ax["n_curves"] == 2 and ax["xscale"] == "linear"
+
+
+# -- frictional suspensions (SPEC §2.7, issue 26) ---------------------------------------------
+FRICTIONAL_VI = [0.001, 0.005, 0.01, 0.05, 0.1]
+
+
+def _frictional_values(Vi: float, mu: float = 0.5) -> dict:
+    from wetshear.plots.figures import boyer_mu, boyer_phi
+
+    values = {"mu": (0.9 * boyer_mu(Vi), 0.01), "Phi": (boyer_phi(Vi) + 0.01, 0.002),
+              "eta_r": (boyer_mu(Vi) / Vi, 1.0), "sigma12_contact_share": (0.6, 0.02),
+              "z_c": (3.5, 0.1)}
+    if mu > 0:
+        values.update({"sigma12_friction_share": (0.25, 0.01), "sigma12_lubrication_share": (0.4, 0.02),
+                       "sigma12_tangential_lubrication_share": (0.05, 0.005),
+                       "sliding_fraction": (0.3 - Vi, 0.01), "sigma_antisymmetric": (1e-12, 0.0)})
+    return values
+
+
+def test_frictional_suspension_figures(tmp_path, drawn):
+    """mu*(J), Phi(J) with the Boyer et al. (2011) law, and the sigma_12 shares and sliding
+    fraction versus J, for a suspension campaign with mu > 0 in its base block."""
+    from wetshear.plots.figures import BOYER_2011, boyer_mu, boyer_phi
+
+    c = make_campaign(tmp_path, {"Vi": FRICTIONAL_VI}, engine="suspension")
+    c.raw["base"] = {"mu": 0.5, "tangential_lubrication": True}
+    for run in c.runs:
+        write_run(c, run, _frictional_values(run.axes["Vi"]), localized=run.axes["Vi"] == 0.001)
+    ds = merge_campaign(c)
+    out = tmp_path / "figs"
+    written = make_figures(ds, fit_campaign(ds), out)
+    for name in ("frictional_rheology", "frictional_stress_shares"):
+        assert (out / f"{name}.png").stat().st_size > 500 and (out / f"{name}.pdf").is_file()
+        assert out / f"{name}.png" in written
+
+    mu_ax, phi_ax = drawn["frictional_rheology"]["axes"]
+    for ax, ylabel in ((mu_ax, r"$\mu^*$"), (phi_ax, r"solid fraction $\Phi$")):
+        assert ax["xscale"] == "log" and ax["ylabel"] == ylabel
+        assert ax["xlabel"] == r"viscous number $J = \mathcal{V}$"
+        assert "Boyer et al. 2011" in ax["legend"]
+        assert ax["n_errorbars"] >= 1
+    # the data points: the unlocalized ones at their Vi, the localized one drawn apart
+    np.testing.assert_allclose(mu_ax["x"][0], FRICTIONAL_VI[1:])
+    np.testing.assert_allclose(mu_ax["y"][0], [0.9 * boyer_mu(v) for v in FRICTIONAL_VI[1:]])
+    assert "localized" in mu_ax["legend"]
+    # the Boyer curve is the law of BOYER_2011 over the J range of the data
+    from wetshear.plots import figures
+
+    fig_lines = _boyer_lines(tmp_path, figures, ds)
+    for var, law in (("mu", boyer_mu), ("Phi", boyer_phi)):
+        x, y = fig_lines[var]
+        assert x.min() <= min(FRICTIONAL_VI) and x.max() >= max(FRICTIONAL_VI)
+        np.testing.assert_allclose(y, law(x))
+    assert boyer_mu(BOYER_2011["J0"]) == pytest.approx(
+        0.32 + 0.38 / 2 + 0.005 + 2.5 * 0.585 * 0.005**0.5)
+    assert boyer_phi(0.0) == pytest.approx(0.585)
+
+    shares, sliding = drawn["frictional_stress_shares"]["axes"]
+    assert shares["xscale"] == "log" and sliding["xscale"] == "log"
+    assert shares["n_curves"] == 4
+    for word in ("(contact)", "(friction)", "(lubrication)", "(tangential lubrication)"):
+        assert any(t.endswith(word) for t in shares["legend"]), word
+    assert sliding["ylabel"] == "sliding fraction of the contacts"
+    np.testing.assert_allclose(sliding["y"][0], [0.3 - v for v in FRICTIONAL_VI])
+
+
+def _boyer_lines(tmp_path, figures, ds):
+    """The (x, y) of the Boyer et al. line in each panel of frictional_rheology."""
+    lines = {}
+    real_save = figures.save
+
+    def capture(fig, outdir, name):
+        for ax, var in zip(fig.axes, ("mu", "Phi"), strict=True):
+            (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "Boyer et al. 2011"]
+            lines[var] = (np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float))
+        return real_save(fig, outdir, name)
+
+    figures.save = capture
+    try:
+        figures.fig_frictional_rheology(FigureContext(ds, {}, tmp_path / "boyer"))
+    finally:
+        figures.save = real_save
+    return lines
+
+
+def test_frictional_figures_skip_frictionless_suspensions(tmp_path, caplog, drawn):
+    c = make_campaign(tmp_path, {"Vi": FRICTIONAL_VI}, engine="suspension")
+    for run in c.runs:
+        write_run(c, run, _frictional_values(run.axes["Vi"], mu=0.0))
+    ds = merge_campaign(c)
+    caplog.set_level(logging.INFO, logger="wetshear.plots")
+    written = make_figures(ds, fit_campaign(ds), tmp_path / "figs")
+    names = {p.stem for p in written}
+    assert "viscosity_Phi" in names  # the other suspension figures are drawn
+    assert not {"frictional_rheology", "frictional_stress_shares"} & names
+    assert "figure frictional_rheology skipped: frictionless runs (mu = 0)" in caplog.text
+    assert not (tmp_path / "figs" / "frictional_rheology.png").exists()
+
+
+def test_frictional_rheology_over_a_mu_axis_draws_the_frictional_runs(tmp_path, drawn):
+    """A campaign axis over mu (the dimension mu_param): only its values mu > 0 are drawn;
+    a dem campaign never gets the figure."""
+    c = make_campaign(tmp_path, {"Vi": FRICTIONAL_VI, "mu": [0.0, 0.5]}, engine="suspension")
+    for run in c.runs:
+        write_run(c, run, _frictional_values(run.axes["Vi"], mu=run.axes["mu"]))
+    ds = merge_campaign(c)
+    assert "mu_param" in ds.dims
+    make_figures(ds, {}, tmp_path / "figs")
+    mu_ax = drawn["frictional_rheology"]["axes"][0]
+    assert mu_ax["n_curves"] == 1 and any("mu_param=0.5" in t for t in mu_ax["legend"])
+
+    from wetshear.plots.figures import fig_frictional_rheology
+
+    d = make_campaign(tmp_path / "dem", {"I": [0.01, 0.1]})
+    d.raw["base"] = {"mu": 0.5}
+    for run in d.runs:
+        write_run(d, run, {"mu": (0.4, 0.01), "Phi": (0.58, 0.002)})
+    assert fig_frictional_rheology(FigureContext(merge_campaign(d), {}, tmp_path / "dem_figs")) == []

@@ -16,6 +16,7 @@ sqrt(sum err^2)/n); fitted laws are drawn as lines in the colour of their data.
 from __future__ import annotations
 
 import itertools
+import json
 import logging
 import math
 import re
@@ -816,12 +817,156 @@ def fig_suspension_structure(ctx):
                               "suspension_structure")
 
 
+# -- figures: frictional suspensions (SPEC §2.7) -------------------------------------------
+#: The rheology of Boyer, Guazzelli & Pouliquen, "Unifying suspension and granular rheology",
+#: Phys. Rev. Lett. 107, 188301 (2011): a fit to pressure-imposed experiments on frictional
+#: spheres, J = eta0 gamma_dot / P (= Vi under pressure control), over J ~ 1e-6 ... 0.2;
+#: mu1 = 0.32 +- 0.03, phi_m = 0.585 +- 0.002 (SPEC §2.7). Its J and (5/2) phi_m J^(1/2)
+#: terms are long-range hydrodynamics, absent from a pair-lubrication model.
+BOYER_2011 = {"mu1": 0.32, "mu2": 0.7, "J0": 0.005, "phi_m": 0.585}
+
+
+def boyer_mu(J, mu1=BOYER_2011["mu1"], mu2=BOYER_2011["mu2"], J0=BOYER_2011["J0"],
+             phi_m=BOYER_2011["phi_m"]):
+    """mu(J) = mu1 + (mu2 - mu1)/(1 + J0/J) + J + (5/2) phi_m J^(1/2) (Boyer et al. 2011)."""
+    J = np.asarray(J, float)
+    return mu1 + (mu2 - mu1) / (1.0 + J0 / J) + J + 2.5 * phi_m * np.sqrt(J)
+
+
+def boyer_phi(J, phi_m=BOYER_2011["phi_m"]):
+    """phi(J) = phi_m / (1 + J^(1/2)) (Boyer et al. 2011)."""
+    return phi_m / (1.0 + np.sqrt(np.asarray(J, float)))
+
+
+def friction_axis(ds: xr.Dataset) -> str | None:
+    """The dimension of a campaign axis over the friction coefficient ``mu`` (``mu_param``,
+    see :mod:`wetshear.analysis.merge`), or None."""
+    try:
+        dim = json.loads(ds.attrs.get("renamed_axes", "{}")).get("mu")
+    except (TypeError, ValueError):
+        dim = None
+    if dim is None and "mu_param" in ds.dims:
+        dim = "mu_param"
+    return dim if dim in ds.dims else None
+
+
+def campaign_base_mu(ds: xr.Dataset) -> float:
+    """The friction coefficient ``mu`` of the campaign's ``base`` block (the merged dataset's
+    ``campaign_json``); 0 (the engine default) when absent."""
+    try:
+        raw = json.loads(ds.attrs.get("campaign_json", "{}"))
+        return float((raw.get("base") or {}).get("mu", 0.0))
+    except (TypeError, ValueError, AttributeError):
+        return 0.0
+
+
+def frictional_part(ds: xr.Dataset) -> tuple[xr.Dataset | None, str]:
+    """The runs of a suspension dataset with friction mu > 0 (a ``mu`` campaign axis is cut to
+    its values > 0, else the campaign's ``base`` mu decides), and a title naming mu; (None,
+    why) when there are none."""
+    if ds.attrs.get("engine") != "suspension":
+        return None, "not a suspension campaign"
+    dim = friction_axis(ds)
+    if dim is not None:
+        keep = np.asarray(ds[dim].values, float) > 0.0
+        if not keep.any():
+            return None, "no run with friction mu > 0"
+        return ds.isel({dim: np.flatnonzero(keep)}), ""
+    mu = campaign_base_mu(ds)
+    if not mu > 0.0:
+        return None, "frictionless runs (mu = 0)"
+    return ds, rf"friction $\mu$ = {mu:g}"
+
+
+def fig_frictional_rheology(ctx):
+    """mu*(J) and Phi(J), J = Vi, of frictional suspensions (mu > 0, SPEC §2.7) with the law
+    of Boyer, Guazzelli & Pouliquen (2011), :data:`BOYER_2011`, drawn for comparison."""
+    name = "frictional_rheology"
+    ds, title = frictional_part(ctx.ds)
+    if ds is None:
+        return _skip(name, title)
+    if "Vi" not in ds.dims or not has(ds, "mu", "Phi"):
+        return _skip(name, "needs mu and Phi over Vi")
+    fig, axs = new_figure(ncols=2)
+    J = np.asarray(ds["Vi"].values, float)
+    J = J[np.isfinite(J) & (J > 0)]
+    for ax, var, law in ((axs[0, 0], "mu", boyer_mu), (axs[0, 1], "Phi", boyer_phi)):
+        groups = list(series(ds, var, "Vi"))
+        marked = False
+        for (sel, xv, y, e), c in zip(groups, colors(len(groups)), strict=False):
+            loc = _localized_along(ds, sel, "Vi")
+            errorbar(ax, xv, np.where(loc, np.nan, y), e, c, series_label(sel) or "simulation")
+            if loc.any():
+                errorbar(ax, xv, np.where(loc, y, np.nan), e, c,
+                         None if marked else "localized", marker="s")
+                marked = True
+        if J.size:
+            js = np.geomspace(J.min() / 2.0, J.max() * 2.0, 200)
+            ax.plot(js, law(js), "--", color="k", lw=0.8, label="Boyer et al. 2011")
+        ax.set_xscale("log")
+        ax.set_xlabel(label("J"))
+        ax.set_ylabel(label(var))
+        ax.legend(loc="best")
+    if title:
+        axs[0, 0].set_title(title, fontsize=7)
+    return save(fig, ctx.outdir, name)
+
+
+#: sigma_12 shares of the general case (SPEC §2.7): friction is the tangential part of the
+#: contact share, tangential lubrication the tangential part of the lubrication share.
+FRICTIONAL_SHARES = ["sigma12_contact_share", "sigma12_friction_share",
+                     "sigma12_lubrication_share", "sigma12_tangential_lubrication_share"]
+#: Columns only the general case (rotations on) emits.
+ROTATIONAL_COLUMNS = ("sigma12_friction_share", "sigma12_lubrication_share",
+                      "sigma12_tangential_lubrication_share", "sliding_fraction")
+
+
+def fig_frictional_shares(ctx):
+    """The sigma_12 shares (contact, friction, lubrication, tangential lubrication) and the
+    sliding fraction of the contacts versus J = Vi, for suspensions with rotations on
+    (mu > 0 or tangential lubrication, SPEC §2.7)."""
+    name = "frictional_stress_shares"
+    ds = ctx.ds
+    if ds.attrs.get("engine") != "suspension" or "Vi" not in ds.dims:
+        return _skip(name, "needs a suspension campaign over Vi")
+    if not any(has(ds, n) for n in ROTATIONAL_COLUMNS):
+        return _skip(name, "no rotational columns (mu = 0, no tangential lubrication)")
+    shares = [n for n in FRICTIONAL_SHARES if has(ds, n)]
+    sliding = has(ds, "sliding_fraction")
+    fig, axs = new_figure(ncols=int(bool(shares)) + int(sliding))
+    col = 0
+    if shares:
+        ax = axs[0, col]
+        markers = "osD^v<>"
+        for var, c in zip(shares, colors(len(shares)), strict=False):
+            for k, (sel, xv, y, e) in enumerate(series(ds, var, "Vi")):
+                text = label(var) + (f" ({series_label(sel)})" if series_label(sel) else "")
+                errorbar(ax, xv, y, e, c, text, marker=markers[k % len(markers)])
+        ax.axhline(0.0, color="grey", lw=0.5)
+        ax.set_xscale("log")
+        ax.set_xlabel(label("J"))
+        ax.set_ylabel(r"share of $\sigma_{12}$")
+        ax.legend(loc="best")
+        col += 1
+    if sliding:
+        ax = axs[0, col]
+        groups = list(series(ds, "sliding_fraction", "Vi"))
+        for (sel, xv, y, e), c in zip(groups, colors(len(groups)), strict=False):
+            errorbar(ax, xv, y, e, c, series_label(sel) or None)
+        ax.set_xscale("log")
+        ax.set_xlabel(label("J"))
+        ax.set_ylabel(label("sliding_fraction"))
+        if len(groups) > 1:
+            ax.legend(loc="best")
+    return save(fig, ctx.outdir, name)
+
+
 FIGURES: list[Callable[[FigureContext], list[Path]]] = [
     fig_campaign_axes, fig_mu_rate, fig_phi_rate, fig_quasistatic, fig_yield_locus, fig_coordination,
     fig_stress_shares, fig_normal_stress_differences, fig_anisotropy, fig_delta_gamma,
     fig_velocity_profiles, fig_force_pdfs, fig_gap_pdfs, fig_age_pdfs, fig_clusters,
     fig_cluster_histograms, fig_z_of_h,
-    fig_viscosity, fig_suspension_structure,
+    fig_viscosity, fig_suspension_structure, fig_frictional_rheology, fig_frictional_shares,
 ]
 
 
