@@ -304,6 +304,24 @@ def test_frictional_pair_beyond_the_cone_slides_at_exactly_mu_fn(warm_kernels):
     assert m["vt"][1, 0] - m["vt"][0, 0] > 1e-4
 
 
+def test_no_solved_contact_force_exceeds_the_coulomb_cone(warm_kernels):
+    # the dashpot of a sticking contact carries what the solve says; a contact whose spring
+    # plus dashpot force exceeds mu F_N is switched to sliding and the system solved again
+    # (without the switch, 26 of 486 contact samples of this run exceed the cone, by up to 2.4x)
+    sim = _frictional_run(N=60)
+    worst = 0.0
+    for _ in range(30):
+        sim.advance_steps(10)
+        m = sim._measure()
+        gap = m["sys"]["gap"]
+        cont = gap < 0
+        ft = np.linalg.norm(m["fc_t"][cont], axis=1)
+        assert np.all(ft <= sim.params.mu * sim.kn * (-gap[cont]) * (1 + 1e-9))
+        worst = max(worst, float(np.max(ft / (sim.params.mu * sim.kn * (-gap[cont])), initial=0)))
+    assert worst > 0.99  # sliding contacts are at the cone
+    assert sim.info()["coulomb_switches_per_step"] > 0.0
+
+
 def test_tangential_spring_is_objective_under_a_rotation_of_the_normal():
     rng = np.random.default_rng(2)
     n0 = np.array([0.0, 0.0, 1.0])

@@ -106,6 +106,7 @@ class SuspensionSimulation(Simulation):
             constraint_rtol=p.solver.constraint_rtol)
         self._cache = None
         self.last_dt = 0.0
+        self._coulomb_switches = 0  # stick -> slide switches inside solves (run information)
 
     # -- creation -------------------------------------------------------------------------
     def initialize(self, seed: int, start: State | None = None) -> None:
@@ -285,8 +286,6 @@ class SuspensionSimulation(Simulation):
                 "P_omega": P_omega}
 
     def _system_general(self, pos, box, shift, predict=None):
-        p = self.params
-        t0 = _time.perf_counter()
         r, gap = rs.pair_geometry(pos, self._diam, box[0], box[1], box[2], shift, self._pi, self._pj)
         if predict is None:
             xt, slide = self._xt, self._slide
@@ -294,6 +293,13 @@ class SuspensionSimulation(Simulation):
             s1, u1, dt = predict
             nrm0 = r / (gap + 0.5 * (self._diam[self._pi] + self._diam[self._pj]))[:, None]
             xt, slide = self._advance_springs(s1, u1, None, None, dt, gap, nrm0)
+        return self._assemble_general(r, gap, box, xt, slide)
+
+    def _assemble_general(self, r, gap, box, xt, slide):
+        """The general-case system at one geometry, for tangential springs ``xt`` and
+        sliding flags ``slide`` (which decide the contact dashpots)."""
+        p = self.params
+        t0 = _time.perf_counter()
         nrm, lev, xin, xit, xid = gen.pair_coefficients(
             r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max, p.tangential_lubrication,
             self.dashpot, slide, self.friction)
@@ -313,7 +319,32 @@ class SuspensionSimulation(Simulation):
         self.timers["build"] += _time.perf_counter() - t0
         return {"r": r, "gap": gap, "nrm": nrm, "lev": lev, "xi": xin, "xit": xit, "xid": xid,
                 "fcon": fcon, "data": data, "b": b, "fc": fc, "P_omega": P_omega,
-                "xt": xt, "slide": slide}
+                "xt": xt, "slide": slide, "box": box}
+
+    def _solve_system(self, sysm, x0, update=True):
+        """Solve the system; in the frictional case, make the solution Coulomb-consistent.
+
+        A sticking contact's force is its spring plus its dashpot, and only the solve says
+        what the dashpot carries: a sticking contact whose solved tangential force exceeds
+        mu F_N is switched to sliding (no dashpot, force mu F_N along its spring) and the
+        system solved again from the last solution, until no sticking contact is beyond the
+        cone (switches go one way, stick -> slide, so this ends; in practice after one or two
+        extra solves, each a few CG iterations on the same factor). Returns (system, u)."""
+        u = self._solve(sysm, x0, update)
+        if not self.friction:
+            return sysm, u
+        p = self.params
+        while True:
+            dv = self._relative_velocity(sysm, u)
+            over = gen.beyond_cone(sysm["gap"], sysm["nrm"], sysm["fcon"], sysm["xid"], dv,
+                                   self.kn, p.mu)
+            if not over.any():
+                return sysm, u
+            if update:
+                self._coulomb_switches += int(np.count_nonzero(over))
+            sysm = self._assemble_general(sysm["r"], sysm["gap"], sysm["box"], sysm["xt"],
+                                          sysm["slide"] | over)
+            u = self._solve(sysm, u, update)
 
     def _relative_velocity(self, sysm, u):
         """dV at the mid-gap points (general case), cached in the system."""
@@ -414,7 +445,7 @@ class SuspensionSimulation(Simulation):
         gd = self.gamma_dot
         pos0, box0, sh0 = self._pos, self._box, self._shift
         s1 = self._system(pos0, box0, sh0)
-        u1 = self._solve(s1, self._u)
+        s1, u1 = self._solve_system(s1, self._u)
         vt1, e1 = self._split(u1)
         t0 = _time.perf_counter()
         dt, which = self._choose_dt(s1, vt1, e1)
@@ -429,7 +460,7 @@ class SuspensionSimulation(Simulation):
                 s2 = self._system(pos_p, box_p, sh_p, predict=(s1, u1, dt))
             else:
                 s2 = self._system(pos_p, box_p, sh_p)
-            u2 = self._solve(s2, u1)
+            s2, u2 = self._solve_system(s2, u1)
             vt2, e2 = self._split(u2)
             if p.dt_rule != "error":
                 break
@@ -517,6 +548,7 @@ class SuspensionSimulation(Simulation):
                 "rejected_steps": int(self._limits[-1]),
                 "last_dt": float(self.last_dt), "pairs": int(self._pi.shape[0]),
                 "factorizations": int(c["factorizations"]),
+                "coulomb_switches_per_step": self._coulomb_switches / tot,
                 "cg_iterations_per_solve": c["iterations"] / max(c["solves"], 1)}
 
     # -- measurements ---------------------------------------------------------------------
@@ -525,7 +557,7 @@ class SuspensionSimulation(Simulation):
         if self._cache is not None and self._cache[0] == self._steps:
             return self._cache[1]
         sysm = self._system(self._pos, self._box, self._shift)
-        u = self._solve(sysm, self._u, update=False)
+        sysm, u = self._solve_system(sysm, self._u, update=False)
         vt, eps = self._split(u)
         if self.rotations:
             dv = self._relative_velocity(sysm, u)

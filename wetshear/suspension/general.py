@@ -48,10 +48,14 @@ relaxation time ``tau_c = contact_relaxation / gamma_dot`` (LF-DEM's model; defa
 (~1e-4 time units at K_T = 5e4 against a log drag), and the explicit spring update is
 stable for dt up to ~ (xi_T + gamma_T)/K_T ~ tau_c: the cap ``dt <= contact_stability
 (xi_T + gamma_T)/K_T`` costs at most 1/(contact_stability * contact_relaxation) = 2000
-steps per unit strain, below what the error rule takes at Vi <= 0.05. The dashpot carries
-~ tau_c gamma_dot = 1e-3 of a sticking contact's force; a sliding contact has no dashpot
-(its force is mu F_N, not more), and the stick/slip test at the end of a step uses the
-spring plus dashpot force. Implicit springs (backward Euler of K_T in the solve) would
+steps per unit strain, below what the error rule takes at Vi <= 0.05. A sliding contact
+has no dashpot (its force is mu F_N, not more). The dashpot acts as the constraint that
+holds a contact stuck: a contact that closes with a tangential velocity needs more than
+mu F_N to stop and slides at once, as a Coulomb contact should; once stuck, the dashpot's
+share relaxes on tau_c (~ tau_c gamma_dot = 1e-3 of the force in steady loading). The
+stick/slip test therefore uses the spring plus dashpot force, both on every solve (the
+engine switches sticking contacts beyond the cone to sliding and solves again, so no
+solved force exceeds the cone) and at the end of a step (:func:`update_tangential`). Implicit springs (backward Euler of K_T in the solve) would
 need dt before the first solve of a step and a re-solve at every rejected dt; the dashpot
 keeps the matrix a function of the configuration only, so the factor reuse and the error
 step rule are unchanged.
@@ -281,6 +285,26 @@ def contact_forces(gap, nrm, xi_t, kn, kt):
             for a in range(3):
                 f[p, a] = fnorm * nrm[p, a] + kt * xi_t[p, a]
     return f
+
+
+@njit(cache=True)
+def beyond_cone(gap, nrm, fcon, xid, dv, kn, mu):
+    """Sticking contacts (dashpot xid > 0) whose tangential force, spring plus dashpot
+    ``xid dV_t`` of the solution dv, exceeds mu F_N (M,) bool."""
+    m = gap.shape[0]
+    out = np.zeros(m, np.bool_)
+    for p in range(m):
+        if not (gap[p] < 0.0 and xid[p] > 0.0):
+            continue
+        n0, n1, n2 = nrm[p, 0], nrm[p, 1], nrm[p, 2]
+        dn = n0 * dv[p, 0] + n1 * dv[p, 1] + n2 * dv[p, 2]
+        fn = n0 * fcon[p, 0] + n1 * fcon[p, 1] + n2 * fcon[p, 2]
+        fx = fcon[p, 0] - fn * n0 + xid[p] * (dv[p, 0] - dn * n0)
+        fy = fcon[p, 1] - fn * n1 + xid[p] * (dv[p, 1] - dn * n1)
+        fz = fcon[p, 2] - fn * n2 + xid[p] * (dv[p, 2] - dn * n2)
+        limit = mu * kn * (-gap[p])
+        out[p] = fx * fx + fy * fy + fz * fz > limit * limit
+    return out
 
 
 @njit(cache=True)
