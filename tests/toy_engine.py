@@ -158,3 +158,40 @@ class ToySimulation(Simulation):
     def microstructure(self):
         hist, _ = np.histogram(self._x, bins=8, range=(self.params.mean - 2, self.params.mean + 2))
         return {"histogram": hist.astype(np.float64), "x": self._x.copy()}
+
+    def configuration(self):
+        """A made-up cell of the N variables (for the snapshot machinery): grain i sits on
+        a cubic lattice, displaced along 1 by x_i; pairs (i, i + 1) for even i carry a force
+        x_i along their branch; the cell is sheared at ``rate`` (image shift = strain L2)."""
+        from wetshear.measure.configuration import Configuration, PairData
+        from wetshear.space.lees_edwards import nearest_image_real, wrap_positions
+
+        N = self.params.N
+        side = math.ceil(N ** (1 / 3))
+        L = 1.5 * side
+        grid = np.stack(np.unravel_index(np.arange(N), (side, side, side)), axis=1) * 1.5 + 0.75
+        pos = grid.astype(float)
+        pos[:, 0] += self._x
+        shift = (self.strain * L) % L
+        wrap_positions(pos, L, L, L, shift)
+        i = np.arange(0, N - 1, 2)
+        j = i + 1
+        d = pos[j] - pos[i]
+        dx, dy, dz = nearest_image_real(d[:, 0].copy(), d[:, 1].copy(), d[:, 2].copy(), L, L, L, shift)
+        branch = np.stack([dx, dy, dz], axis=1)
+        n = branch / np.linalg.norm(branch, axis=1)[:, None]
+        fn = self._x[i]
+        M = len(i)
+        pairs = PairData(i=i, j=j, branch=branch, gap=np.linalg.norm(branch, axis=1) - 1.0,
+                         force=fn[:, None] * n, force_normal_elastic=np.abs(fn),
+                         force_normal_viscous=np.zeros(M), force_capillary=np.zeros(M),
+                         force_tangential=np.zeros((M, 3)), contact=(i % 4 == 0),
+                         bridge=(i % 4 == 2), contact_age=np.full(M, np.nan),
+                         bridge_age=np.full(M, np.nan))
+        vel = np.zeros((N, 3))
+        vel[:, 0] = self.params.rate * pos[:, 1] + self._x
+        return Configuration(positions=pos, velocities=vel, diameters=np.ones(N),
+                             masses=np.full(N, math.pi / 6), box=np.array([L, L, L]),
+                             shear_rate=self.params.rate, image_shift=shift, strain=self.strain,
+                             time=self.time, pairs=pairs, parameters={},
+                             angular_velocities=np.stack([self._x] * 3, axis=1))

@@ -83,16 +83,20 @@ def counter_lines(counter: Path) -> list[list[str]]:
 def toy_run(run_id: str = "toyrun", *, stop: float = 2.0, every: float = 0.05,
             micro_every: float = 0.25, checkpoint_every: float = 0.5,
             checkpoint_seconds: float = 300.0, seed: int = 1, after: str | None = None,
-            rel_error: float | None = None, min_strain: float | None = None, **params):
+            rel_error: float | None = None, min_strain: float | None = None,
+            snapshot_every: float | None = None, **params):
     """A RunSpec of the toy engine built directly (no campaign file)."""
     from tests.toy_engine import ToyParams
+    from wetshear.campaign.schema import SnapshotRule
     from wetshear.campaign.spec import CheckpointRule, RunSpec, SampleRule, StopRule
 
     init = {"chain": "mean", "from_run": after} if after else {"packing": "random"}
     return RunSpec(run_id=run_id, engine="toy", params=ToyParams(**params).model_dump(),
                    seed=seed, axes={"mean": params.get("mean", 0.5)}, init=init,
                    stop=StopRule(strain=stop, rel_error=rel_error, min_strain=min_strain),
-                   sample=SampleRule(every_strain=every, microstructure_every_strain=micro_every),
+                   sample=SampleRule(every_strain=every, microstructure_every_strain=micro_every,
+                                     snapshots=SnapshotRule(every_strain=snapshot_every)
+                                     if snapshot_every else None),
                    checkpoint=CheckpointRule(every_strain=checkpoint_every,
                                              every_seconds=checkpoint_seconds),
                    after=after)

@@ -55,11 +55,23 @@ class StopRule(_Rule):
                                      description="never stop on rel_error before this strain")
 
 
+class SnapshotRule(_Rule):
+    """``sample.snapshots:`` — a frame of the whole cell (grains, pairs, the sheared box)
+    appended to the run's ``trajectory.gsd`` at every multiple of ``every_strain``
+    (docs/snapshots.md)."""
+
+    every_strain: float = Field(gt=0.0, allow_inf_nan=False,
+                                description="strain between two frames of trajectory.gsd")
+
+
 class SampleRule(_Rule):
-    """``sample:`` — scalar time-series and microstructure intervals, in strain units."""
+    """``sample:`` — scalar time-series and microstructure intervals, in strain units;
+    ``snapshots`` (default off) records frames of the cell. None of them is part of a run's
+    identity."""
 
     every_strain: float = Field(0.01, gt=0.0, allow_inf_nan=False)
     microstructure_every_strain: float = Field(0.5, gt=0.0, allow_inf_nan=False)
+    snapshots: SnapshotRule | None = None
 
 
 class CheckpointRule(_Rule):

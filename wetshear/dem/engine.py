@@ -612,6 +612,7 @@ class DEMSimulation(Simulation):
             diameters=np.full(N, DIAMETER), masses=np.full(N, MASS),
             box=np.array([L1, L2, L3]), shear_rate=self.shear_rate, image_shift=float(delta % L1),
             strain=self.strain, time=t, pairs=pairs, dilation_rate=L2d / L2,
+            angular_velocities=self._in_id_order(a["omega"]),
             parameters={"F0": p.F0, "D0": self.D0, "Pstar": p.Pstar, "P": 1.0, "V": p.V,
                         "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt})
 

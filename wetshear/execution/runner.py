@@ -5,6 +5,8 @@ operations fired by triggers on a fixed strain grid:
 
 * scalar sample      at ``k * sample.every_strain``                (k = 0, 1, 2, ...)
 * microstructure     at ``k * sample.microstructure_every_strain`` (k = 0, 1, 2, ...)
+* snapshot           at ``k * sample.snapshots.every_strain`` (k = 0, 1, 2, ...; off by
+                     default): a frame of ``trajectory.gsd`` (:mod:`.trajectory`)
 * checkpoint         at ``k * checkpoint.every_strain`` (k = 1, 2, ...), after
                      ``checkpoint.every_seconds`` of wall time, at the end, and when asked
                      to stop (SIGINT / SIGTERM / the parent's stop file)
@@ -43,6 +45,7 @@ from wetshear.campaign.spec import RunSpec
 from wetshear.errors import RunFailure
 from wetshear.execution.lock import LockBlocked, LockBusy, RunLock
 from wetshear.execution.store import RunStore, concat_samples
+from wetshear.execution.trajectory import Trajectory, reconcile, simulation_frame
 from wetshear.provenance import provenance
 from wetshear.statistics.steady import relative_error_reached, summarize
 
@@ -264,7 +267,8 @@ def _unwritable(outcome: dict, path: Path, exc: OSError) -> dict:
 @dataclass
 class _Triggers:
     """The strain grid of each operation (``dx``: interval, ``inf`` when off) and the
-    index of its next event (``k``); keys ``sample``, ``microstructure``, ``checkpoint``."""
+    index of its next event (``k``); keys ``sample``, ``microstructure``, ``snapshot``,
+    ``checkpoint``."""
 
     dx: dict[str, float]
     k: dict[str, int]
@@ -288,6 +292,7 @@ class _Session:
         self.stop_file = Path(stop_file) if stop_file else None
         self.ts_rows: list[dict[str, Any]] = []
         self.ms_rows: list[dict[str, Any]] = []
+        self.frames: list = []  # snapshot frames not yet in trajectory.gsd
 
     # -- setting up -----------------------------------------------------------------------
     def _warn(self, message: str, *args) -> None:
@@ -379,21 +384,26 @@ class _Session:
             log.info("the %s engine is single-threaded: %d of this run's %d threads stay idle "
                      "(use more concurrent runs instead)", run.engine, self.threads - 1,
                      self.threads)
+        snapshots = run.sample.snapshots
         dx = {"sample": _interval(run.sample.every_strain),
               "microstructure": _interval(run.sample.microstructure_every_strain),
+              "snapshot": _interval(snapshots.every_strain if snapshots else None),
               "checkpoint": _interval(run.checkpoint.every_strain)}
+        # an operation that is off waits at index 1 (k * inf would be NaN at k = 0)
+        first = {"sample": 0, "microstructure": 0, "checkpoint": 1,
+                 "snapshot": 0 if math.isfinite(dx["snapshot"]) else 1}
         if ckpt is None:
             sim.initialize(run.seed, start=start_state)
             book = {"segments": {"timeseries": 0, "microstructure": 0}, "wall_seconds": 0.0,
                     "stopped_by": None}
-            k = {"sample": 0, "microstructure": 0, "checkpoint": 1}
+            k = dict(first)
             log.info("initialized %s run (seed %d, %s), %d threads, host %s", run.engine,
                      run.seed, run.init, self.threads, socket.gethostname())
         else:
             sim.load_state(ckpt.state)
             book = ckpt.book
-            k = {name: _resume_index(book, name, dx[name], sim.strain, first)
-                 for name, first in (("sample", 0), ("microstructure", 0), ("checkpoint", 1))}
+            k = {name: _resume_index(book, name, dx[name], sim.strain, first[name])
+                 for name in first}
             what = "extending" if status.get("state") == "done" else "resuming"
             log.info("%s from checkpoint %s at strain %.6g (step %d) to %.6g, %d threads, host %s",
                      what, ckpt.path.name, sim.strain, sim.steps, run.stop.strain, self.threads,
@@ -401,6 +411,10 @@ class _Session:
         log.info("provenance: %s", provenance())
         self.sim, self.book = sim, book
         self.segments = dict(book["segments"])
+        # the trajectory holds exactly the frames the checkpoint covers (cut after a crash)
+        self.trajectory = Trajectory(store.trajectory_path)
+        self.frames_written = reconcile(self.trajectory, int(book.get("snapshot_frames", 0)),
+                                        lambda text: self._warn("%s", text))
         self.wall_before = float(book.get("wall_seconds", 0.0))
         self.t_session = time.monotonic()
         self._rate_marks: collections.deque = collections.deque(maxlen=RATE_WINDOW)
@@ -428,6 +442,9 @@ class _Session:
             if triggers.due("microstructure", s):
                 self._sample_microstructure()
                 triggers.advance("microstructure", s)
+            if triggers.due("snapshot", s):
+                self.frames.append(simulation_frame(sim))
+                triggers.advance("snapshot", s)
             on_grid = triggers.due("checkpoint", s)
             if on_grid:
                 triggers.advance("checkpoint", s)
@@ -490,10 +507,16 @@ class _Session:
                 self.store.write_segment(kind, self.segments[kind], _columns(rows))
                 self.segments[kind] += 1
                 rows.clear()
+        if self.frames:  # appended and fsynced before the checkpoint that counts them
+            self.frames_written = self.trajectory.append(self.frames)
+            self.frames.clear()
         sim = self.sim
         self.book = {"run_id": self.run_spec.run_id, "strain": sim.strain, "time": sim.time,
-                     "steps": sim.steps, "segments": dict(self.segments), "next": dict(indices),
-                     "intervals": dict(intervals), "wall_seconds": self._wall(),
+                     "steps": sim.steps, "segments": dict(self.segments),
+                     "snapshot_frames": self.frames_written, "next": dict(indices),
+                     "intervals": {k: v if v is not None and math.isfinite(v) else None
+                                   for k, v in intervals.items()},  # None: off (standard JSON)
+                     "wall_seconds": self._wall(),
                      "stopped_by": stopped_by, "threads": self.threads,
                      "host": socket.gethostname(), "saved": time.time()}
         path = self.store.checkpoints.save(sim.state(), self.book)

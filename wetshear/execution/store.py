@@ -12,6 +12,8 @@ Layout of ``<output>/runs/<run_id>/``::
     timeseries/          <k>.npz: segment k of the scalar time series (one array per column)
     microstructure/      <k>.npz: segment k of the microstructure samples
     result.json          steady-state summary (``statistics.steady.summarize`` + run fields)
+    trajectory.gsd       snapshot frames (``sample.snapshots``), a GSD file standard viewers
+                         open (see :mod:`wetshear.execution.trajectory`)
 
 Crash safety of the samples: the samples taken since the last checkpoint are kept in memory;
 at a checkpoint they are written as the next segment (atomically), and only then the
@@ -87,6 +89,10 @@ class RunStore:
     @property
     def lock_path(self) -> Path:
         return self.run_dir / "lock"
+
+    @property
+    def trajectory_path(self) -> Path:
+        return self.run_dir / "trajectory.gsd"
 
     # -- small JSON files -----------------------------------------------------------------
     def params(self) -> dict | None:
@@ -166,7 +172,7 @@ class RunStore:
         """Write segment ``index`` of ``kind`` (``timeseries`` or ``microstructure``)."""
         write_bytes(self._segment_path(kind, index), npz_bytes(columns))
 
-    def _covered_segments(self, kind: str) -> int:
+    def _covering_book(self) -> dict | None:
         def warn(path, reason):
             log.warning("%s: ignoring corrupt checkpoint %s (%s)", self.run_dir, path.name, reason)
 
@@ -174,10 +180,18 @@ class RunStore:
             ckpt = self.latest_checkpoint(on_corrupt=warn)
         except CorruptCheckpoint as exc:
             log.warning("%s: %s", self.run_dir, exc)
-            return 0
-        if ckpt is None:
-            return 0
-        return int(ckpt.book["segments"][kind])
+            return None
+        return None if ckpt is None else ckpt.book
+
+    def _covered_segments(self, kind: str) -> int:
+        book = self._covering_book()
+        return 0 if book is None else int(book["segments"][kind])
+
+    def snapshot_frames(self) -> int:
+        """Frames of ``trajectory.gsd`` covered by the newest valid checkpoint (a running
+        run's file may hold more, not yet covered; a resumed run cuts them)."""
+        book = self._covering_book()
+        return 0 if book is None else int(book.get("snapshot_frames", 0))
 
     def _read(self, kind: str) -> dict[str, np.ndarray]:
         parts = [npz_load(self._segment_path(kind, i)) for i in range(self._covered_segments(kind))]

@@ -100,6 +100,9 @@ class Configuration:
     dilation_rate : float
         Relative rate of the cell edge along 2, dL2/dt / L2 (0 at fixed volume): the mean
         flow is ``gamma_dot x_2 e_1 + (dL2/dt / L2) x_2 e_2``.
+    angular_velocities : (N, 3) float64 or None
+        Grain angular velocities (rad per time unit); ``None`` where the engine gives none
+        (left out of :meth:`to_arrays` then).
     """
 
     positions: np.ndarray
@@ -114,6 +117,7 @@ class Configuration:
     pairs: PairData
     parameters: dict
     dilation_rate: float = 0.0
+    angular_velocities: np.ndarray | None = None
 
     @property
     def volume(self) -> float:
@@ -155,7 +159,7 @@ class Configuration:
             elif f.name == "parameters":
                 for k, v in value.items():
                     out["parameters." + k] = np.asarray(v)
-            else:
+            elif value is not None:  # an optional field the engine does not give is left out
                 out[f.name] = np.asarray(value)
         return out
 

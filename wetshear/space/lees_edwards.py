@@ -221,3 +221,53 @@ def affine_velocities(x2, gamma_dot, epsdot):
         v[i, 0] = gamma_dot * x2[i]
         v[i, 1] = -epsdot * x2[i]
     return v
+
+
+# ---------------------------------------------------------------------------------------
+# the cell as the triclinic box of the standard trajectory formats (HOOMD / GSD, extended XYZ)
+# ---------------------------------------------------------------------------------------
+@nb.njit(cache=True)
+def triclinic_tilt(L1, L2, shift):
+    """The Lees–Edwards cell as a triclinic lattice: the tilt factor ``xy`` of HOOMD's box
+    ``(Lx, Ly, Lz, xy, xz, yz) = (L1, L2, L3, xy, 0, 0)``.
+
+    HOOMD's lattice vectors are ``a1 = (Lx, 0, 0)``, ``a2 = (xy Ly, Ly, 0)``, ``a3 = (xz Lz,
+    yz Lz, Lz)``. The image of the cell one row up along 2 is displaced by ``+Delta`` along 1,
+    so ``a2 = (Delta, L2, 0)`` and ``xy = Delta / L2``. Delta is only defined modulo L1
+    (``a2 - a1`` is a lattice vector too): the smallest tilt, Delta in [-L1/2, L1/2), is
+    returned, the box viewers draw least sheared.
+    """
+    d = shift - np.floor(shift / L1 + 0.5) * L1
+    return d / L2
+
+
+@nb.njit(cache=True)
+def to_triclinic(pos, L1, L2, L3, shift):
+    """(N, 3) positions of the cell ``[0, L1) x [0, L2) x [0, L3)`` as positions inside the
+    centred triclinic box of :func:`triclinic_tilt` (HOOMD's convention: fractional
+    coordinates in [-1/2, 1/2) along each lattice vector). The cell is translated by
+    -(L1, L2, L3)/2 and each grain moved by a multiple of ``a1`` (a lattice translation:
+    the periodic configuration is the same); its 2 and 3 coordinates stay as they are."""
+    xy = triclinic_tilt(L1, L2, shift)
+    out = np.empty_like(pos)
+    for i in range(pos.shape[0]):
+        y = pos[i, 1] - 0.5 * L2
+        x = pos[i, 0] - 0.5 * L1
+        x -= np.floor((x - xy * y) / L1 + 0.5) * L1
+        out[i, 0] = x
+        out[i, 1] = y
+        out[i, 2] = pos[i, 2] - 0.5 * L3
+    return out
+
+
+@nb.njit(cache=True)
+def from_triclinic(pos, L1, L2, L3, shift):
+    """Inverse of :func:`to_triclinic`: positions in the centred triclinic box (any
+    precision) back into the cell ``[0, L1) x [0, L2) x [0, L3)`` (:func:`wrap_positions`)."""
+    out = np.empty((pos.shape[0], 3))
+    for i in range(pos.shape[0]):
+        out[i, 0] = pos[i, 0] + 0.5 * L1
+        out[i, 1] = pos[i, 1] + 0.5 * L2
+        out[i, 2] = pos[i, 2] + 0.5 * L3
+    wrap_positions(out, L1, L2, L3, shift)
+    return out
