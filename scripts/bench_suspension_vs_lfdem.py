@@ -19,6 +19,28 @@ Differences that remain (quantify them with long windows): LF-DEM has 6 dof per 
 (rotations decouple exactly for normal-only lubrication), regularises 1/(xi + delta)
 instead of the tangent line, and sets dt by a maximal displacement (disp_max) instead of
 x_obj; contact dashpots equal the lubrication at contact in both.
+
+Friction (``--mu`` > 0; issue 26): LF-DEM runs ``friction_model = 1`` (Coulomb, mu_static =
+mu_dynamic = mu on the elastic normal force), ``kt = tangential_stiffness * kn`` and
+``contact_relaxation_time_tan = -1h`` (with lubrication on, LF-DEM refuses a positive
+tangential relaxation time: its tangential contact dashpot is the Jeffrey–Onishi
+Y^A/Y^B/Y^C log lubrication at contact, coefficient ln(1/lub_reduce_parameter), on every
+contact, sticking or sliding), lubrication still ``normal`` (squeeze only between
+non-touching grains). Ours: ``mu``, the same K_T / K_N, ``tangential_lubrication: false``
+and ``contact_relaxation`` (``--contact-relaxation``; default ``lfdem``) chosen so that our
+point dashpot K_T tau_c equals LF-DEM's translational at-contact coefficient
+``6 pi eta0 a_i g2_YA(a_j/a_i) ln(1/delta)``, averaged over the pair types of the packing
+(random-mixing weights). Remaining differences: ours has no dashpot on a sliding contact
+and uses spring + dashpot in the stick/slip test (LF-DEM: spring only); our dashpot is a
+point dashpot at the mid-gap point, LF-DEM's the JO resistance (with its own rotational
+couplings); LF-DEM's kn and kt scale with the pair's mean radius, ours are constant;
+LF-DEM projects the tangential spring onto the new tangent plane, ours rotates it
+objectively. The largest one (issue 26, N = 500, strain 0.75-1.5): inside an overlap LF-DEM's
+normal dashpot stays at the contact value 1/delta (contact_relaxation_time = -1h), ours
+continues the lubrication's tangent line and grows with the overlap, so our contacts carry
+the normal load in the dashpot, the elastic F_N (the Coulomb limit) stays ~10x smaller, ~80 %
+of the contacts slide and eta_r comes out 2-4x below LF-DEM's
+(scripts/diag_suspension_friction_lfdem.py shows the strain series of both).
 """
 
 from __future__ import annotations
@@ -64,11 +86,67 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: float, window: float):
-    text = params_file.read_text()
-    lines = [f"time_end = {skip + window}h;" if ln.strip().startswith("time_end") else ln
-             for ln in text.splitlines()]
-    (work / "params.txt").write_text("\n".join(lines) + "\n")
+LFDEM_DELTA = 1e-4  # lub_reduce_parameter of the parameter file
+LFDEM_KN = 1e4  # kn of the parameter file, units F0 / a1
+
+
+def _g2_ya(lam: float) -> float:
+    """Jeffrey–Onishi g2 of X^A -> Y^A (LF-DEM's func_g2_YA)."""
+    return 4 * lam * (2 + lam + 2 * lam * lam) / (15 * (1 + lam) ** 3)
+
+
+def lfdem_tangential_dashpot(diam: np.ndarray, delta: float = LFDEM_DELTA) -> dict:
+    """LF-DEM's at-contact tangential dashpot on the relative velocity (Y^A_11 coefficient,
+    ``tangential_coeff = ln(1/delta)``) in our units (eta0 = 1, small diameter = 1), per pair
+    type, and its mean with random-mixing weights (ContactDashpot.cpp)."""
+    sizes = np.unique(np.round(diam, 9))
+    frac = np.array([np.mean(np.isclose(diam, d)) for d in sizes])
+    out, mean = {}, 0.0
+    for i, di in enumerate(sizes):
+        for j, dj in enumerate(sizes):
+            if j < i:
+                continue
+            a0 = di / 2
+            coeff = 6 * np.pi * a0 * _g2_ya(dj / di) * np.log(1 / delta)
+            w = frac[i] * frac[j] * (1 if i == j else 2)
+            out[f"{di:g}-{dj:g}"] = coeff
+            mean += w * coeff
+    out["mean"] = mean
+    return out
+
+
+def lfdem_params_text(base: str, time_end: float, mu: float, kt_ratio: float) -> str:
+    """The LF-DEM parameter file: ``base`` with time_end set and, for mu > 0, Coulomb
+    friction (friction_model 1, mu_static = mu, mu_dynamic = mu, kt = kt_ratio * kn,
+    tangential contact dashpot = tangential lubrication at contact)."""
+    over = {"time_end": f"{time_end}h"}
+    if mu > 0:
+        over.update({"friction_model": "1", "mu_static": f"{mu}", "mu_dynamic": f"{mu}",
+                     "kt": f"{kt_ratio * LFDEM_KN:g}h", "contact_relaxation_time_tan": "-1h"})
+    lines, seen = [], set()
+    for ln in base.splitlines():
+        key = ln.split("=")[0].strip()
+        if "=" in ln and key in over:
+            lines.append(f"{key} = {over[key]};")
+            seen.add(key)
+        else:
+            lines.append(ln)
+    lines += [f"{k} = {v};" for k, v in over.items() if k not in seen]
+    return "\n".join(lines) + "\n"
+
+
+def _blocking_err(x) -> float:
+    try:
+        from wetshear.statistics.blocking import blocking
+
+        return float(blocking(np.asarray(x, dtype=float)).err)
+    except Exception:  # the statistics module is optional here
+        return float(np.std(x) / np.sqrt(max(len(x), 1)))
+
+
+def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: float, window: float,
+              mu: float = 0.0, kt_ratio: float = 0.5):
+    (work / "params.txt").write_text(lfdem_params_text(params_file.read_text(), skip + window, mu, kt_ratio))
     for f in glob.glob(str(work / "data_*params_rate1h_shear.dat")):
         os.remove(f)
     c0, t0 = _children_cpu(), time.perf_counter()
@@ -86,17 +164,22 @@ def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: floa
     return {"seconds": wall, "cpu_seconds": cpu, "steps": steps_total,
             "seconds_per_step": wall / steps_total, "cpu_seconds_per_step": cpu / steps_total,
             "steps_per_unit_strain": steps_window / (s[-1] - s[0]) if s.size > 1 else steps_total / (skip + window),
-            "eta_r": float(np.mean(eta[sel])), "eta_r_sd": float(np.std(eta[sel]))}
+            "eta_r": float(np.mean(eta[sel])), "eta_r_sd": float(np.std(eta[sel])),
+            "eta_r_err": _blocking_err(eta[sel]), "strain": float(strain[-1])}
 
 
-def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_min: float = 5e-5):
+def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_min: float = 5e-5,
+             mu: float = 0.0, kt_ratio: float = 0.5, contact_relaxation: float = 1e-3):
     from wetshear.suspension.engine import SuspensionSimulation, make_state
     from wetshear.suspension.params import SuspensionParams
 
     N = pos.shape[0]
     p = SuspensionParams(N=N, Vi=1.0, control="rate", kappa=3 * np.pi * 1e4, g_min=g_min,
                          Phi=float(np.pi * np.sum(diam**3) / 6 / np.prod(box)),
-                         polydispersity={"size_ratio": 1.4})
+                         polydispersity={"size_ratio": 1.4},
+                         **({"mu": mu, "tangential_stiffness": kt_ratio,
+                             "contact_relaxation": contact_relaxation,
+                             "tangential_lubrication": False} if mu > 0 else {}))
     sim = SuspensionSimulation(p)
     sim.initialize(0, start=make_state(pos, diam, box))
     sim.advance_steps(2)  # compile / first factorization outside the timing
@@ -115,16 +198,11 @@ def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_
         target += every
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = sim.steps - n0
-    try:
-        from wetshear.statistics.blocking import blocking
-
-        err = float(blocking(np.array(etas)).err)
-    except Exception:  # the statistics module is optional here
-        err = float(np.std(etas) / np.sqrt(max(len(etas), 1)))
+    err = _blocking_err(etas)
     return {"seconds": wall, "cpu_seconds": cpu, "steps": steps, "seconds_per_step": wall / steps,
             "cpu_seconds_per_step": cpu / steps,
             "steps_per_unit_strain": (sim.steps - n_skip) / (sim.strain - s_skip) if sim.strain > s_skip else steps / (sim.strain - s0),
-            "eta_r": float(np.mean(etas)), "eta_r_err": err,
+            "eta_r": float(np.mean(etas)), "eta_r_err": err, "eta_r_series": [float(e) for e in etas],
             "split_ms": {k: 1e3 * v / steps for k, v in sim.timers.items()},
             "cg_iterations_per_solve": sim._solver.counts["iterations"] / max(sim._solver.counts["solves"], 1)}
 
@@ -147,6 +225,14 @@ def main(argv=None) -> int:
                     help="our regularisation gap / mean diameter (5e-5: same delta as LF-DEM's "
                          "1/(xi + 1e-4); 1e-4: same resistance at contact)")
     ap.add_argument("--config", default=None, help="an existing LF-DEM configuration (skips generation)")
+    ap.add_argument("--mu", type=float, default=0.0,
+                    help="Coulomb friction in both codes (0: the frictionless comparison)")
+    ap.add_argument("--tangential-stiffness", type=float, default=0.5, help="K_T / K_N (kt / kn) in both")
+    ap.add_argument("--contact-relaxation", default="lfdem",
+                    help="ours, strain units, with --mu > 0: a number, or lfdem = K_T tau_c equal "
+                         "to LF-DEM's mean at-contact tangential dashpot")
+    ap.add_argument("--only", choices=["both", "ours", "lfdem"], default="both")
+    ap.add_argument("--json", default=None, help="also write the results to this file")
     a = ap.parse_args(argv)
     work = Path(a.workdir or f"/tmp/lfdem_vs_wetshear_{a.N}_{a.phi}")
     work.mkdir(parents=True, exist_ok=True)
@@ -160,18 +246,39 @@ def main(argv=None) -> int:
     pos, diam, box = read_lfdem_config(conf)
     print(f"configuration {conf.name}: N = {pos.shape[0]}, Phi = {np.pi * np.sum(diam**3) / 6 / np.prod(box):.4f}, "
           f"strain window {a.skip}..{a.skip + a.window}", flush=True)
-    ours = run_ours(pos, diam, box, a.skip, a.window, g_min=a.g_min)
-    lf = None if a.skip_lfdem else run_lfdem(binary, work, conf, Path(a.lfdem_params), a.skip, a.window)
-    rows = [("wetshear", ours)] + ([("LF-DEM", lf)] if lf else [])
-    print(f"{'code':10s} {'ms/step':>9s} {'cpu ms/step':>12s} {'steps/strain':>13s} {'s/strain':>9s} {'eta_r':>14s}")
+    c_rel = 1e-3
+    if a.mu > 0:
+        dp = lfdem_tangential_dashpot(diam)
+        k_t = a.tangential_stiffness * 3 * np.pi * LFDEM_KN
+        c_rel = dp["mean"] / k_t if a.contact_relaxation == "lfdem" else float(a.contact_relaxation)
+        print(f"friction mu = {a.mu}, K_T/K_N = {a.tangential_stiffness}; LF-DEM at-contact tangential "
+              f"dashpot {', '.join(f'{k}: {v:.2f}' for k, v in dp.items())}; ours K_T tau_c = "
+              f"{k_t * c_rel:.2f} (contact_relaxation = {c_rel:.3e})", flush=True)
+    run_lf = not a.skip_lfdem and a.only != "ours"
+    ours = None if a.only == "lfdem" else run_ours(pos, diam, box, a.skip, a.window, g_min=a.g_min, mu=a.mu,
+                                                    kt_ratio=a.tangential_stiffness, contact_relaxation=c_rel)
+    lf = run_lfdem(binary, work, conf, Path(a.lfdem_params), a.skip, a.window, mu=a.mu,
+                   kt_ratio=a.tangential_stiffness) if run_lf else None
+    rows = ([("wetshear", ours)] if ours else []) + ([("LF-DEM", lf)] if lf else [])
+    print(f"{'code':10s} {'ms/step':>9s} {'cpu ms/step':>12s} {'steps/strain':>13s} {'s/strain':>9s} "
+          f"{'cpu s/strain':>13s} {'eta_r':>14s}")
     for name, r in rows:
         err = r.get("eta_r_err", r.get("eta_r_sd", float("nan")))
         print(f"{name:10s} {1e3 * r['seconds_per_step']:9.2f} {1e3 * r['cpu_seconds_per_step']:12.2f} "
               f"{r['steps_per_unit_strain']:13.0f} {r['seconds_per_step'] * r['steps_per_unit_strain']:9.1f} "
+              f"{r['cpu_seconds_per_step'] * r['steps_per_unit_strain']:13.1f} "
               f"{r['eta_r']:8.2f} ± {err:4.2f}")
-    print("wetshear split (ms/step):", {k: round(v, 2) for k, v in ours["split_ms"].items()},
-          f"CG iterations/solve {ours['cg_iterations_per_solve']:.1f}")
-    if lf:
+    if a.json:
+        import json
+
+        Path(a.json).write_text(json.dumps({"N": int(pos.shape[0]), "phi": a.phi, "mu": a.mu,
+                                            "skip": a.skip, "window": a.window,
+                                            "contact_relaxation": c_rel, "wetshear": ours,
+                                            "lfdem": lf}, indent=1, default=float))
+    if ours:
+        print("wetshear split (ms/step):", {k: round(v, 2) for k, v in ours["split_ms"].items()},
+              f"CG iterations/solve {ours['cg_iterations_per_solve']:.1f}")
+    if lf and ours:
         print(f"speed-up per step (wall) {lf['seconds_per_step'] / ours['seconds_per_step']:.1f}x, "
               f"(cpu) {lf['cpu_seconds_per_step'] / ours['cpu_seconds_per_step']:.1f}x; "
               f"per unit strain {lf['seconds_per_step'] * lf['steps_per_unit_strain'] / (ours['seconds_per_step'] * ours['steps_per_unit_strain']):.1f}x")
