@@ -152,3 +152,29 @@ def test_sigkill_then_resume_leaves_no_duplicated_or_missing_frame(tmp_path, toy
     reference = chunks(run_store(ref.output, ref.runs[0].run_id).trajectory_path)
     assert len(reference) == 31
     assert chunks(store.trajectory_path) == reference
+
+
+@pytest.mark.parametrize("engine, base, grid", [
+    ("dem", "{N: 64, Pstar: 1.0}", "{I: [0.3]}"),
+    ("suspension", "{N: 32, Phi: 0.5}", "{Vi: [0.05]}"),
+])
+def test_both_engines_record_frames_without_changing_their_run(tmp_path, engine, base, grid):
+    from wetshear.measure.snapshot import view_of_frame
+
+    stores = []
+    for name, extra in (("plain", ""), ("snap", ", snapshots: {every_strain: 0.02}")):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(f"name: {name}\nengine: {engine}\noutput: {name}\nbase: {base}\n"
+                        f"grid: {grid}\nstop: {{strain: 0.04}}\n"
+                        f"sample: {{every_strain: 0.01, microstructure_every_strain: 0.02{extra}}}\n"
+                        "checkpoint: {every_strain: 0.02}\n")
+        c = load_campaign(path)
+        assert execute_run(c.output, c.runs[0])["outcome"] == "done"
+        stores.append(run_store(c.output, c.runs[0].run_id))
+    assert stores[0].run_dir.name == stores[1].run_dir.name  # the same run id
+    assert_same_run(*stores)
+    frames = Trajectory(stores[1].trajectory_path).read()
+    assert len(frames) == 3 == stores[1].snapshot_frames()
+    last = view_of_frame(frames[-1])
+    assert last.strain == stores[1].status()["strain"] and len(last.positions) in (32, 64)
+    assert last.step == stores[1].latest_checkpoint().book["steps"]
