@@ -4,7 +4,9 @@ For the quickstart campaign the missing runs are run first (``wetshear run`` ski
 finished ones and resumes interrupted ones). The big campaigns (chapter 2 and variants,
 suspension, isotropic viscosity) take days of CPU: they are merged, fitted and drawn from
 whatever data they have (partial is fine), and their missing runs are run only with
-``--run-all`` or when named with ``--run NAME``.
+``--run-all`` or when named with ``--run NAME``. Each campaign with data also gets a picture
+of the cell of its representative runs (the ends of its first axis and its localized run of
+smallest P*) in ``<output>/figures/snapshots/<run_id>.png``.
 
 Usage::
 
@@ -42,6 +44,7 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
     from wetshear.analysis.commands import analyse_command
+    from wetshear.analysis.render import campaign_snapshots
     from wetshear.campaign.expand import load_campaign
 
     files = sorted(CAMPAIGNS.glob("*.yaml"), key=lambda p: (ORDER.index(p.stem) if p.stem in ORDER
@@ -65,6 +68,8 @@ def main(argv=None) -> int:
             continue
         print(f"== {path.name}: merge, fits, figures -> {campaign.output}", flush=True)
         analyse_command(path, include_localized=False, figures=True)
+        for picture in campaign_snapshots(campaign):  # the cell of its representative runs
+            print(f"   {picture}", flush=True)
     return status
 
 

@@ -123,11 +123,32 @@ def analyse(source, include_localized, no_figures):
 @main.command()
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("--no-plots", is_flag=True, help="Print the summary only; write no plots.")
-def show(run_dir, no_plots):
+@click.option("--render", is_flag=True,
+              help="Also draw the cell (grains by peculiar velocity, force network) into "
+                   "RUN_DIR/plots/snapshot.png.")
+def show(run_dir, no_plots, render):
     """Summary of one run; writes its time-series and microstructure plots."""
     from wetshear.analysis.show import show_command
 
-    show_command(run_dir, plots=not no_plots)
+    show_command(run_dir, plots=not no_plots, render=render)
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(["gsd", "xyz"]), default="gsd",
+              help="gsd: HOOMD schema (grains, pairs as bonds, the sheared box; OVITO, freud, "
+                   "VMD); xyz: extended XYZ (grains only; OVITO, ASE, VMD).")
+@click.option("--frames", type=click.Choice(["final", "checkpoints", "snapshots"]),
+              default="final",
+              help="final: the newest checkpoint; checkpoints: every kept one; snapshots: the "
+                   "frames recorded by sample.snapshots.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="File to write (default RUN_DIR/export/FRAMES.FORMAT).")
+def export(run_dir, fmt, frames, output):
+    """Write a run's states as a trajectory that standard viewers open."""
+    from wetshear.analysis.export import export_command
+
+    export_command(run_dir, fmt=fmt, frames=frames, output=output)
 
 
 @main.group(context_settings=CONTEXT)

@@ -2,7 +2,9 @@
 
 The summary comes from ``result.json`` when the run has one, otherwise it is computed from
 the stored time series with :func:`wetshear.statistics.steady.summarize` (and said so). The
-plots (:func:`wetshear.plots.run.write_plots`) go to ``RUN_DIR/plots/``.
+plots (:func:`wetshear.plots.run.write_plots`) go to ``RUN_DIR/plots/``; with ``--render``
+also the picture of the cell, ``RUN_DIR/plots/snapshot.png``
+(:func:`wetshear.analysis.render.render_run`).
 """
 
 from __future__ import annotations
@@ -92,8 +94,9 @@ def summary_lines(params: dict | None, result: dict, computed: bool = False) -> 
     return lines
 
 
-def show_command(run_dir: Path, plots: bool = True) -> None:
-    """Print the run's parameters and steady-state summary; write its plots."""
+def show_command(run_dir: Path, plots: bool = True, render: bool = False) -> None:
+    """Print the run's parameters and steady-state summary; write its plots (and, with
+    ``render``, the picture of its latest state)."""
     run_dir = Path(run_dir)
     params, result, ts, micro = load_run(run_dir)
     if params is None and result is None and not ts:
@@ -114,3 +117,7 @@ def show_command(run_dir: Path, plots: bool = True) -> None:
             click.echo(f"wrote {path}")
         if not written:
             click.echo("no samples to plot")
+    if render:
+        from wetshear.analysis.render import render_run
+
+        click.echo(f"wrote {render_run(run_dir)}")

@@ -46,7 +46,10 @@ def simulation_frame(sim):
     return gsd_frame(snapshot_configuration(sim), sim.steps)
 
 
-def _open(path: Path, mode: str):
+def open_gsd(path: Path | str, mode: str):
+    """``gsd.hoomd.HOOMDTrajectory`` of ``path`` (``mode`` as ``gsd.fl.open``); new files are
+    stamped with wetshear's name and version and the HOOMD schema 1.4 (single precision,
+    what every HOOMD-schema reader accepts)."""
     import gsd.fl
     import gsd.hoomd
 
@@ -75,7 +78,7 @@ class Trajectory:
         when the file is not a readable GSD file."""
         if not self.path.exists():
             return 0
-        with _open(self.path, "r") as traj:
+        with open_gsd(self.path, "r") as traj:
             return len(traj)
 
     def append(self, frames: Iterable) -> int:
@@ -86,7 +89,7 @@ class Trajectory:
         new = not self.path.exists()
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            with _open(self.path, "a") as traj:
+            with open_gsd(self.path, "a") as traj:
                 for frame in frames:
                     traj.append(frame)
                 traj.flush()
@@ -126,7 +129,7 @@ class Trajectory:
 
     def read(self, indices: Iterable[int] | None = None) -> list:
         """Frames (``gsd.hoomd.Frame``) at ``indices`` (default: all)."""
-        with _open(self.path, "r") as traj:
+        with open_gsd(self.path, "r") as traj:
             idx = range(len(traj)) if indices is None else indices
             return [traj[i] for i in idx]
 

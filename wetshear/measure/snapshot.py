@@ -153,7 +153,7 @@ class FrameView:
     diameters : (N,)
     peculiar_velocities : (N, 3)
     box : (3,)  (L1, L2, L3)
-    image_shift, strain, time : float
+    image_shift, strain, time, shear_rate : float
     pair_i, pair_j : (M,) int64
     pair_type : (M,) int64, index into :data:`PAIR_TYPES`
     normal_force : (M,) float64, > 0 repulsive
@@ -168,6 +168,7 @@ class FrameView:
     image_shift: float
     strain: float
     time: float
+    shear_rate: float
     pair_i: np.ndarray
     pair_j: np.ndarray
     pair_type: np.ndarray
@@ -201,6 +202,7 @@ def view_of_frame(frame) -> FrameView:
     return FrameView(positions=pos, diameters=np.asarray(frame.particles.diameter, float),
                      peculiar_velocities=np.asarray(vel, float), box=box, image_shift=shift,
                      strain=_log_scalar(frame, "strain"), time=_log_scalar(frame, "time"),
+                     shear_rate=_log_scalar(frame, "shear_rate"),
                      pair_i=i, pair_j=j, pair_type=np.asarray(frame.bonds.typeid, np.int64),
                      normal_force=np.zeros(len(i)) if fn is None else np.asarray(fn, float),
                      branch=np.stack([dx, dy, dz], axis=1) if len(i) else np.zeros((0, 3)),
