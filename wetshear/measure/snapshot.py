@@ -80,10 +80,10 @@ def grain_fields(config: Configuration) -> dict[str, np.ndarray]:
     m = np.asarray(config.masses, float)
     p = config.pairs
     i, j = np.asarray(p.i, np.int64), np.asarray(p.j, np.int64)
-    force = np.zeros((N, 3))
-    # pair force = force exerted by i on j: +F on j, -F on i (fixed pair order)
-    np.add.at(force, j, np.asarray(p.force, float))
-    np.add.at(force, i, -np.asarray(p.force, float))
+    pf = np.asarray(p.force, float).reshape(-1, 3)
+    # pair force = force exerted by i on j: +F on j, -F on i (bincount: a fixed-order sum)
+    force = np.stack([np.bincount(j, pf[:, a], minlength=N) - np.bincount(i, pf[:, a], minlength=N)
+                      for a in range(3)], axis=1)
     contact, bridge = np.asarray(p.contact, bool), np.asarray(p.bridge, bool)
     out = {
         "velocity": v - (m[:, None] * v).sum(axis=0) / m.sum() if N else v,

@@ -4,9 +4,9 @@ drawn headless with matplotlib (Agg) from a :class:`wetshear.measure.snapshot.Fr
 (a) the grains cut by the mid-plane x3 = L3/2 (circles of the section radius), coloured by
     their peculiar velocity along the flow, dv1 / (gamma_dot L2): a shear band shows as a
     layer of one colour between layers of the other;
-(b) the force network of the pairs whose midpoint lies in the middle half of the cell along
-    3, projected on the 1-2 plane: line width proportional to the normal force, repulsive
-    (contacts) dark red, attractive (capillary bridges pulling) blue;
+(b) the force network of the pairs whose midpoint lies in a slab three grains thick around
+    x3 = L3/2, projected on the 1-2 plane: line width proportional to the normal force,
+    repulsive (contacts) dark red, attractive (capillary bridges pulling) blue;
 (c) the profile of the mean peculiar velocity along 1 across the gradient direction 2.
 
 Pairs that cross the cell boundary are drawn from both grains (clipped at the cell).
@@ -21,6 +21,7 @@ import numpy as np
 from wetshear.plots.style import plt, write_figure
 
 REPULSIVE, ATTRACTIVE = "#8b0000", "#1f5fbf"
+SLAB_HALF_WIDTH = 1.5  # mean diameters: the slab of the force network is 3 grains thick
 
 
 def snapshot_figure(view, title: str = "", shear_rate: float | None = None):
@@ -55,11 +56,11 @@ def snapshot_figure(view, title: str = "", shear_rate: float | None = None):
     ax.set_title(f"(a) grains at $x_3 = L_3/2$ ({int(cut.sum())} of {len(d)})", fontsize=8)
     # (b) force network
     ax = axes[1]
+    half = min(SLAB_HALF_WIDTH * float(np.mean(d)) if len(d) else 1.0, 0.5 * L3)
     if len(view.pair_i):
         xi = x[view.pair_i]
         mid = xi + 0.5 * view.branch
-        zc = mid[:, 2] % L3 - 0.5 * L3
-        slab = np.abs(zc) < 0.25 * L3
+        slab = np.abs(mid[:, 2] % L3 - 0.5 * L3) < half
         f = view.normal_force[slab]
         start = xi[slab, :2]
         end = start + view.branch[slab, :2]
@@ -71,15 +72,15 @@ def snapshot_figure(view, title: str = "", shear_rate: float | None = None):
                                              - view.branch[slab][crossing, :2]], 1)])
         force = np.concatenate([f, f[crossing]])
         mean = float(np.mean(np.abs(force))) if len(force) else 1.0
-        lw = np.clip(1.2 * np.abs(force) / (mean if mean > 0 else 1.0), 0.05, 4.0)
-        colours = np.where(force >= 0, REPULSIVE, ATTRACTIVE)
-        ax.add_collection(LineCollection(segments, linewidths=lw, colors=colours,
-                                         capstyle="round"))
-        n_rep, n_att = int(np.sum(f >= 0)), int(np.sum(f < 0))
-        ax.plot([], [], color=REPULSIVE, label=f"repulsive ({n_rep})")
-        ax.plot([], [], color=ATTRACTIVE, label=f"attractive ({n_att})")
+        lw = np.clip(0.8 * np.abs(force) / (mean if mean > 0 else 1.0), 0.1, 3.0)
+        pulls = force < 0  # drawn first, under the repulsive network
+        for sel, colour, alpha in ((pulls, ATTRACTIVE, 0.6), (~pulls, REPULSIVE, 0.9)):
+            ax.add_collection(LineCollection(segments[sel], linewidths=lw[sel], colors=colour,
+                                             alpha=alpha, capstyle="round"))
+        ax.plot([], [], color=REPULSIVE, label=f"repulsive ({int(np.sum(f >= 0))})")
+        ax.plot([], [], color=ATTRACTIVE, label=f"attractive ({int(np.sum(f < 0))})")
         ax.legend(loc="upper right", fontsize=6, frameon=True, framealpha=0.8)
-    ax.set_title(r"(b) normal forces, $|x_3 - L_3/2| < L_3/4$", fontsize=8)
+    ax.set_title(rf"(b) normal forces, $|x_3 - L_3/2| < {half:.3g}$", fontsize=8)
     for ax in axes[:2]:
         ax.add_patch(plt.Rectangle((0, 0), L1, L2, fill=False, lw=0.6, color="0.2"))
         ax.set_xlim(0, L1)

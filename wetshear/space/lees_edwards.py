@@ -31,6 +31,12 @@ Both forms:
 * :func:`affine_velocity` — streaming velocity gamma_dot x2 along 1 at height x2;
 * :func:`image_velocity_x` — extra 1-velocity of an image ``ny`` cells up along 2.
 
+The cell as a triclinic box (the trajectory formats, HOOMD's convention):
+
+* :func:`triclinic_tilt` — the tilt ``xy = Delta / L2`` of the box ``(L1, L2, L3, xy, 0, 0)``;
+* :func:`to_triclinic` / :func:`from_triclinic` — positions into the centred triclinic box
+  and back into the cell.
+
 Every function is a numba ``njit`` function (``cache=True``): called from a compiled kernel
 it is inlined there (``inline="always"`` for the scalar ones, so the caller's fastmath
 flags apply as if the expression were written in place); called from Python it works on
