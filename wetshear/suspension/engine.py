@@ -326,8 +326,8 @@ class SuspensionSimulation(Simulation):
 
         A sticking contact's force is its spring plus its dashpot, and only the solve says
         what the dashpot carries: a sticking contact whose solved tangential force exceeds
-        mu F_N is switched to sliding (no dashpot, force mu F_N along its spring) and the
-        system solved again from the last solution, until no sticking contact is beyond the
+        mu F_N is switched to sliding (no dashpot; its spring put on the cone along that
+        force, so that it carries mu F_N) and the system solved again from the last solution, until no sticking contact is beyond the
         cone (switches go one way, stick -> slide, so this ends; in practice after one or two
         extra solves, each a few CG iterations on the same factor). Returns (system, u)."""
         u = self._solve(sysm, x0, update)
@@ -342,7 +342,11 @@ class SuspensionSimulation(Simulation):
                 return sysm, u
             if update:
                 self._coulomb_switches += int(np.count_nonzero(over))
-            sysm = self._assemble_general(sysm["r"], sysm["gap"], sysm["box"], sysm["xt"],
+            # a switched contact slides: its spring goes onto the cone, along the force it
+            # would have had (the force a sliding contact carries, mu F_N)
+            xt = gen.onto_cone(sysm["gap"], sysm["nrm"], sysm["xt"], sysm["xid"], dv, over,
+                               self.kn, self.kt, p.mu)
+            sysm = self._assemble_general(sysm["r"], sysm["gap"], sysm["box"], xt,
                                           sysm["slide"] | over)
             u = self._solve(sysm, u, update)
 
@@ -376,7 +380,9 @@ class SuspensionSimulation(Simulation):
             wb = ub[:gen.NB * N].reshape(N, gen.NB)[:, 3:]
             dv, w = 0.5 * (dva + dvb), np.ascontiguousarray(0.5 * (wa + wb))
             dv_end, dashpot_end = dvb, sb["xid"]
-        return gen.update_tangential(self._pi, self._pj, self._xt, dv, w, dt, gap, nrm, dv_end,
+        # (from the springs the solve at t used: those of the state, with the contacts that
+        # solve switched to sliding put on the cone)
+        return gen.update_tangential(self._pi, self._pj, sa["xt"], dv, w, dt, gap, nrm, dv_end,
                                      dashpot_end, self.kn, self.kt, self.params.mu)
 
     def _solve(self, sysm, x0, update=True):

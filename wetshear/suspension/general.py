@@ -308,6 +308,29 @@ def beyond_cone(gap, nrm, fcon, xid, dv, kn, mu):
 
 
 @njit(cache=True)
+def onto_cone(gap, nrm, xt, xid, dv, which, kn, kt, mu):
+    """Springs (M, 3) with those of the ``which`` contacts replaced by the cone point along
+    their spring + dashpot force: ``(mu F_N / K_T) F / |F|``."""
+    out = xt.copy()
+    for p in range(gap.shape[0]):
+        if not which[p]:
+            continue
+        n0, n1, n2 = nrm[p, 0], nrm[p, 1], nrm[p, 2]
+        dn = n0 * dv[p, 0] + n1 * dv[p, 1] + n2 * dv[p, 2]
+        tn = n0 * xt[p, 0] + n1 * xt[p, 1] + n2 * xt[p, 2]
+        fx = kt * (xt[p, 0] - tn * n0) + xid[p] * (dv[p, 0] - dn * n0)
+        fy = kt * (xt[p, 1] - tn * n1) + xid[p] * (dv[p, 1] - dn * n1)
+        fz = kt * (xt[p, 2] - tn * n2) + xid[p] * (dv[p, 2] - dn * n2)
+        f = math.sqrt(fx * fx + fy * fy + fz * fz)
+        if f > 0.0:
+            s = mu * kn * (-gap[p]) / (kt * f)
+            out[p, 0] = fx * s
+            out[p, 1] = fy * s
+            out[p, 2] = fz * s
+    return out
+
+
+@njit(cache=True)
 def update_tangential(pi, pj, xi0, dv_mean, omega_mean, dt, gap, nrm, dv_end, dashpot_end,
                       kn, kt, mu):
     """Tangential spring displacement and sliding flags after a move of duration dt.
