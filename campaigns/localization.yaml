@@ -17,4 +17,6 @@ grid:
   Pstar: [0.1]
 seeds: [1]
 stop: {strain: 200, rel_error: 0.01, min_strain: 50}
+# a frame of the cell every 5 strain (trajectory.gsd, ~0.7 MB each): the band forming
+sample: {every_strain: 0.01, microstructure_every_strain: 0.5, snapshots: {every_strain: 5}}
 init: {chain: I, from: larger}

@@ -19,7 +19,8 @@ grid:
   Pstar: [1, 5, .inf]
 seeds: [1]
 stop: {strain: 8, rel_error: 0.02, min_strain: 4}
-sample: {every_strain: 0.01, microstructure_every_strain: 0.5}
+# snapshots: frames of the cell in each run's trajectory.gsd (docs/snapshots.md)
+sample: {every_strain: 0.01, microstructure_every_strain: 0.5, snapshots: {every_strain: 1.0}}
 checkpoint: {every_strain: 1.0, every_seconds: 120}
 # each P* is a chain from the largest I down: shorter transients at small I (SPEC 1.6)
 init: {chain: I, from: larger}

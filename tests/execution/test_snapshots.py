@@ -17,6 +17,7 @@ from wetshear.execution.runner import execute_run, run_store
 from wetshear.execution.trajectory import Trajectory, simulation_frame
 
 from .helpers import assert_same_run, toy_run, wait_for, wetshear, write_campaign
+from .test_disk_faults import small_tmpfs  # noqa: F401 - the fixture
 
 SAMPLE = "{every_strain: 0.05, microstructure_every_strain: 0.25%s}"
 SNAPSHOTS = ", snapshots: {every_strain: 0.1}"
@@ -178,3 +179,22 @@ def test_both_engines_record_frames_without_changing_their_run(tmp_path, engine,
     last = view_of_frame(frames[-1])
     assert last.strain == stores[1].status()["strain"] and len(last.positions) in (32, 64)
     assert last.step == stores[1].latest_checkpoint().book["steps"]
+
+
+def test_full_disk_while_appending_frames_stops_resumably(tmp_path, small_tmpfs, toy_env):  # noqa: F811
+    """A real 1.2 MB file system fills up while frames are appended: the run stops at its
+    last checkpoint (disk_full, resumable) and, with space again, finishes with the
+    trajectory of an uninterrupted run."""
+    import subprocess
+
+    run = toy_run(stop=2.0, snapshot_every=0.1, checkpoint_every=0.5, N=2000)
+    execute_run(tmp_path / "ref", run)
+    out = execute_run(small_tmpfs / "out", run)
+    assert out["outcome"] == "disk_full", out
+    assert "trajectory.gsd" in out["reason"] and "the disk is full" in out["reason"]
+    store = run_store(small_tmpfs / "out", "toyrun")
+    assert store.snapshot_frames() < 21
+    subprocess.run(["mount", "-o", "remount,size=20m", str(small_tmpfs)], check=True)
+    assert execute_run(small_tmpfs / "out", run)["outcome"] == "done"
+    assert chunks(store.trajectory_path) == chunks(run_store(tmp_path / "ref", "toyrun").trajectory_path)
+    assert_same_run(run_store(tmp_path / "ref", "toyrun"), store)
