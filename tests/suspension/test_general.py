@@ -80,7 +80,7 @@ def _potential(sim, u):
     w_inf = np.array([0.0, 0.0, -0.5 * sim.gamma_dot])
     total = 0.5 * np.sum(3 * np.pi * d[:, None] * vt**2) + 0.5 * np.sum(np.pi * d[:, None] ** 3 * (om - w_inf) ** 2)
     total -= box.prod() * eps if sim.pressure else 0.0
-    key = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(sim._pi, sim._pj))}
+    key = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(sim._pi, sim._pj, strict=True))}
     for i in range(N):
         for j in range(i + 1, N):
             r = pos[j] - pos[i]

@@ -722,4 +722,5 @@ class SuspensionSimulation(Simulation):
                              shear_rate=self.gamma_dot, image_shift=float(self._shift),
                              strain=self._strain, time=self._time, pairs=pairs,
                              parameters={"P": P_REF, "Vi": p.Vi, "eta0": 1.0, "kappa": p.kappa,
-                                         "control": p.control})
+                                         "control": p.control},
+                             angular_velocities=m["omega"].copy() if self.rotations else None)

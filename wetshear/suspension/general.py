@@ -36,7 +36,7 @@ removes that null space (SPEC §2.7).
 Tangential contact spring (SPEC §1.2, §2.7): ``xi_t`` is the elastic tangential
 displacement of the contact point, ``xi_t = int dV_t dt`` (force on j by i ``K_T xi_t``),
 carried objectively from step to step (rotated with the normal and spun about it by the
-mean spin of the two grains, :func:`wetshear.dem.contact.objective_rotation`, as in the dem
+mean spin of the two grains, :func:`wetshear.pairs.objective_rotation`, as in the dem
 engine) and reset when the contact opens. Coulomb: ``|F_T| <= mu F_N`` with F_N = K_N (-g)
 the elastic normal force; beyond it xi_t is rescaled onto the cone and the contact is
 marked sliding.
@@ -68,8 +68,8 @@ import math
 import numpy as np
 from numba import njit
 
-from wetshear.dem.contact import objective_rotation
 from wetshear.numba_cache import refresh_if_changed
+from wetshear.pairs import objective_rotation
 
 NB = 6  # unknowns per grain
 
