@@ -102,6 +102,29 @@ def status(campaign, as_json):
 
 @main.command()
 @click.argument("campaign", type=CAMPAIGN)
+@click.option("--cores", type=click.IntRange(min=1), default=None,
+              help="Cores per machine (default: this machine's; a SLURM campaign's "
+                   "executor.options.cores).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Concurrent runs per machine (default as `wetshear run`: executor.jobs, "
+                   "else one run per core).")
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="Threads per run (default: cores // jobs).")
+@click.option("--nodes", type=click.IntRange(min=1), default=None,
+              help="Machines (SLURM nodes) of --cores cores each (default 1; a SLURM "
+                   "campaign's executor.options.jobs).")
+@click.option("--only", default=None, help="Plan only these runs, e.g. 'Pstar=1,I<0.1'.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def plan(campaign, cores, jobs, threads, nodes, only, as_json):
+    """Predict steps, CPU hours, memory and wall time of CAMPAIGN before running it."""
+    from wetshear.execution.plan import plan_command
+
+    plan_command(campaign, cores=cores, jobs=jobs, threads=threads, nodes=nodes, only=only,
+                 as_json=as_json)
+
+
+@main.command()
+@click.argument("campaign", type=CAMPAIGN)
 def merge(campaign):
     """Merge all runs of CAMPAIGN into <output>/dataset.nc."""
     from wetshear.analysis.commands import merge_command
@@ -218,9 +241,18 @@ BENCH_ONLY = {"Pstar": "dem", "Vi": "suspension"}
               help="Timed steps after the flow is established (default: the engine's).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print one JSON object (engine, N, threads, steps, seconds, particle_steps_per_s).")
+@click.option("--calibrate", is_flag=True,
+              help="Measure this machine's throughput for `wetshear plan` and the ETAs of "
+                   "`wetshear status` (both engines, about a minute) and store it in the user "
+                   "cache (one file per wetshear version).")
 @click.pass_context
-def bench(ctx, engine, N, threads, Pstar, Vi, steps, as_json):
+def bench(ctx, engine, N, threads, Pstar, Vi, steps, as_json, calibrate):
     """Engine throughput after the flow is established."""
+    if calibrate:
+        from wetshear.bench.calibration import calibrate_command
+
+        calibrate_command(as_json=as_json)
+        return
     given = {"Pstar": Pstar, "Vi": Vi}
     for name, owner in BENCH_ONLY.items():
         if given[name] is not None and owner != engine:

@@ -25,7 +25,7 @@ import abc
 import importlib
 import os
 from dataclasses import dataclass
-from typing import Any, ClassVar, Mapping
+from typing import Any, Callable, ClassVar, Mapping
 
 import numpy as np
 
@@ -59,6 +59,12 @@ class Simulation(abc.ABC):
     #: Whether the engine has a threaded part (``threads`` > 1 can make it faster). Runs
     #: of an engine without one log that their extra threads stay idle.
     uses_threads: ClassVar[bool] = True
+
+    #: Set by the runner before :meth:`initialize`: ``progress_hook(phase, **info)`` is
+    #: what an engine may call during a long set-up (the dem engine's packing calls it
+    #: after each minimisation with ``phase="packing"``); the runner shows it in
+    #: ``progress.json``. ``None``: nobody listens. Never changes the trajectory.
+    progress_hook: Callable[..., None] | None = None
 
     def __init__(self, params: Any, *, threads: int = 1, deterministic: bool = True):
         self.params = params

@@ -111,3 +111,14 @@ def test_bad_input_is_rejected():
         random_packing(1, 0)
     with pytest.raises(ValueError):
         random_packing(10, 0, diameters=np.ones(9))
+
+
+def test_progress_reports_every_minimisation_and_changes_nothing():
+    # the runner shows the packing phase of a fresh run from these reports (issue 29)
+    reports = []
+    with_reports = random_packing(200, 7, progress=lambda **info: reports.append(info))
+    plain = random_packing(200, 7)
+    assert np.array_equal(with_reports[0], plain[0]) and np.array_equal(with_reports[1], plain[1])
+    assert [r["minimisations"] for r in reports] == list(range(1, len(reports) + 1))
+    assert reports[0]["stage"] == "compressing" and reports[-1]["stage"] == "descending"
+    assert all(0.5 < r["Phi"] < 0.7 and r["iterations"] > 0 for r in reports)

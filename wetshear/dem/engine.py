@@ -101,10 +101,10 @@ def placeholder_packing(N: int, seed: int, phi: float = 0.45) -> tuple[np.ndarra
     return pos.astype(np.float64), np.full(3, L)
 
 
-def _packing(N: int, seed: int):
+def _packing(N: int, seed: int, progress=None):
     from wetshear.dem.packing import random_packing  # SPEC §1.6: dense random packing
 
-    return random_packing(N, seed)
+    return random_packing(N, seed, progress=progress)
 
 
 def _stress_parts(st) -> dict[str, np.ndarray]:
@@ -186,7 +186,9 @@ class DEMSimulation(Simulation):
         if start is not None:
             self._chain_from(start)
             return
-        positions, box = _packing(self.params.N, seed)
+        hook = self.progress_hook
+        positions, box = _packing(self.params.N, seed, progress=None if hook is None else
+                                  lambda **info: hook("packing", **info))
         self.set_configuration(positions, box)
 
     def set_configuration(self, positions: np.ndarray, box: np.ndarray,

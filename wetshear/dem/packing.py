@@ -321,7 +321,7 @@ def _minimise_at(pos, d, base, L, phi, max_iter):
 
 
 def random_packing(N: int, seed: int, *, diameters: np.ndarray | None = None,
-                   max_iter: int = 200_000, return_info: bool = False):
+                   max_iter: int = 200_000, return_info: bool = False, progress=None):
     """A random, isotropic, dense (jammed, ~RCP) packing of spheres in a periodic cube.
 
     Parameters
@@ -338,6 +338,11 @@ def random_packing(N: int, seed: int, *, diameters: np.ndarray | None = None,
     return_info : bool
         Also return a dict with ``Phi``, ``max_overlap`` (largest h_ij / a_ij),
         ``mean_overlap`` (over contacts), ``contacts``, ``minimisations``, ``iterations``.
+    progress : callable, optional
+        Called after every minimisation as ``progress(stage=..., minimisations=...,
+        iterations=..., Phi=...)`` (``stage``: ``compressing`` up to the first jammed
+        minimum, then ``descending`` to the jamming point; typically 5-7 minimisations in
+        all), for progress displays; it does not change the result.
 
     Returns
     -------
@@ -372,11 +377,16 @@ def random_packing(N: int, seed: int, *, diameters: np.ndarray | None = None,
     n_min = 0
     n_iter = 0
     phi_unjammed = 0.0
+    def report(stage: str, at: float) -> None:
+        if progress is not None:
+            progress(stage=stage, minimisations=n_min, iterations=n_iter, Phi=float(at))
+
     while True:
         work = pos.copy()
         e, hmax, hmean, it = _minimise_at(work, d, base, L, phi, max_iter)
         n_min += 1
         n_iter += it
+        report("compressing", phi)
         if e > ENERGY_JAMMED:
             break
         phi_unjammed = phi
@@ -406,6 +416,7 @@ def random_packing(N: int, seed: int, *, diameters: np.ndarray | None = None,
         e, hmax, hmean, it = _minimise_at(work, d, base, L, phi_try, max_iter)
         n_min += 1
         n_iter += it
+        report("descending", phi_try)
         if e > ENERGY_JAMMED:
             jammed.append((phi_try, hmean, hmax, work))
         else:

@@ -51,6 +51,7 @@ from wetshear.statistics.steady import relative_error_reached, summarize
 
 PROGRESS_SECONDS = 1.0  # how often the worker refreshes progress.json
 RATE_WINDOW = 60  # progress updates over which progress.json's steps_per_strain is measured
+RATE_MIN_SECONDS = 5.0  # a strain rate (for the ETA of `status`) needs this much of a window
 
 _STOP = threading.Event()
 
@@ -376,6 +377,10 @@ class _Session:
         """Threads, ``params.json``, the simulation (fresh or from ``ckpt``), the trigger
         grids and the ``running`` status."""
         run, store, log = self.run_spec, self.store, self.log
+        # the run's clock starts here: a fresh packing (minutes at N = 4000) is run time
+        self.wall_before = self.cpu_before = 0.0
+        self.t_session, self.cpu_session = time.monotonic(), time.process_time()
+        self._rate_marks: collections.deque = collections.deque(maxlen=RATE_WINDOW)
         self.threads = _set_threads(self.threads)
         if store.params() is None or ckpt is None:
             store.write_params(params_record(run))
@@ -393,7 +398,10 @@ class _Session:
         first = {"sample": 0, "microstructure": 0, "checkpoint": 1,
                  "snapshot": 0 if math.isfinite(dx["snapshot"]) else 1}
         if ckpt is None:
+            if start_state is None:
+                sim.progress_hook = self._setup_progress
             sim.initialize(run.seed, start=start_state)
+            sim.progress_hook = None
             book = {"segments": {"timeseries": 0, "microstructure": 0}, "wall_seconds": 0.0,
                     "stopped_by": None}
             k = dict(first)
@@ -416,11 +424,11 @@ class _Session:
         self.frames_written = reconcile(self.trajectory, int(book.get("snapshot_frames", 0)),
                                         lambda text: self._warn("%s", text))
         self.wall_before = float(book.get("wall_seconds", 0.0))
-        self.t_session = time.monotonic()
-        self._rate_marks: collections.deque = collections.deque(maxlen=RATE_WINDOW)
+        self.cpu_before = float(book.get("cpu_seconds", 0.0))
         self.outcome["strain"] = sim.strain
         store.write_status("running", strain=sim.strain, target=float(run.stop.strain),
-                           wall_seconds=self.wall_before, reason=None)
+                           wall_seconds=self._wall(), cpu_seconds=self._cpu(), reason=None)
+        self._progress(sim.strain, float(run.stop.strain))  # this session's, from now on
         return _Triggers(dx, k)
 
     def _trigger_loop(self, triggers: _Triggers) -> str | None:
@@ -460,10 +468,12 @@ class _Session:
                 self._checkpoint(indices, intervals, None)
                 last_ckpt = now
                 store.write_status("running", strain=s, target=stop_strain,
-                                   wall_seconds=self._wall(), reason=None)
+                                   wall_seconds=self._wall(), cpu_seconds=self._cpu(),
+                                   reason=None)
                 if self._stop_requested():
                     store.write_status("pending", strain=s, target=stop_strain,
-                                       wall_seconds=self._wall(), reason="interrupted")
+                                       wall_seconds=self._wall(), cpu_seconds=self._cpu(),
+                                       reason="interrupted")
                     self.log.info("interrupted at strain %.6g (step %d): checkpointed", s,
                                   sim.steps)
                     self.outcome.update(outcome="interrupted", reason="interrupted")
@@ -496,6 +506,11 @@ class _Session:
     def _wall(self) -> float:
         return self.wall_before + time.monotonic() - self.t_session
 
+    def _cpu(self) -> float:
+        """CPU seconds of the run so far (this process's, all its threads, since it took
+        the run; a worker runs one run at a time)."""
+        return self.cpu_before + time.process_time() - self.cpu_session
+
     def _checkpoint(self, indices: dict, intervals: dict, stopped_by: str | None) -> None:
         if not self.lock.still_held():
             if not self.store.params_path.exists():
@@ -516,7 +531,7 @@ class _Session:
                      "snapshot_frames": self.frames_written, "next": dict(indices),
                      "intervals": {k: v if v is not None and math.isfinite(v) else None
                                    for k, v in intervals.items()},  # None: off (standard JSON)
-                     "wall_seconds": self._wall(),
+                     "wall_seconds": self._wall(), "cpu_seconds": self._cpu(),
                      "stopped_by": stopped_by, "threads": self.threads,
                      "host": socket.gethostname(), "saved": time.time()}
         path = self.store.checkpoints.save(sim.state(), self.book)
@@ -533,22 +548,40 @@ class _Session:
                                            min_strain=stop.min_strain or 0.0))
 
     def _progress(self, strain: float, target: float) -> None:
-        elapsed = time.monotonic() - self.t_session
+        now = time.monotonic()
         steps = int(self.sim.steps)
-        # steps per unit strain over the last RATE_WINDOW progress updates (about a minute):
-        # what users plan campaigns with (adaptive-dt engines change it as the flow evolves)
+        # steps per unit strain and strain per second over the last RATE_WINDOW progress
+        # updates (about a minute): what users plan campaigns with (adaptive-dt engines
+        # change it as the flow evolves) and what `status` predicts the remaining time from
         marks = self._rate_marks
         if not marks or strain > marks[-1][0]:
-            marks.append((strain, steps))
+            marks.append((strain, steps, now))
         d_strain = marks[-1][0] - marks[0][0]
         rate = (marks[-1][1] - marks[0][1]) / d_strain if d_strain > 0 else None
+        d_time = now - marks[0][2]
+        speed = d_strain / d_time if d_strain > 0 and d_time >= RATE_MIN_SECONDS else None
         try:
             self.store.write_progress(strain=strain, target=target, wall_seconds=self._wall(),
-                                      session_seconds=elapsed, pid=os.getpid(),
+                                      cpu_seconds=self._cpu(),
+                                      session_seconds=now - self.t_session, pid=os.getpid(),
                                       host=socket.gethostname(), steps=steps,
-                                      steps_per_strain=rate)
+                                      steps_per_strain=rate, strain_per_second=speed,
+                                      rate_seconds=d_time if speed else None,
+                                      phase="shearing")
         except OSError:
             pass  # progress is for display only; the next checkpoint reports a full disk
+
+    def _setup_progress(self, phase: str, **info) -> None:
+        """The engine's set-up reports (``Simulation.progress_hook``: the dem packing)."""
+        try:
+            self.store.write_progress(strain=0.0, target=float(self.run_spec.stop.strain),
+                                      wall_seconds=self._wall(), cpu_seconds=self._cpu(),
+                                      session_seconds=time.monotonic() - self.t_session,
+                                      pid=os.getpid(), host=socket.gethostname(), steps=0,
+                                      steps_per_strain=None, strain_per_second=None,
+                                      phase=phase, **info)
+        except OSError:
+            pass
 
     def _finish(self, stopped_by: str) -> None:
         run, sim, store = self.run_spec, self.sim, self.store
@@ -558,7 +591,8 @@ class _Session:
         result = _result(store, run, sim.strain, self.log, derived() if callable(derived) else {})
         store.write_result(result)
         store.write_status("done", strain=sim.strain, target=float(run.stop.strain),
-                           wall_seconds=self._wall(), reason=None, stopped_by=stopped_by,
+                           wall_seconds=self._wall(), cpu_seconds=self._cpu(), reason=None,
+                           stopped_by=stopped_by,
                            rel_error=run.stop.rel_error, steps=sim.steps)
         self._progress(sim.strain, float(run.stop.strain))
         self.log.info("done at strain %.6g (step %d, stopped by %s), wall %.1f s", sim.strain,
