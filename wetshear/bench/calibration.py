@@ -85,7 +85,10 @@ class Calibration(_Model):
     dem: DemThroughput
     suspension: SuspensionThroughput
     run_overhead_seconds: float = Field(
-        3.0, ge=0, description="per run: process start, numba cache load, result.json")
+        0.3, ge=0, description="per run, besides its steps, samples and packing: set-up, "
+                               "checkpoints, result.json")
+    startup_seconds: float = Field(
+        3.0, ge=0, description="per worker process, once: imports and the numba cache load")
     source: str = Field("default", description="default | the file it was read from")
 
 
@@ -262,6 +265,20 @@ def measure_suspension(progress: Callable[[str], None] = print, steps: int = 100
             "sample_seconds_500": sample, "packing_seconds_500": packing}
 
 
+def measure_startup() -> float:
+    """Wall seconds for a fresh Python process to import the runner and both engines and
+    take two dem steps (the numba cache load): what a pool or Dask worker pays once."""
+    import subprocess
+    import sys
+
+    code = ("import wetshear.execution.runner, wetshear.suspension.engine; "
+            "from wetshear.bench.dem import _compile; import math; "
+            "_compile(math.inf, 'pressure', 'gear3', 5e-4, 1)")
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
 def calibrate(progress: Callable[[str], None] = print) -> Calibration:
     """Measure this machine (about a minute on the development VM)."""
     import datetime as _dt
@@ -270,6 +287,8 @@ def calibrate(progress: Callable[[str], None] = print) -> Calibration:
     dem = measure_dem(progress)
     progress("calibrating the suspension engine ...")
     suspension = measure_suspension(progress)
+    startup = measure_startup()
+    progress(f"  worker start-up {startup:.2f} s")
     try:
         load = os.getloadavg()[0]
     except OSError:  # pragma: no cover - not on every platform
@@ -280,7 +299,7 @@ def calibrate(progress: Callable[[str], None] = print) -> Calibration:
         host=socket.gethostname(), cores=available_cores(),
         measured_utc=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         load_average=load, dem=DemThroughput(**dem),
-        suspension=SuspensionThroughput(**suspension))
+        suspension=SuspensionThroughput(**suspension), startup_seconds=startup)
 
 
 def calibrate_command(as_json: bool = False) -> Calibration:

@@ -18,9 +18,10 @@ The seconds come from a :class:`~wetshear.bench.calibration.Calibration` of the 
 
 * dem: a step costs ``step_seconds + N particle_step_seconds`` on 1 thread (dry; the
   N-part divided by ``wet_ratio`` with capillary bridges, by 0.88 for ``schedule: tiles``),
-  measured at I = 0.1; the list rebuilds (2.5 % of a step there) are taken to grow like I
-  (the affine displacement that triggers them grows like gamma_dot dt); on T threads it is
-  divided by :func:`dem_thread_speedup`; plus one ``sample()`` per ``sample.every_strain``,
+  measured at I = 0.1; away from it a dry step's cost follows its contacts
+  (:data:`DRY_COST_PER_DECADE`) and the list rebuilds (2.5 % of a step at I = 0.1) come
+  more often at larger I (:data:`REBUILD_EXPONENT`); on T threads it is divided by
+  :func:`dem_thread_speedup`; plus one ``sample()`` per ``sample.every_strain``,
   one ``microstructure()`` per ``microstructure_every_strain``, a snapshot (~3 samples,
   docs/snapshots.md) per ``snapshots.every_strain``, a fresh packing for a run that does
   not start from a chained state, and a fixed per-run overhead;
@@ -57,6 +58,16 @@ SUSPENSION_XOBJ_EXPONENT = -0.5
 # -- dem -------------------------------------------------------------------------------
 BENCH_I = 0.1
 REBUILD_SHARE = 0.025  # of a 1-thread step at I = 0.1, N = 4000 (docs/benchmarks.md)
+#: Steps between list rebuilds ~ I^-0.35: 385, 275, 167 and 110 steps at I = 0.01, 0.1,
+#: 0.316 and 0.562 (N = 500, chained steady states of chapter2_small, issue 29).
+REBUILD_EXPONENT = 0.35
+#: A dry step's cost against the bench's I = 0.1 falls with the contacts as the flow turns
+#: collisional: 1.11, 0.92, 0.85 at I = 0.01, 0.316, 0.562 (z_c 4.25, 1.99, 1.38 against
+#: 3.27; same states), i.e. 1 - 0.15 log10(I / 0.1), kept within [0.8, 1.15] (z_c saturates
+#: towards the quasi-static limit). Wet steps do not vary with I within 10 % (the bridges
+#: outlive the contacts).
+DRY_COST_PER_DECADE = 0.15
+DRY_COST_RANGE = (0.8, 1.15)
 TILES_COST = 1.0 / 0.88  # 1-thread cost of schedule: tiles against blocks (N = 32000)
 SNAPSHOT_SAMPLES = 3.0  # a snapshot costs ~ 3 samples (docs/snapshots.md: 7.5-10 ms at N = 4000)
 
@@ -255,7 +266,11 @@ def run_cost(engine: str, params: dict[str, Any], strain: float, sample: Any,
         per_grain = d.particle_step_seconds / (d.wet_ratio if wet else 1.0)
         if p.schedule == "tiles":
             per_grain *= TILES_COST
-        rebuilds = (1.0 + REBUILD_SHARE * p.I / BENCH_I) / (1.0 + REBUILD_SHARE)
+        rebuilds = (1.0 + REBUILD_SHARE * (p.I / BENCH_I) ** REBUILD_EXPONENT) / (
+            1.0 + REBUILD_SHARE)
+        if not wet:
+            lo, hi = DRY_COST_RANGE
+            per_grain *= min(max(1.0 - DRY_COST_PER_DECADE * math.log10(p.I / BENCH_I), lo), hi)
         speedup, thread_model = dem_thread_speedup(threads, N, p.schedule, calibration)
         if thread_model:
             modelled.append(f"{threads} threads: the thread-scaling model of docs/benchmarks.md")

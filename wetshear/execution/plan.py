@@ -6,8 +6,9 @@ machine's throughput calibration, :mod:`wetshear.bench.calibration`). For the ca
 :func:`schedule` replays the scheduling rule of :mod:`wetshear.execution.schedule` on the
 layout's slots (``nodes x jobs`` concurrent runs of ``threads`` threads each): whenever a
 slot is free it takes the first run, in campaign order, whose chain predecessor is done. The
-campaign's wall time is when the last run ends; the *critical path* is the chain with the
-longest summed wall time (what no number of slots can shorten); CPU hours are core-hours,
+campaign's wall time is when the last run ends (the workers' start-up, imports and the numba
+cache load, first); the *critical path* is the chain with the longest summed wall time
+(what no number of slots can shorten); CPU hours are core-hours,
 the wall time of each run times the cores it holds (what a cluster bills).
 
 Runs stop at ``stop.strain`` at the latest: that is the plan's figure (an upper bound).
@@ -119,27 +120,26 @@ class Work:
     running: bool = False
 
 
-def schedule(work: list[Work], slots: int, jobs_per_node: int | None = None
-             ) -> tuple[dict[str, tuple[float, float, int]], float]:
+def schedule(work: list[Work], slots: int, jobs_per_node: int | None = None,
+             start: float = 0.0) -> tuple[dict[str, tuple[float, float, int]], float]:
     """Replay the scheduling loop: ``{run_id: (start, end, slot)}`` and the peak memory
     of one node (slots ``k * jobs_per_node ... (k + 1) * jobs_per_node - 1`` are node k).
 
     A run's predecessor that is not in ``work`` counts as done. Runs that are ``running``
-    take the first slots at time 0; then, whenever a slot is free, it takes the first
-    ready run in list order."""
+    take the first slots at time 0; then, whenever a slot is free (the first time at
+    ``start``: the workers' start-up), it takes the first ready run in list order."""
     jobs_per_node = jobs_per_node or slots
     ids = {w.run_id for w in work}
     end: dict[str, float] = {}
     placed: dict[str, tuple[float, float, int]] = {}
-    free_at = [0.0] * slots
+    free_at = [float(start)] * slots
     todo = [w for w in work if not w.running]
-    t = 0.0
+    t = float(start)
     for w in (w for w in work if w.running):
         slot = min(range(slots), key=lambda s: free_at[s])
-        start = free_at[slot]
-        placed[w.run_id] = (start, start + w.seconds, slot)
-        free_at[slot] = start + w.seconds
-        end[w.run_id] = start + w.seconds
+        placed[w.run_id] = (0.0, w.seconds, slot)
+        free_at[slot] = max(free_at[slot], w.seconds)
+        end[w.run_id] = w.seconds
     while todo:
         free = [s for s in range(slots) if free_at[s] <= t]
         started = False
@@ -194,10 +194,11 @@ def critical_path(work: list[Work]) -> tuple[list[str], float]:
 
 
 # -- the plan --------------------------------------------------------------------------
-def _efficiency(layout: Layout, calibration: Calibration) -> float:
+def _efficiency(layout: Layout, calibration: Calibration, engine: str) -> float:
     """Slow-down of a run that shares its machine with others (two 1-thread processes at
-    once against one alone: the calibration's measured efficiency)."""
-    busy = min(layout.jobs, max(layout.slots, 1)) * layout.threads
+    once against one alone: the calibration's measured efficiency). The suspension
+    engine's runs keep one core busy whatever their threads."""
+    busy = layout.jobs * (1 if engine == "suspension" else layout.threads)
     return calibration.dem.concurrency_efficiency if busy > 1 else 1.0
 
 
@@ -216,7 +217,7 @@ def _min_strain(run: RunSpec) -> float:
 def plan_runs(campaign: Campaign, runs: list[RunSpec], layout: Layout,
               calibration: Calibration) -> dict[str, Any]:
     """The plan of ``runs`` on ``layout`` (the object ``plan --json`` prints)."""
-    eff = _efficiency(layout, calibration)
+    eff = _efficiency(layout, calibration, campaign.engine)
     records, work, work_min, modelled = [], [], [], []
     for run in runs:
         fresh = run.after is None
@@ -235,19 +236,22 @@ def plan_runs(campaign: Campaign, runs: list[RunSpec], layout: Layout,
             "memory_bytes": full.memory_bytes,
             "strain_min": low.strain, "cpu_hours_min": wall_min * layout.threads / 3600.0,
             "wall_seconds_min": wall_min, "modelled": full.modelled})
-    placed, peak = schedule(work, layout.slots, layout.jobs)
-    placed_min, _ = schedule(work_min, layout.slots, layout.jobs)
+    startup = calibration.startup_seconds
+    placed, peak = schedule(work, layout.slots, layout.jobs, start=startup)
+    placed_min, _ = schedule(work_min, layout.slots, layout.jobs, start=startup)
     for rec in records:
         rec["start_seconds"], rec["end_seconds"], _slot = placed[rec["run_id"]]
     path, path_seconds = critical_path(work)
     path_min, path_min_seconds = critical_path(work_min)
+    path_seconds, path_min_seconds = path_seconds + startup, path_min_seconds + startup
     engines = sorted({r.engine for r in runs})
     if "suspension" in engines and layout.threads > 1:
         modelled.append(f"the suspension engine is single-threaded: {layout.threads - 1} of "
                         "each run's threads stay idle")
-    if layout.jobs * layout.threads > 2:
-        modelled.append(f"{layout.jobs * layout.threads} busy cores per node: the 2-process "
-                        "efficiency of the calibration assumed")
+    busy = layout.jobs * (1 if campaign.engine == "suspension" else layout.threads)
+    if busy > 2:
+        modelled.append(f"{busy} busy cores per node: the 2-process efficiency of the "
+                        "calibration assumed")
     return {
         "campaign": campaign.name, "engine": campaign.engine, "layout": layout.as_dict(),
         "layout_text": layout.describe(),
@@ -273,7 +277,7 @@ def remaining(campaign: Campaign, runs: list[RunSpec], records: list[dict[str, A
     cost model) and return the campaign's remaining wall time on ``layout`` (``None`` when
     some run has no estimate): ``{"remaining_seconds", "critical_path", "running",
     "pending", "from_rate", "from_plan"}``."""
-    eff = _efficiency(layout, calibration)
+    eff = _efficiency(layout, calibration, campaign.engine)
     by_id = {r.run_id: r for r in runs}
     work = []
     from_rate = from_plan = unknown = 0
