@@ -138,6 +138,10 @@ def test_the_layout_fills_its_gaps_as_wetshear_run_does(tmp_path):
     slurm.write_text((FIXTURES / "dem_chains.yaml").read_text().replace(
         "executor: {kind: local, jobs: 2}",
         "executor: {kind: dask, cluster: slurm, options: {cores: 16, processes: 4, jobs: 3}}"))
+    # a Dask worker's runs take their threads from WETSHEAR_THREADS_PER_RUN (default 1)
+    assert layout_for(load_campaign(slurm), 6) == Layout(3, 16, 4, 1, "slurm")
+    slurm.write_text(slurm.read_text().replace(
+        "jobs: 3}", "jobs: 3, job_script_prologue: ['export WETSHEAR_THREADS_PER_RUN=4']}"))
     assert layout_for(load_campaign(slurm), 6) == Layout(3, 16, 4, 4, "slurm")
 
 
@@ -259,3 +263,15 @@ def test_status_json_carries_the_eta_fields(tmp_path, monkeypatch):
         assert all(r["remaining_from"] == "plan" and r["remaining_seconds"] > 0 for r in others)
     finally:
         lock.release()
+
+
+def test_the_suspension_engines_idle_threads_neither_help_nor_slow_it():
+    campaign = load_campaign(FIXTURES / "suspension_chain.yaml")
+    n = len(campaign.runs)
+    one = plan_runs(campaign, campaign.runs, layout_for(campaign, n, cores=2, jobs=1, threads=1),
+                    fixed_calibration())
+    two = plan_runs(campaign, campaign.runs, layout_for(campaign, n, cores=2, jobs=1, threads=2),
+                    fixed_calibration())
+    assert two["wall_seconds"] == pytest.approx(one["wall_seconds"])
+    assert two["cpu_hours"] == pytest.approx(2 * one["cpu_hours"])  # the cores are held
+    assert any("single-threaded" in m for m in two["modelled"])

@@ -23,7 +23,6 @@ before it has one), pending runs take their predicted time for what is left of t
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -76,7 +75,8 @@ def layout_for(campaign: Campaign, n_runs: int, *, cores: int | None = None,
     them (:func:`wetshear.execution.executors.make_executor`): a local campaign on this
     machine's cores, ``executor.jobs`` (else one run per core, at most one per run) and
     ``cores // jobs`` threads per run; a ``cluster: slurm`` campaign from its ``options``
-    (``cores``, ``processes`` = runs per node, ``jobs`` = nodes)."""
+    (``cores``, ``processes`` = runs per node, ``jobs`` = nodes; threads per run from
+    ``WETSHEAR_THREADS_PER_RUN=N`` in ``job_script_prologue``, else 1, as the workers do)."""
     spec = campaign.executor
     options = spec.options or {}
     slurm = spec.kind == "dask" and spec.cluster == "slurm"
@@ -96,7 +96,10 @@ def layout_for(campaign: Campaign, n_runs: int, *, cores: int | None = None,
         else:
             jobs = spec.jobs or min(max(n_runs, 1), cores)
     if threads is None:
-        threads = max(1, cores // jobs)
+        # a Dask worker's runs take WETSHEAR_THREADS_PER_RUN from its environment (1 unless
+        # the job script exports it); the local executor gives each run cores // jobs
+        threads = (_prologue_threads(options) or 1) if spec.kind == "dask" \
+            else max(1, cores // jobs)
     for name, value in (("cores", cores), ("jobs", jobs), ("threads", threads), ("nodes", nodes)):
         if value < 1:
             raise InputError(f"--{name} must be at least 1", key=name, value=value)
@@ -106,6 +109,18 @@ def layout_for(campaign: Campaign, n_runs: int, *, cores: int | None = None,
                          allowed=f"jobs x threads <= {cores}")
     return Layout(nodes=int(nodes), cores=int(cores), jobs=int(jobs), threads=int(threads),
                   kind=kind)
+
+
+def _prologue_threads(options: dict[str, Any]) -> int | None:
+    """``WETSHEAR_THREADS_PER_RUN=N`` exported by a SLURM job's ``job_script_prologue``."""
+    import re
+
+    lines = options.get("job_script_prologue") or []
+    for line in [lines] if isinstance(lines, str) else lines:
+        m = re.search(r"WETSHEAR_THREADS_PER_RUN=(\d+)", str(line))
+        if m:
+            return int(m.group(1))
+    return None
 
 
 # -- the replay of the scheduling loop ---------------------------------------------------
@@ -395,11 +410,8 @@ def plan_command(path: str | Path, *, cores: int | None = None, jobs: int | None
 
 
 def campaign_layout(campaign: Campaign, n_runs: int) -> Layout:
-    """The layout ``wetshear run`` would use for ``campaign`` (for the ETAs of ``status``);
-    ``WETSHEAR_THREADS_PER_RUN`` sets the threads of a Dask campaign's runs."""
-    threads = os.environ.get("WETSHEAR_THREADS_PER_RUN") if campaign.executor.kind == "dask" \
-        else None
+    """The layout ``wetshear run`` would use for ``campaign`` (for the ETAs of ``status``)."""
     try:
-        return layout_for(campaign, n_runs, threads=int(threads) if threads else None)
+        return layout_for(campaign, n_runs)
     except InputError:
         return layout_for(campaign, n_runs, jobs=1, threads=1)
