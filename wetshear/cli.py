@@ -243,7 +243,7 @@ BENCH_ONLY = {"Pstar": "dem", "Vi": "suspension"}
               help="Print one JSON object (engine, N, threads, steps, seconds, particle_steps_per_s).")
 @click.option("--calibrate", is_flag=True,
               help="Measure this machine's throughput for `wetshear plan` and the ETAs of "
-                   "`wetshear status` (both engines, about a minute) and store it in the user "
+                   "`wetshear status` (both engines, a few minutes) and store it in the user "
                    "cache (one file per wetshear version).")
 @click.pass_context
 def bench(ctx, engine, N, threads, Pstar, Vi, steps, as_json, calibrate):

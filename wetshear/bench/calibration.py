@@ -1,7 +1,7 @@
 """The throughput calibration of a machine: what ``wetshear plan`` and the ETAs of
 ``wetshear status`` turn step counts into seconds with.
 
-``wetshear bench --calibrate`` measures it (:func:`calibrate`, about a minute) and stores it
+``wetshear bench --calibrate`` measures it (:func:`calibrate`, a few minutes) and stores it
 in the user cache, one file per wetshear version (:func:`calibration_path`:
 ``$WETSHEAR_CACHE_DIR``, else ``$XDG_CACHE_HOME/wetshear``, else ``~/.cache/wetshear``;
 ``calibration-<version>.json``), since a new version's kernels may be faster or slower.
@@ -19,8 +19,9 @@ so calibrate on the machine, and under the load, the campaign will run with):
   :func:`wetshear.bench.dem.run_concurrency_control`), where the machine has 2 cores;
 * the cost of one ``sample()`` and one ``microstructure()`` at N = 500 and 4000 (a fixed part
   plus a part per grain), and of a fresh packing at N = 500 and 2000 (a power of N);
-* the suspension engine: seconds per step at N = 500, Vi = 0.01, pressure control, from a
-  fresh packing, and its ``sample()``.
+* the suspension engine: seconds per step at N = 500, Vi = 0.01, pressure control, after
+  250 steps of shear from a fresh packing, and its ``sample()``;
+* the start-up of a worker process (imports, the numba cache load), once per worker.
 """
 
 from __future__ import annotations
@@ -95,7 +96,7 @@ class Calibration(_Model):
 #: The shipped default: the 2-core development VM, idle (docs/benchmarks.md: dem 1.41-1.47e7
 #: particle-steps/s dry on 1 thread at N = 4000, wet / dry 0.71, 2 threads 1.74-1.88, two
 #: processes 1.82-1.98 of one, a sample 2.5-2.8 ms at N = 4000; the suspension engine
-#: 17.9-21.5 ms per step at N = 1372, i.e. ~5 ms at N = 500 by its N^1.47; the fixed parts
+#: 17.9-21.5 ms per step at N = 1372, i.e. 4.9-5.9 ms at N = 500 by its N^1.47; the fixed parts
 #: at small N and the microstructure and packing costs from `wetshear bench --calibrate`
 #: on the same VM under load, scaled to the idle dem throughput).
 DEFAULT = Calibration(
@@ -110,7 +111,7 @@ DEFAULT = Calibration(
         microstructure_seconds=2.3e-3, microstructure_seconds_per_grain=5.4e-6,
         packing_seconds_1000=5.0, packing_exponent=1.3),
     suspension=SuspensionThroughput(
-        step_seconds_500=5.0e-3, step_exponent=1.47, sample_seconds_500=3.2e-4,
+        step_seconds_500=5.5e-3, step_exponent=1.47, sample_seconds_500=3.2e-4,
         packing_seconds_500=0.8),
 )
 
@@ -245,8 +246,11 @@ def measure_dem(progress: Callable[[str], None] = print, rounds: int = 4) -> dic
     return out
 
 
-def measure_suspension(progress: Callable[[str], None] = print, steps: int = 100) -> dict:
-    """The fields of :class:`SuspensionThroughput` (N = 500, Vi = 0.01, pressure control)."""
+def measure_suspension(progress: Callable[[str], None] = print, steps: int = 150,
+                       warmup: int = 250) -> dict:
+    """The fields of :class:`SuspensionThroughput` (N = 500, Vi = 0.01, pressure control;
+    timed after ``warmup`` steps of shear: the first steps from a fresh packing, with fewer
+    contacts, are 10-25 % cheaper than the sheared state's, issue 29)."""
     from wetshear.suspension.engine import SuspensionSimulation
     from wetshear.suspension.params import SuspensionParams
 
@@ -254,7 +258,7 @@ def measure_suspension(progress: Callable[[str], None] = print, steps: int = 100
     t0 = time.perf_counter()
     sim.initialize(1)
     packing = time.perf_counter() - t0
-    sim.advance_steps(20)
+    sim.advance_steps(warmup)
     t0 = time.perf_counter()
     sim.advance_steps(steps)
     per_step = (time.perf_counter() - t0) / steps
@@ -280,7 +284,7 @@ def measure_startup() -> float:
 
 
 def calibrate(progress: Callable[[str], None] = print) -> Calibration:
-    """Measure this machine (about a minute on the development VM)."""
+    """Measure this machine (4 minutes on the development VM under a load of 4)."""
     import datetime as _dt
 
     progress("calibrating the dem engine ...")

@@ -4,8 +4,11 @@ Layout of ``<output>/runs/<run_id>/``::
 
     params.json          run id, engine, resolved params, seed, axes, init, after, provenance
     status.json          state (pending | running | done | failed), strain, target, wall
-                         seconds, reason, stopped_by, host, pid, updated
-    progress.json        strain / target / rate of the active process (polled for progress bars)
+                         seconds, cpu seconds, reason, stopped_by, host, pid, updated
+    progress.json        the active process's strain, target, wall and cpu seconds, steps
+                         per strain and strain per second over about the last minute, phase
+                         (packing | shearing; the packing's minimisation and Phi): polled
+                         for progress bars and the ETAs of ``wetshear status``
     log.txt              the run's log (python logging, appended by every session)
     lock                 see :mod:`wetshear.execution.lock`
     checkpoints/         <seq>.ckpt, newest + previous (see :mod:`wetshear.execution.checkpoint`)
