@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from tests.suspension.helpers import branch_vector
 from wetshear.campaign.identity import run_id
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension import general as gen
@@ -83,12 +84,7 @@ def _potential(sim, u):
     key = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(sim._pi, sim._pj, strict=True))}
     for i in range(N):
         for j in range(i + 1, N):
-            r = pos[j] - pos[i]
-            k = np.round(r[1] / box[1])
-            r[1] -= k * box[1]
-            r[0] -= k * sh
-            r[0] -= np.round(r[0] / box[0]) * box[0]
-            r[2] -= np.round(r[2] / box[2]) * box[2]
+            r = branch_vector(pos, i, j, box, sh)
             dm = 0.5 * (d[i] + d[j])
             dist = np.linalg.norm(r)
             gap = dist - dm

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from tests.suspension.helpers import branch_vector
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension.engine import SuspensionSimulation, make_state
 from wetshear.suspension.packing import random_configuration, species_diameters
@@ -40,12 +41,7 @@ def _dissipation_potential(sim, u):
     total = 0.5 * np.sum(sim._drag[:, None] * vt**2) - (box.prod() * eps if sim.pressure else 0.0)
     for i in range(N):
         for j in range(i + 1, N):
-            r = pos[j] - pos[i]
-            k = np.round(r[1] / box[1])
-            r[1] -= k * box[1]
-            r[0] -= k * sh
-            r[0] -= np.round(r[0] / box[0]) * box[0]
-            r[2] -= np.round(r[2] / box[2]) * box[2]
+            r = branch_vector(pos, i, j, box, sh)
             dm = 0.5 * (d[i] + d[j])
             g = np.linalg.norm(r) - dm
             if g > sim.params.g_max * dm:

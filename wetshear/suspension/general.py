@@ -70,6 +70,7 @@ from numba import njit
 
 from wetshear.numba_cache import refresh_if_changed
 from wetshear.pairs import objective_rotation
+from wetshear.suspension.resistance import xi_normal
 
 NB = 6  # unknowns per grain
 
@@ -119,14 +120,7 @@ def pair_coefficients(r, gap, diam, pi, pj, g_min, g_max, tangential, dashpot, s
             nrm[p, k] = r[p, k] / dist
         lev[p, 0] = dist * di / (di + dj)
         lev[p, 1] = dist * dj / (di + dj)
-        # (the squeeze law of the special case, with the same regularisation)
-        gm = g_min * dmean
-        if g > g_max * dmean:
-            xin[p] = 0.0
-        elif g > gm:
-            xin[p] = 6.0 * np.pi * a_red * a_red / g
-        else:
-            xin[p] = 6.0 * np.pi * a_red * a_red * (2.0 / gm - g / (gm * gm))
+        xin[p] = xi_normal(g, dmean, a_red * a_red, g_min, g_max)  # the special case's law
         if tangential:
             xit[p] = xi_tangential(g, dmean, di, dj, g_min, g_max)
         if mu_on and g < 0.0 and not sliding[p]:
