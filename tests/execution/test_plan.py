@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+from tests.toy_engine import ToySimulation
+from wetshear.atomic import read_json
 from wetshear.bench.calibration import Calibration
 from wetshear.campaign.expand import load_campaign
 from wetshear.errors import InputError
@@ -29,6 +31,8 @@ from wetshear.execution.plan import (
     plan_runs,
     schedule,
 )
+
+from .helpers import write_campaign
 
 FIXTURES = Path(__file__).parent / "fixtures" / "plan"
 TABLE = FIXTURES / "plan_table.json"
@@ -275,3 +279,54 @@ def test_the_suspension_engines_idle_threads_neither_help_nor_slow_it():
     assert two["wall_seconds"] == pytest.approx(one["wall_seconds"])
     assert two["cpu_hours"] == pytest.approx(2 * one["cpu_hours"])  # the cores are held
     assert any("single-threaded" in m for m in two["modelled"])
+
+
+# -- what the runner writes for them ---------------------------------------------------
+class PackingToy(ToySimulation):
+    """The toy engine with a set-up phase that reports, as the dem engine's packing does;
+    records what ``progress.json`` says at that moment."""
+
+    seen: list = []
+    progress_path: Path | None = None
+
+    def initialize(self, seed, start=None):
+        if self.progress_hook is not None:
+            self.progress_hook("packing", minimisations=1, Phi=0.5)
+            PackingToy.seen.append(read_json(PackingToy.progress_path))
+        super().initialize(seed, start)
+
+
+def test_the_runner_reports_the_packing_phase_its_rate_and_its_cpu_time(tmp_path, toy_env):
+    from wetshear.engine import _ENGINES, register_engine
+    from wetshear.execution.commands import run_command
+    from wetshear.execution.runner import run_store
+
+    register_engine("packing_toy", "tests.toy_engine:ToyParams", f"{__name__}:PackingToy")
+    try:
+        path = write_campaign(tmp_path / "c.yaml", output="out")
+        path.write_text(path.read_text().replace("engine: toy", "engine: packing_toy"))
+        campaign = load_campaign(path)
+        store = run_store(campaign.output, campaign.runs[0].run_id)
+        PackingToy.progress_path = store.progress_path
+        assert run_command(path, jobs=1) == 0  # in-process: the registration is seen
+    finally:
+        _ENGINES.pop("packing_toy", None)
+    assert PackingToy.seen and PackingToy.seen[0]["phase"] == "packing"
+    assert PackingToy.seen[0]["minimisations"] == 1 and PackingToy.seen[0]["strain"] == 0.0
+    progress, status = store.progress(), store.status()
+    assert progress["phase"] == "shearing" and progress["strain"] >= 2.0
+    assert status["cpu_seconds"] > 0 and status["wall_seconds"] >= progress["session_seconds"] - 1
+    assert store.latest_checkpoint().book["cpu_seconds"] == pytest.approx(status["cpu_seconds"],
+                                                                          rel=0.5)
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[2] / "campaigns").glob("*.yaml")),
+                         ids=lambda p: p.stem)
+def test_every_shipped_campaign_has_a_plan(path):
+    from wetshear.bench.calibration import DEFAULT
+
+    campaign = load_campaign(path)
+    plan = plan_runs(campaign, campaign.runs, layout_for(campaign, len(campaign.runs), cores=2),
+                     DEFAULT)
+    assert 0 < plan["wall_seconds"] < float("inf") and plan["cpu_hours"] > 0
+    assert all(r["steps_per_strain"] > 0 and r["memory_bytes"] > 1e8 for r in plan["runs"])
