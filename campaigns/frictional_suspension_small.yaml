@@ -4,8 +4,12 @@
 # compared with the law of Boyer, Guazzelli & Pouliquen 2011 in the figure
 # frictional_rheology), each Vi chained from the final state at the next larger one. It shows
 # the trend of mu*(J) and Phi(J) towards the frictional critical state, not converged values.
-# Target: under 45 minutes in all on 2 cores (one run at a time); not measured yet, see
-# docs/benchmarks.md for the cost per step.
+# Cost (issue 26's target was under 45 minutes on 2 cores; not met): measured on this
+# project's 2-core VM with two runs sharing it, steps per unit strain 2.95e3 (Vi = 0.1),
+# 5.2e3 (0.05), ~2e4 (0.01); wall 9 and 14 minutes for the 3 strain units at Vi = 0.1 and
+# 0.05, and 3.3e-4 strain/s at 0.01 (2.5 hours for its 3 units); Vi = 0.005 and 0.001 cost
+# more again. `wetshear plan` models the file at ~1.8 h on an idle machine, an underestimate
+# below Vi = 0.05 (docs/benchmarks.md, issue 26).
 name: frictional_suspension_small
 engine: suspension
 output: ../runs/frictional_suspension_small
