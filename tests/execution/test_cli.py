@@ -182,3 +182,22 @@ def test_python_dash_m_wetshear_runs_the_cli():
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == f"wetshear, version {__version__}"
+
+
+def test_status_notes_a_drifting_run_and_reads_results_without_the_drift_test(tmp_path, toy_env):
+    """Issue 27: a finished run whose window still trends says so in `status`; results
+    written before the drift test (no ``steady.drift``) show as before."""
+    ref = _reference(tmp_path, stop="{strain: 1.0}")
+    run = ref.runs[0]
+    store = run_store(ref.output, run.run_id)
+    result = store.result()
+    result["steady"].pop("drift", None)
+    store.write_result(result)
+    record = run_state(ref.output, run)
+    assert record["state"] == "done" and record["drifting"] == [] and record["note"] is None
+    result["steady"]["drift"] = {"mu": False, "Phi": True}
+    store.write_result(result)
+    record = run_state(ref.output, run)
+    assert record["drifting"] == ["Phi"] and record["note"] == "drifting (Phi)"
+    table = CliRunner().invoke(main, ["status", str(tmp_path / "ref.yaml")]).output
+    assert "drifting (Phi)" in table

@@ -15,7 +15,9 @@ prediction of ``wetshear plan`` for the layout ``wetshear run`` would use), ``ph
 done). ``lock`` is ``{"state": free|held|stale|blocked, "reason"}`` as
 :func:`wetshear.execution.lock.inspect_lock` judges it (the rule ``wetshear run`` follows);
 ``note`` says in one sentence why a run is not simply pending or done (a lock found, a
-failure reason, a disk that was full), ``null`` otherwise. The table shows ``note`` as its
+failure reason, a disk that was full, ``drifting (Phi)`` for a finished run whose steady
+window still trends: ``drifting`` lists those key columns, see
+:func:`wetshear.statistics.steady.drift_test`), ``null`` otherwise. The table shows ``note`` as its
 last column. The output is standard JSON: infinite values are the strings ``"inf"`` /
 ``"-inf"`` and NaN is ``null``, like ``expand --json`` and every JSON file wetshear writes.
 """
@@ -125,6 +127,10 @@ def run_state(campaign_output: Path, run: RunSpec) -> dict[str, Any]:
         note = "result.json is missing or corrupt: the next `wetshear run` rewrites it"
     if state == "done" and _extending(status, run):
         state = "pending"  # stop.strain grew: will be extended
+    drifting = _drifting(result) if state in ("done", "localized") else []
+    if drifting:
+        text = f"drifting ({', '.join(drifting)})"
+        note = f"{note}; {text}" if note else text
     mu, mu_err = _value(result, "mu")
     phi, phi_err = _value(result, "Phi")
     steady_spu, _ = _value(result, "steps_per_strain")  # adaptive-dt engines: steady window
@@ -136,8 +142,16 @@ def run_state(campaign_output: Path, run: RunSpec) -> dict[str, Any]:
             "remaining_seconds": remaining,
             "remaining_from": "rate" if remaining is not None else None,
             "mu": mu, "mu_err": mu_err,
-            "Phi": phi, "Phi_err": phi_err, "reason": status.get("reason"),
+            "Phi": phi, "Phi_err": phi_err, "drifting": drifting,
+            "reason": status.get("reason"),
             "lock": {"state": verdict.state, "reason": verdict.reason or None}, "note": note}
+
+
+def _drifting(result: dict | None) -> list[str]:
+    """The key columns whose steady window still drifts (``steady.drift`` of result.json;
+    none for results written before the drift test)."""
+    drift = ((result or {}).get("steady") or {}).get("drift") or {}
+    return [c for c, flag in drift.items() if flag]
 
 
 #: progress.json older than this is not extrapolated (its process may be stuck or gone)

@@ -24,6 +24,24 @@ Age statistics: ``contact_age_decay`` / ``bridge_age_decay`` are exponential fit
 (:func:`wetshear.measure.ages.fit_exponential_tail`, ages > 0.5 strain) of the mean
 steady-state age histograms; their ``plateau`` is None (a fit error, not a blocking one).
 
+Drift (a window that still moves)
+----------------------------------
+A plateau of the blocking curve does not prove a stationary mean: a slow variable (``Phi``
+follows L2) can still trend through the window. :func:`drift_test` compares the mean of
+the first third of the steady window with that of the last third, each with its own
+blocking error: the column drifts when ``|m_first - m_last| > DRIFT_Z * sqrt(e_first**2 +
+e_last**2)`` (``DRIFT_Z = 2``). Thirds rather than halves: the two parts are separated by
+the middle third (nearly independent even for a slow variable) and a linear trend moves
+their means apart by 2/3 of its span (halves: 1/2), at errors sqrt(3) rather than sqrt(2)
+times the window's, a slightly more powerful test. With fewer than ``DRIFT_MIN_SAMPLES``
+samples per third the test gives no verdict (None). Measured false-alarm rate on
+stationary AR(1) series (tests/statistics/test_steady.py): ~5 % per column when the
+thirds' bars reach a blocking plateau (as for a two-sided 2-sigma test); higher (15-35 %)
+when the correlation time is a sizeable share of a third, where the thirds' bars are
+themselves too small, so a flagged run there may only be too short. Stored per key
+column as ``steady.drift`` {column: bool|None} with the numbers in ``steady.drift_test``;
+``drifting`` = any key column drifts.
+
 Localization (T2.9): ``Delta_mean`` = <Delta>_t over the window, from the ``Delta_loc``
 column or else from the ``velocity_profile`` microstructure samples; ``localized`` =
 ``Delta_mean > 0.05``.
@@ -43,6 +61,10 @@ from wetshear.statistics.blocking import blocking, blocking_columns
 KEY_COLUMNS = ("mu", "Phi")
 MSER_BATCH = 5
 LOCALIZATION_THRESHOLD = 0.05
+#: drift test (module docstring): significance of first third vs last third of the window
+DRIFT_Z = 2.0
+#: fewest samples per third for a drift verdict
+DRIFT_MIN_SAMPLES = 32
 # Bookkeeping columns whose time average means nothing ("Delta" / "image_shift": the
 # Lees–Edwards image shift of the DEM engine, not the localization index Delta_loc).
 NOT_AVERAGED = ("strain", "time", "step", "steps", "Delta", "image_shift")
@@ -105,6 +127,43 @@ def detect_transient(timeseries: dict[str, np.ndarray], *, strain_key: str = "st
             "settled": bool(settled and n > 0), "per_column": per}
 
 
+def drift_test(x: np.ndarray, *, z: float = DRIFT_Z,
+               min_samples: int = DRIFT_MIN_SAMPLES) -> dict:
+    """First third against last third of a steady-window series (module docstring).
+
+    Parameters
+    ----------
+    x : (n,) float
+        The series over the steady window (NaNs dropped).
+
+    Returns
+    -------
+    dict (JSON-able) with ``drifting`` (bool, None when a third has fewer than
+    ``min_samples`` samples), ``first``, ``last`` (means), ``err`` (their combined blocking
+    error sqrt(e1^2 + e2^2)) and ``z`` (|first - last| / err).
+    """
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    k = len(x) // 3
+    if k < min_samples:
+        return {"drifting": None, "first": None, "last": None, "err": None, "z": None}
+    a, b = blocking(x[:k]), blocking(x[-k:])
+    err = math.hypot(a.err, b.err)
+    diff = abs(a.mean - b.mean)
+    if err > 0:
+        score = diff / err
+    else:
+        score = 0.0 if diff == 0 else math.inf
+    return {"drifting": bool(score > z), "first": _num(a.mean), "last": _num(b.mean),
+            "err": _num(err), "z": _num(score)}
+
+
+def window_drift(timeseries: dict[str, np.ndarray], start: int, columns=KEY_COLUMNS) -> dict:
+    """:func:`drift_test` of each key column present, over the samples from ``start``."""
+    return {c: drift_test(np.asarray(timeseries[c], float)[start:])
+            for c in columns if c in timeseries}
+
+
 def _num(v):
     """JSON-able float (NaN/inf -> None)."""
     v = float(v)
@@ -138,7 +197,7 @@ def summarize(timeseries: dict[str, np.ndarray],
     Returns
     -------
     dict (JSON-able: NaN -> None) with keys ``steady``, ``values``, ``localized``,
-    ``microstructure``.
+    ``drifting``, ``microstructure``.
     """
     strain = np.asarray(timeseries.get(strain_key, []), float)
     n = len(strain)
@@ -178,6 +237,7 @@ def summarize(timeseries: dict[str, np.ndarray],
     if microstructure:
         values.update(_age_fits(micro_out))
 
+    drift = window_drift(timeseries, i0) if n else {}
     keys_plateau = all(values[c]["plateau"] for c in KEY_COLUMNS if c in values)
     steady = {
         "transient_strain": _num(tr["strain"]),
@@ -186,8 +246,11 @@ def summarize(timeseries: dict[str, np.ndarray],
         "window": [_num(strain[i0]) if n else None, _num(strain[-1]) if n else None],
         "plateau_reached": bool(tr["settled"] and keys_plateau and n > 0),
         "transient_per_column": {c: _num(strain[i]) for c, i in tr["per_column"].items()},
+        "drift": {c: d["drifting"] for c, d in drift.items()},
+        "drift_test": drift,
     }
     return {"steady": steady, "values": values, "localized": localized,
+            "drifting": any(d["drifting"] for d in drift.values()),
             "microstructure": micro_out}
 
 
