@@ -135,12 +135,15 @@ def merge(campaign):
 @main.command()
 @click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--include-localized", is_flag=True, help="Also fit localized runs.")
+@click.option("--include-drifting", is_flag=True,
+              help="Also fit runs whose steady window still drifts (mu or Phi).")
 @click.option("--no-figures", is_flag=True, help="Skip the standard figures.")
-def analyse(source, include_localized, no_figures):
+def analyse(source, include_localized, include_drifting, no_figures):
     """Fit the constitutive laws (CAMPAIGN.yaml or dataset.nc); write fits and figures."""
     from wetshear.analysis.commands import analyse_command
 
-    analyse_command(source, include_localized=include_localized, figures=not no_figures)
+    analyse_command(source, include_localized=include_localized, figures=not no_figures,
+                    include_drifting=include_drifting)
 
 
 @main.command()

@@ -153,6 +153,21 @@ def test_rate_fits_per_Pstar_on_a_dataset_and_localized_runs_excluded():
     assert with_loc["chi2_red"].sel(Pstar=0.436, param="mu0").item() > 100
 
 
+def test_drifting_runs_are_excluded_unless_asked():
+    rng = np.random.default_rng(7)
+    ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
+    point = {"I": I_GRID[2], "Pstar": 0.436, "seed": 1}
+    ds["drifting"] = xr.zeros_like(ds["mu"])
+    ds["drifting"].loc[point] = 1.0
+    ds["drifting"].loc[{"I": I_GRID[0], "Pstar": 0.436, "seed": 1}] = np.nan  # older result
+    ds["Phi"].loc[point] = 0.3  # a window still on its way
+    fits = fit_rate_laws(ds)
+    assert fits["n_points"].sel(Pstar=0.436, param="Phi0").item() == len(I_GRID) - 1
+    assert fits.attrs["include_drifting"] == 0
+    with_drift = fit_rate_laws(ds, include_drifting=True)
+    assert with_drift["n_points"].sel(Pstar=0.436, param="Phi0").item() == len(I_GRID)
+    assert with_drift["chi2_red"].sel(Pstar=0.436, param="Phi0").item() > 100
+
 def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):
     rng = np.random.default_rng(3)
     ds, mu0, Phi0 = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))

@@ -96,6 +96,16 @@ def test_localized_flag_and_seed_dimension(tmp_path):
     assert ds.localized.sel(seed=2).item() == 0.0
 
 
+def test_drifting_flag_per_run_and_older_results_without_it(tmp_path):
+    c = make_campaign(tmp_path, {"I": [0.1], "Pstar": [0.1]}, seeds=(1, 2, 3))
+    write_run(c, c.runs[0], {"mu": (0.8, 0.05)}, drift={"mu": False, "Phi": True})
+    write_run(c, c.runs[1], {"mu": (0.7, 0.05)}, drift={"mu": False, "Phi": False})
+    write_run(c, c.runs[2], {"mu": (0.7, 0.05)})  # written before the drift test
+    ds = merge_campaign(c)
+    assert list(ds.drifting.sel(I=0.1, Pstar=0.1).values[:2]) == [1.0, 0.0]
+    assert np.isnan(ds.drifting.sel(seed=3).item())
+    assert np.isfinite(ds.mu.values).all()
+
 def test_suspension_eta_r_is_mu_over_Vi(tmp_path):
     c = make_campaign(tmp_path, {"Vi": [0.1, 0.01]}, engine="suspension")
     for run in c.runs:

@@ -42,8 +42,10 @@ def make_campaign(tmp_path: Path, axes: dict, *, engine: str = "dem", seeds=(1,)
 
 
 def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: str = "done",
-              strain: float = 10.0, localized: bool = False, microstructure: dict | None = None) -> Path:
-    """Write a run folder; ``values`` = {name: (mean, err)} or None for no result.json."""
+              strain: float = 10.0, localized: bool = False, microstructure: dict | None = None,
+              drift: dict | None = None) -> Path:
+    """Write a run folder; ``values`` = {name: (mean, err)} or None for no result.json;
+    ``drift`` = ``steady.drift`` ({column: bool}; None: a result older than the drift test)."""
     d = campaign.run_dir(run)
     d.mkdir(parents=True, exist_ok=True)
     (d / "params.json").write_text(json.dumps({"run_id": run.run_id, "engine": run.engine,
@@ -64,6 +66,8 @@ def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: s
             "microstructure": microstructure or {},
             "provenance": {"wetshear_version": "test"},
         }
+        if drift is not None:
+            result["steady"]["drift"] = drift
         (d / "result.json").write_text(json.dumps(result, allow_nan=True))
     return d
 

@@ -67,7 +67,8 @@ def _isotropic_dataset(ds: xr.Dataset, outdir: Path) -> xr.Dataset | None:
         return None
 
 
-def analyse_command(source: str | Path, include_localized: bool = False, figures: bool = True) -> dict:
+def analyse_command(source: str | Path, include_localized: bool = False, figures: bool = True,
+                    include_drifting: bool = False) -> dict:
     """Fits (SPEC §1.10, §2.6) of a campaign (YAML: merged afresh) or of a ``dataset.nc``;
     writes ``fits.nc``, ``fits.json`` and (unless ``figures=False``) ``figures/`` next to the
     dataset, and prints the table of fitted laws with uncertainties."""
@@ -93,12 +94,17 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
                          allowed=".yaml, .yml or .nc")
     n = int(ds.attrs.get("n_results", 0))
     click.echo(f"{path}: {n} of {ds.attrs.get('n_runs', '?')} runs with results ({_state_counts(ds)})")
-    fits = fit_campaign(ds, include_localized=include_localized)
+    fits = fit_campaign(ds, include_localized=include_localized,
+                        include_drifting=include_drifting)
     nc, js = write_fits(fits, outdir, provenance=provenance())
     if "localized" in ds and not include_localized:
         n_loc = int((ds["localized"] == 1).sum())
         if n_loc:
             click.echo(f"{n_loc} localized run(s) excluded from the fits (--include-localized to use them)")
+    if "drifting" in ds and not include_drifting:
+        n_drift = int((ds["drifting"] == 1).sum())
+        if n_drift:
+            click.echo(f"{n_drift} drifting run(s) excluded from the fits (--include-drifting to use them)")
     click.echo(format_table(fits) if fits else "nothing to fit (no rate axis with several values)")
     click.echo(f"fits -> {nc}, {js}")
     if figures:

@@ -27,7 +27,10 @@ Laws (``law`` name: parameters):
 
 Exponents are bounded to (0, 10) (the laws are written with positive exponents); a fit with
 fewer points than parameters, or one that does not converge, gives NaN and a ``message``
-instead of raising. Localized runs (``localized == 1``) are excluded unless asked.
+instead of raising. Localized runs (``localized == 1``) are excluded unless asked, and so
+are runs whose steady window still drifts (``drifting == 1``: the drift test of
+:mod:`wetshear.statistics.steady`; ``include_drifting`` / ``analyse --include-drifting``
+uses them). Results older than the drift test (``drifting`` NaN) are fitted.
 
 Result layout (PRODUCT.md): each fit group is an ``xarray.Dataset`` with a ``param``
 dimension and the variables ``value``, ``value_err``, ``chi2_red``, ``n_points`` (per
@@ -267,11 +270,18 @@ def fit_viscosity_divergence(Phi, Phi_err, eta_r, eta_r_err) -> FitResult:
 
 
 # -- on datasets -----------------------------------------------------------------------------
-def _usable(ds: xr.Dataset, include_localized: bool) -> xr.Dataset:
-    """``ds`` with localized runs' values masked (NaN) unless ``include_localized``."""
-    if include_localized or "localized" not in ds:
+def _usable(ds: xr.Dataset, include_localized: bool, include_drifting: bool = False
+            ) -> xr.Dataset:
+    """``ds`` with localized runs' values masked (NaN) unless ``include_localized``, and
+    drifting runs' unless ``include_drifting``."""
+    drop = []
+    if not include_localized and "localized" in ds:
+        drop.append(ds["localized"] == 1)
+    if not include_drifting and "drifting" in ds:
+        drop.append(ds["drifting"] == 1)
+    if not drop:
         return ds
-    keep = ~(ds["localized"] == 1)
+    keep = ~drop[0] if len(drop) == 1 else ~(drop[0] | drop[1])
     out = ds.copy()
     for name in ("mu", "mu_err", "Phi", "Phi_err", "eta_r", "eta_r_err"):
         if name in out:
@@ -347,7 +357,8 @@ def _same(coord: np.ndarray, v) -> np.ndarray:
     return coord == v
 
 
-def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = False) -> xr.Dataset:
+def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = False, *,
+                  include_drifting: bool = False) -> xr.Dataset:
     """mu*(rate) and 1/Phi(rate) laws at each point of the other axes (e.g. per P*).
 
     Parameters
@@ -361,7 +372,7 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
     """
     if rate not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": f"no '{rate}' axis or no mu in the dataset"})
-    ds = _usable(ds, include_localized)
+    ds = _usable(ds, include_localized, include_drifting)
     gdims = _group_dims(ds["mu"], [rate])
     results = []
     for sel in _iter_groups(ds["mu"], gdims):
@@ -377,15 +388,17 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
     coords = {d: ds[d].values for d in gdims}
     return _results_to_dataset(results, gdims, coords, {
         "laws": f"mu*({rate}) = mu0 + c {rate}^alpha; 1/Phi({rate}) = 1/Phi0 + e {rate}^nu (SPEC 1.10, T2.12)",
-        "rate_axis": rate, "include_localized": int(include_localized)})
+        "rate_axis": rate, "include_localized": int(include_localized),
+        "include_drifting": int(include_drifting)})
 
 
-def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False) -> xr.Dataset:
+def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
+                    include_drifting: bool = False) -> xr.Dataset:
     """mu* = mu_inf + B P*^-beta and Phi = Phi_inf - C P*^-lambda (T2.13) at the smallest
     I available for each P* (``I_used``, recorded), at each point of the other axes."""
     if "Pstar" not in ds.dims or "I" not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": "needs I and Pstar axes"})
-    ds = _usable(ds, include_localized)
+    ds = _usable(ds, include_localized, include_drifting)
     gdims = _group_dims(ds["mu"], ["I", "Pstar"])
     results = []
     i_used = np.full(tuple(ds.sizes[d] for d in gdims) + (ds.sizes["Pstar"],), np.nan)
@@ -415,7 +428,8 @@ def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False) -> xr.Datas
     coords = {d: ds[d].values for d in gdims}
     out = _results_to_dataset(results, gdims, coords, {
         "laws": "mu* = mu_inf + B Pstar^-beta; Phi = Phi_inf - C Pstar^-lambda at the smallest I (SPEC 1.10, T2.13)",
-        "include_localized": int(include_localized)})
+        "include_localized": int(include_localized),
+        "include_drifting": int(include_drifting)})
     out["I_used"] = xr.DataArray(i_used, dims=tuple(gdims) + ("Pstar",),
                                  coords={"Pstar": ds["Pstar"].values},
                                  attrs={"long_name": "inertial number of the point used per P*", "units": "1"})
@@ -482,11 +496,12 @@ def yield_locus(quasistatic: xr.Dataset, sigma=None) -> xr.Dataset:
                       attrs={"law": "tau = mu_inf sigma + B sigma^(1-beta) (SPEC 1.10, T2.29)"})
 
 
-def fit_divergence(ds: xr.Dataset, include_localized: bool = False) -> xr.Dataset:
+def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
+                   include_drifting: bool = False) -> xr.Dataset:
     """eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta over all Vi (at each point of other axes)."""
     if "eta_r" not in ds or "Phi" not in ds or "Vi" not in ds.dims:
         return xr.Dataset(attrs={"message": "needs eta_r, Phi and a Vi axis"})
-    ds = _usable(ds, include_localized)
+    ds = _usable(ds, include_localized, include_drifting)
     gdims = _group_dims(ds["eta_r"], ["Vi"])
     results = []
     for sel in _iter_groups(ds["eta_r"], gdims):
@@ -500,21 +515,24 @@ def fit_divergence(ds: xr.Dataset, include_localized: bool = False) -> xr.Datase
         "law": "eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta (SPEC 2.6, T1.56), fitted on ln(eta/eta0)"})
 
 
-def fit_campaign(ds: xr.Dataset, include_localized: bool = False) -> dict[str, xr.Dataset]:
+def fit_campaign(ds: xr.Dataset, include_localized: bool = False, *,
+                 include_drifting: bool = False) -> dict[str, xr.Dataset]:
     """All fits that the dataset supports: ``rate`` (per P*: mu_I, Phi_I; or mu_Vi, Phi_Vi),
     ``quasistatic`` and ``yield_locus`` (dem with a P* axis), ``divergence`` (suspension)."""
     fits: dict[str, xr.Dataset] = {}
     rate = "Vi" if "Vi" in ds.dims else "I"
     if rate in ds.dims and ds.sizes[rate] > 1:
-        fits["rate"] = fit_rate_laws(ds, rate, include_localized)
+        fits["rate"] = fit_rate_laws(ds, rate, include_localized,
+                                     include_drifting=include_drifting)
     if "Pstar" in ds.dims and "I" in ds.dims and ds.sizes["Pstar"] > 1:
-        qs = fit_quasistatic(ds, include_localized)
+        qs = fit_quasistatic(ds, include_localized, include_drifting=include_drifting)
         fits["quasistatic"] = qs
         finite = ds["Pstar"].values[np.isfinite(ds["Pstar"].values)]
         sigma = np.unique(np.concatenate([finite, np.geomspace(0.1, 100.0, 31)]))
         fits["yield_locus"] = yield_locus(qs, sigma)
     if rate == "Vi":
-        fits["divergence"] = fit_divergence(ds, include_localized)
+        fits["divergence"] = fit_divergence(ds, include_localized,
+                                            include_drifting=include_drifting)
     return fits
 
 

@@ -6,7 +6,9 @@ The dataset's dimensions are the campaign axes (``I``, ``Pstar``, ``V``, ``Vi`` 
 a run's ``result.json`` (``values``) there is a variable ``<name>`` and ``<name>_err``
 (blocking error) with ``long_name`` and ``units`` ("1" = dimensionless), and a flag
 ``<name>_plateau`` (1 = blocking plateau reached, 0 = not: the error bar is then a lower
-bound). Per run: ``run_id``, ``state``, ``strain``, ``localized``, ``transient_strain``.
+bound). Per run: ``run_id``, ``state``, ``strain``, ``localized``, ``drifting`` (the steady
+window still trends in a key column, ``steady.drift`` of result.json: 1 yes, 0 no, NaN for
+results written before the drift test), ``transient_strain``.
 
 Missing runs (not started, running, failed) are NaN with their ``state``; grid points that
 the campaign excludes have ``state = "excluded"``. Nothing is dropped.
@@ -38,7 +40,7 @@ CF conventions (CF-1.10; :func:`apply_cf` and :func:`write_dataset`, checked by
   for dem, a = eta0 = P = 1 for suspension) have ``units = "1"`` and the reduced unit in the
   attribute ``reduced_units`` (e.g. ``"P"``, ``"P a^2"``, ``"a"``); wall time is in ``"s"``;
 * every averaged quantity lists its companions in ``ancillary_variables``
-  (``"<name>_err <name>_plateau"``); ``<name>_plateau`` and ``localized`` are flag
+  (``"<name>_err <name>_plateau"``); ``<name>_plateau``, ``localized`` and ``drifting`` are flag
   variables (``flag_values`` 0, 1 and ``flag_meanings``);
 * in the file ``state`` is an ``int8`` flag variable (``flag_values`` 0 ... n-1,
   ``flag_meanings`` = :data:`STATE_FLAGS`, missing = -1); :func:`open_dataset` gives the
@@ -103,7 +105,8 @@ DERIVED_VARIABLES: dict[str, tuple[str, str]] = {
 }
 
 #: Per-run bookkeeping variables (not averages, no ``_err``).
-RUN_VARIABLES = ("run_id", "state", "strain", "localized", "transient_strain", "n_samples",
+RUN_VARIABLES = ("run_id", "state", "strain", "localized", "drifting", "transient_strain",
+                 "n_samples",
                  "wall_time")
 
 DATASET_NAME = "dataset.nc"
@@ -183,6 +186,8 @@ def apply_cf(ds: xr.Dataset, *, unit_system: str | None = None, history: str | N
             _flag(da, "plateau_not_reached plateau_reached")
         elif name == "localized" and da.dtype.kind == "f":
             _flag(da, "not_localized localized")
+        elif name == "drifting" and da.dtype.kind == "f":
+            _flag(da, "not_drifting drifting")
         _cf_variable_attrs(da)
         da.attrs.setdefault("long_name", str(name).replace("_", " "))
         companions = [c for c in (f"{name}_err", f"{name}_plateau") if c in ds.variables]
@@ -541,6 +546,7 @@ class _RunColumns:
         self.state = np.full(shape, "excluded", dtype=object)
         self.strain = np.full(shape, np.nan)
         self.localized = np.full(shape, np.nan)
+        self.drifting = np.full(shape, np.nan)
         self.transient = np.full(shape, np.nan)
         self.n_samples = np.full(shape, np.nan)
         self.wall = np.full(shape, np.nan)
@@ -560,6 +566,9 @@ class _RunColumns:
             "localized": xr.DataArray(self.localized, dims=dims, attrs={
                 "long_name": "flow localized (<Delta>_t > 0.05, SPEC 1.8): 1 yes, 0 no, NaN unknown",
                 "units": "1"}),
+            "drifting": xr.DataArray(self.drifting, dims=dims, attrs={
+                "long_name": "steady window still drifts in mu or Phi (first vs last third, "
+                             "issue 27): 1 yes, 0 no, NaN unknown", "units": "1"}),
             "transient_strain": xr.DataArray(self.transient, dims=dims, attrs={
                 "long_name": "strain discarded as transient", "units": "1"}),
             "n_samples": xr.DataArray(self.n_samples, dims=dims, attrs={
@@ -608,6 +617,9 @@ def _read_runs(campaign: Campaign, coords: dict[str, np.ndarray], b: _Builder) -
         loc = bool(result.get("localized", False)) or info["state"] == "localized"
         cols.localized[pos] = float(loc)
         steady = result.get("steady") or {}
+        drift = [v for v in (steady.get("drift") or {}).values() if v is not None]
+        if drift:  # older results (no drift test) stay NaN
+            cols.drifting[pos] = float(any(drift))
         cols.transient[pos] = _as_float(steady.get("transient_strain"))
         cols.n_samples[pos] = _as_float(steady.get("n_samples"))
         b.add_result(pos, result)
