@@ -12,7 +12,8 @@ operations fired by triggers on a fixed strain grid:
                      to stop (SIGINT / SIGTERM / the parent's stop file)
 * stop               at ``stop.strain``, or at a strain-grid checkpoint once
                      ``statistics.steady.relative_error_reached`` says the error bar of mu* is
-                     below ``stop.rel_error`` (after ``stop.min_strain``)
+                     below ``stop.rel_error`` (after ``stop.min_strain``), now and on the
+                     window 1/1.25 as long, with no drifting key column
 
 The event strains are multiples of the intervals (integer trigger indices are kept in the
 checkpoint), and the engine contract makes the trajectory independent of where

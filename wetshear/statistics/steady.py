@@ -320,15 +320,36 @@ def _jsonable(a: np.ndarray):
     return [_jsonable(v) for v in a] if a.ndim > 1 else [_num(v) for v in a]
 
 
+#: ``stop.rel_error`` confirmation: the target must also hold on the window shortened by
+#: this factor (the window grown by 25 % since that earlier check).
+STOP_CONFIRM_GROWTH = 1.25
+
+
 def relative_error_reached(timeseries: dict[str, np.ndarray], column: str = "mu",
                            target: float = 0.01, min_strain: float | None = None, *,
-                           strain_key: str = "strain") -> bool:
+                           strain_key: str = "strain",
+                           confirm_growth: float | None = STOP_CONFIRM_GROWTH,
+                           check_drift: bool = True) -> bool:
     """Campaign ``stop.rel_error``: True when, past the detected transient, the blocking
-    error of the average of ``column`` is below ``target * |mean|`` on a plateau.
+    error of the average of ``column`` is below ``target * |mean|`` on a plateau, both now
+    and on the steady window as it stood ``confirm_growth`` times shorter, and no key
+    column drifts.
 
     Requires a settled transient (MSER minimum inside the allowed range), a blocking
     plateau (an unconverged bar never stops a run) and, if given, a total strain of at least
     ``min_strain``.
+
+    Why the confirmation (issue 27, item 4): the estimated error fluctuates about its
+    1/sqrt(strain) trend, and stopping at its *first* dip below the target selects runs
+    whose bar happens to be small (a "lucky dip": the reported bar is then too small and
+    the run too short). Requiring the target also on the window 1/``confirm_growth`` as
+    long (the same transient cut, the samples up to ``t0 + (t - t0)/confirm_growth``; 1.25:
+    the window grew by 25 % since) asks for two estimates that share only 80 % of their
+    samples, so a dip of one does not stop the run, and the rule stays a function of the
+    samples alone (the same verdict after a resume or at another checkpoint grid). With
+    ``check_drift`` every key column present must also pass :func:`drift_test` (a trending
+    window has no honest bar however small it looks); a too-short window (no verdict)
+    does not stop. ``confirm_growth=None, check_drift=False`` is the old first-dip rule.
     """
     strain = np.asarray(timeseries.get(strain_key, []), float)
     if len(strain) == 0 or column not in timeseries:
@@ -338,5 +359,23 @@ def relative_error_reached(timeseries: dict[str, np.ndarray], column: str = "mu"
     tr = detect_transient(timeseries, strain_key=strain_key)
     if not tr["settled"]:
         return False
-    r = blocking(np.asarray(timeseries[column], float)[tr["index"]:])
-    return bool(r.plateau and np.isfinite(r.err) and r.err < target * abs(r.mean))
+    i0 = tr["index"]
+    x = np.asarray(timeseries[column], float)
+
+    def reached(end: int) -> bool:
+        r = blocking(x[i0:end])
+        return bool(r.plateau and np.isfinite(r.err) and r.err < target * abs(r.mean))
+
+    if not reached(len(x)):
+        return False
+    if confirm_growth is not None and confirm_growth > 1.0:
+        t0 = strain[i0]
+        earlier = t0 + (strain[-1] - t0) / confirm_growth
+        end = int(np.searchsorted(strain, earlier, side="right"))
+        if end - i0 < 2 or not reached(end):
+            return False
+    if check_drift:
+        drift = window_drift(timeseries, i0)
+        if any(d["drifting"] is not False for d in drift.values()):
+            return False
+    return True
