@@ -30,7 +30,10 @@ fewer points than parameters, or one that does not converge, gives NaN and a ``m
 instead of raising. Localized runs (``localized == 1``) are excluded unless asked, and so
 are runs whose steady window still drifts (``drifting == 1``: the drift test of
 :mod:`wetshear.statistics.steady`; ``include_drifting`` / ``analyse --include-drifting``
-uses them). Results older than the drift test (``drifting`` NaN) are fitted.
+uses them). Results older than the drift test (``drifting`` NaN) are fitted. With
+several seeds per grid point the fits use the replica-combined points of
+:mod:`wetshear.analysis.replicas` (mean; error = max(propagated, between-replica)), one
+point per grid point, after those masks.
 
 Result layout (PRODUCT.md): each fit group is an ``xarray.Dataset`` with a ``param``
 dimension and the variables ``value``, ``value_err``, ``chi2_red``, ``n_points`` (per
@@ -57,6 +60,7 @@ from wetshear.analysis.merge import (
     labels_to_auxiliary,
     netcdf_encoding,
 )
+from wetshear.analysis.replicas import combined_for_fits
 from wetshear.atomic import atomic_path, dumps, jsonable, write_bytes
 
 log = logging.getLogger(__name__)
@@ -372,7 +376,7 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
     """
     if rate not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": f"no '{rate}' axis or no mu in the dataset"})
-    ds = _usable(ds, include_localized, include_drifting)
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting))
     gdims = _group_dims(ds["mu"], [rate])
     results = []
     for sel in _iter_groups(ds["mu"], gdims):
@@ -398,7 +402,7 @@ def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
     I available for each P* (``I_used``, recorded), at each point of the other axes."""
     if "Pstar" not in ds.dims or "I" not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": "needs I and Pstar axes"})
-    ds = _usable(ds, include_localized, include_drifting)
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting))
     gdims = _group_dims(ds["mu"], ["I", "Pstar"])
     results = []
     i_used = np.full(tuple(ds.sizes[d] for d in gdims) + (ds.sizes["Pstar"],), np.nan)
@@ -501,7 +505,7 @@ def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
     """eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta over all Vi (at each point of other axes)."""
     if "eta_r" not in ds or "Phi" not in ds or "Vi" not in ds.dims:
         return xr.Dataset(attrs={"message": "needs eta_r, Phi and a Vi axis"})
-    ds = _usable(ds, include_localized, include_drifting)
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting))
     gdims = _group_dims(ds["eta_r"], ["Vi"])
     results = []
     for sel in _iter_groups(ds["eta_r"], gdims):

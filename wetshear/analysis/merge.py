@@ -10,6 +10,11 @@ bound). Per run: ``run_id``, ``state``, ``strain``, ``localized``, ``drifting`` 
 window still trends in a key column, ``steady.drift`` of result.json: 1 yes, 0 no, NaN for
 results written before the drift test), ``transient_strain``.
 
+With several seeds, ``mu``, ``Phi``, ``eta_r``, ``z_c`` also have replica-combined
+variables ``<name>_rep`` (mean over ``seed``), ``<name>_rep_err`` (the larger of the
+propagated and the between-replica error) and ``<name>_rep_n`` (the count), localized and
+drifting runs left out (:mod:`wetshear.analysis.replicas`).
+
 Missing runs (not started, running, failed) are NaN with their ``state``; grid points that
 the campaign excludes have ``state = "excluded"``. Nothing is dropped.
 
@@ -64,6 +69,7 @@ from typing import Any, Iterable
 import numpy as np
 import xarray as xr
 
+from wetshear.analysis.replicas import replica_variables
 from wetshear.atomic import atomic_path, dumps_strict
 from wetshear.campaign.spec import Campaign, RunSpec
 from wetshear.provenance import provenance
@@ -533,6 +539,7 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     data.update(runs.derived_variables(b.dims, data))
     axis_of = {renamed.get(a, a): a for a in _coords_of(campaign)}
     ds = xr.Dataset(data, coords=_coordinates(coords, renamed, axis_of))
+    ds = ds.assign(replica_variables(ds))
     return _finish_dataset(ds, campaign, renamed, axis_of, runs)
 
 
