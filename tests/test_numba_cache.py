@@ -52,6 +52,8 @@ def test_the_dependencies_are_the_modules_of_the_njit_code_called():
     from wetshear.dem import kernel
     from wetshear.numba_cache import njit_dependencies
 
+    # (wetshear.pairs: the objective rotation of the tangential spring, shared with the
+    # suspension engine's frictional contacts)
     assert njit_dependencies(vars(kernel)) == {"wetshear.dem.capillary", "wetshear.dem.contact",
-                                               "wetshear.dem.neighbours",
+                                               "wetshear.dem.neighbours", "wetshear.pairs",
                                                "wetshear.space.lees_edwards"}
