@@ -55,6 +55,9 @@ RATE = {"dem": "I", "suspension": "Vi"}
 #: ~1e5 steps per unit strain at Vi = 1e-4, so 500 x Vi_min is ~5000 steps there
 MAX_STRAIN = 0.1
 STRAIN_PER_RATE = {"dem": 25.0, "suspension": 500.0}
+#: frictional suspension runs (mu > 0, SPEC §2.7) take ~4x the steps per unit strain at
+#: ~4x the cost per step (docs/benchmarks.md, issue 26): a quarter of the strain
+FRICTION_STRAIN_FACTOR = 0.25
 SAMPLES = 40
 #: States of a finished run: a tiny short run may be flagged localized (its velocity
 #: profile is noisy), which `status` reports as "localized" (done, flow localized).
@@ -137,7 +140,10 @@ def small_campaign(path: Path, tmp_path: Path) -> Path:
     raw = read_yaml(path, file=str(path))
     first = load_campaign(_write(cut_down(raw, tmp_path / "out"), tmp_path / path.name))
     rate = min(float(r.params[RATE[first.engine]]) for r in first.runs)
-    strain = min(MAX_STRAIN, float(raw["stop"]["strain"]), STRAIN_PER_RATE[first.engine] * rate)
+    per_rate = STRAIN_PER_RATE[first.engine]
+    if first.engine == "suspension" and any(float(r.params.get("mu", 0.0)) > 0 for r in first.runs):
+        per_rate *= FRICTION_STRAIN_FACTOR
+    strain = min(MAX_STRAIN, float(raw["stop"]["strain"]), per_rate * rate)
     strain = float(f"{strain:.3g}")
     return _write(cut_down(raw, tmp_path / "out", strain), tmp_path / path.name)
 
