@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from tests.suspension.helpers import branch_vector
+from tests.suspension.helpers import assert_hessian_of, branch_vector
 from wetshear.campaign.identity import run_id
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension import general as gen
@@ -121,13 +121,8 @@ def test_resistance_matrix_with_rotations_is_the_hessian_of_the_dissipation_func
     assert sim.ndof == NB * sim.params.N + (control == "pressure")
     if mu:
         assert np.any(sysm["xid"] > 0) and np.any(sysm["slide"] & (sysm["gap"] < 0))
-    Xi = _full(sim, sysm)
-    rng = np.random.default_rng(0)
-    u, v = rng.standard_normal((2, sim.ndof))
-    f = lambda x: _potential(sim, x)  # noqa: E731
-    scale = np.abs(Xi).max() * sim.ndof
-    assert f(u + v) - f(u) - f(v) + f(0 * u) == pytest.approx(v @ Xi @ u, abs=1e-9 * scale)
-    assert f(v) - f(0 * v) - 0.5 * v @ Xi @ v == pytest.approx(-sysm["b"] @ v, abs=1e-9 * scale)
+    assert_hessian_of(lambda x: _potential(sim, x), _full(sim, sysm), sysm["b"],
+                      np.random.default_rng(0))
 
 
 @pytest.mark.parametrize("seed,mu", [(1, 0.0), (2, 0.5), (3, 0.5)])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from tests.suspension.helpers import branch_vector
+from tests.suspension.helpers import assert_hessian_of, branch_vector
 from wetshear.space.lees_edwards import wrap_positions
 from wetshear.suspension.engine import SuspensionSimulation, make_state
 from wetshear.suspension.packing import random_configuration, species_diameters
@@ -60,15 +60,8 @@ def _dissipation_potential(sim, u):
 def test_resistance_matrix_is_the_hessian_of_the_dissipation_function(warm_kernels, control):
     sim = _dense_sim(11, N=30, control=control)
     sysm = sim._system(sim._pos, sim._box, sim._shift)
-    Xi = _full(sim, sysm)
-    rng = np.random.default_rng(0)
-    u, v = rng.standard_normal((2, sim.ndof))
-    f = lambda x: _dissipation_potential(sim, x)  # noqa: E731
-    scale = np.abs(Xi).max() * sim.ndof
-    # polarisation of a quadratic form: Phi(u+v) - Phi(u) - Phi(v) + Phi(0) = v . Xi u
-    assert f(u + v) - f(u) - f(v) + f(0 * u) == pytest.approx(v @ Xi @ u, abs=1e-9 * scale)
-    # linear part: Phi(v) - Phi(0) - v.Xi.v/2 = -b . v
-    assert f(v) - f(0 * v) - 0.5 * v @ Xi @ v == pytest.approx(-sysm["b"] @ v, abs=1e-9 * scale)
+    assert_hessian_of(lambda x: _dissipation_potential(sim, x), _full(sim, sysm), sysm["b"],
+                      np.random.default_rng(0))
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
