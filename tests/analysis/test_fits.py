@@ -3,6 +3,7 @@ over many noise realizations the pulls (fit - true)/err have unit scatter and ch
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -98,6 +99,81 @@ def test_viscosity_divergence_recovered_within_error_bars():
         return Phi, np.zeros_like(Phi), eta * np.exp(rng.normal(0, rel, Phi.size)), rel * eta
 
     _assert_honest(*_pull_statistics(fit_viscosity_divergence, truth, data, n=150))
+
+
+# -- fit quality: pulls per point, errors scaled by sqrt(chi2_red) (issue 27, item 5) ---------
+I_DENSE = np.logspace(-3, -0.25, 16)
+MU_TRUTH = np.array([0.34, 0.9, 0.85])
+
+
+@functools.lru_cache(maxsize=None)
+def _mu_fits(scatter_over_bar: float, n=N_REALIZATIONS):
+    """Fits of mu(I) on I_DENSE whose points scatter ``scatter_over_bar`` times their bars."""
+    rng = np.random.default_rng(2027)
+    err = 0.004 * np.ones_like(I_DENSE)
+    truth_y = MU_TRUTH[0] + MU_TRUTH[1] * I_DENSE ** MU_TRUTH[2]
+    out = []
+    for _ in range(n):
+        y = truth_y + rng.normal(0, scatter_over_bar * err)
+        r = fit_mu_rate(I_DENSE, y, err)
+        assert r.ok, r.message
+        out.append((y, err, r))
+    return out
+
+
+def test_pulls_are_the_normalized_residuals_with_the_rms_chi2_implies():
+    fits = _mu_fits(1.0)
+    n, p = I_DENSE.size, 3
+    for y, err, r in fits[:5]:  # (y - law(x))/err at the fitted parameters, point by point
+        law = r.value[0] + r.value[1] * r.x ** r.value[2]
+        np.testing.assert_allclose(r.pull, (y - law) / err, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(r.x, I_DENSE)
+        assert r.chi2_red == pytest.approx(r.pull @ r.pull / (n - p))
+    pulls = np.concatenate([r.pull for _, _, r in fits])
+    rms = math.sqrt(np.mean(pulls**2))
+    # residuals of a p-parameter fit: sum of squares ~ chi2(n - p), rms sqrt((n-p)/n) = 0.90;
+    # 3200 pulls give the rms to ~1.5 %
+    assert rms * math.sqrt(n / (n - p)) == pytest.approx(1.0, abs=0.05), rms
+    assert abs(pulls.mean()) < 0.05
+
+
+def test_errors_are_scaled_by_sqrt_chi2_when_the_bars_are_underestimated_by_2x():
+    """Points scattering twice their bars: chi2_red ~ 4, the raw errors cover the truth far
+    too rarely; the scaled errors restore the 68 % coverage."""
+    fits = _mu_fits(2.0)
+    chi2 = np.array([r.chi2_red for _, _, r in fits])
+    assert 3.4 < chi2.mean() < 4.6, chi2.mean()
+    for _, _, r in fits:
+        expected = math.sqrt(r.chi2_red) if r.chi2_red > 1 else 1.0
+        assert r.err_scale == pytest.approx(expected)
+        np.testing.assert_allclose(r.err, r.err_raw * expected)
+        np.testing.assert_allclose(np.diag(r.cov), r.err**2, rtol=1e-10)
+    raw = np.array([(r.value - MU_TRUTH) / r.err_raw for _, _, r in fits])
+    scaled = np.array([(r.value - MU_TRUTH) / r.err for _, _, r in fits])
+    assert np.all(raw.std(axis=0) > 1.6), raw.std(axis=0)  # what the unscaled errors give
+    assert np.all((scaled.std(axis=0) > 0.8) & (scaled.std(axis=0) < 1.2)), scaled.std(axis=0)
+    cover = (np.abs(scaled) < 1).mean(axis=0)
+    assert np.all((cover > 0.58) & (cover < 0.78)), cover
+    assert np.all((np.abs(raw) < 1).mean(axis=0) < 0.5)
+    pulls = np.concatenate([r.pull for _, _, r in fits])
+    n, p = I_DENSE.size, 3
+    assert math.sqrt(np.mean(pulls**2) * n / (n - p)) == pytest.approx(2.0, rel=0.05)
+
+
+def test_errors_are_never_scaled_down_and_stay_near_honest_with_right_bars():
+    fits = _mu_fits(1.0)
+    scales = np.array([r.err_scale for _, _, r in fits])
+    assert np.all(scales >= 1.0) and np.any(scales == 1.0) and np.any(scales > 1.0)
+    for _, _, r in fits:
+        if r.chi2_red <= 1:
+            np.testing.assert_array_equal(r.err, r.err_raw)
+    raw = np.array([(r.value - MU_TRUTH) / r.err_raw for _, _, r in fits])
+    scaled = np.array([(r.value - MU_TRUTH) / r.err for _, _, r in fits])
+    cover_raw = (np.abs(raw) < 1).mean(axis=0)
+    cover = (np.abs(scaled) < 1).mean(axis=0)
+    # the price of the scale factor with honest bars: slightly conservative errors
+    assert np.all((cover_raw > 0.58) & (cover_raw < 0.78)), cover_raw
+    assert np.all(cover >= cover_raw) and np.all(cover < 0.85), cover
 
 
 def test_too_few_points_give_nan_and_a_message_not_an_exception():
@@ -199,6 +275,29 @@ def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):
     assert any(row["coords"]["Pstar"] == "inf" for row in data["rate"]["fits"])
     table = format_table(fits)
     assert "mu0" in table and "±" in table and "Phi_inf" in table
+    # pulls and the raw (unscaled) errors: dataset, fits.nc, fits.json and table
+    rate = fits["rate"]
+    sub = rate.sel(Pstar=1.0)
+    x = sub["pull_x"].sel(fit_law="mu_I").values
+    np.testing.assert_allclose(x, I_GRID)
+    mu0, c, alpha = (sub["value"].sel(param=k).item() for k in ("mu0", "c", "alpha"))
+    y = ds["mu"].sel(Pstar=1.0, seed=1).values
+    np.testing.assert_allclose(sub["pull"].sel(fit_law="mu_I").values,
+                               (y - mu0 - c * I_GRID**alpha) / 0.003, rtol=1e-6)
+    np.testing.assert_allclose(rate["value_err"], rate["value_err_raw"] * rate["err_scale"])
+    assert np.all(rate["err_scale"] >= 1)
+    assert np.isinf(q["pull_x"].sel(fit_law="mu_Pstar").values).sum() == 1  # the dry point
+    np.testing.assert_allclose(root["pull"], rate["pull"])
+    np.testing.assert_allclose(root["value_err_raw"], rate["value_err_raw"])
+    row = next(r for r in data["rate"]["fits"] if r["coords"]["Pstar"] == 1.0 and r["law"] == "mu_I")
+    np.testing.assert_allclose(row["pulls"]["x"], I_GRID)
+    np.testing.assert_allclose(row["pulls"]["pull"], sub["pull"].sel(fit_law="mu_I").values)
+    assert row["err_scale"] >= 1 and row["params"]["mu0"]["err"] == pytest.approx(
+        row["params"]["mu0"]["err_raw"] * row["err_scale"])
+    qrow = data["quasistatic"]["fits"][0]
+    assert qrow["pulls"]["x"][-1] == "inf"
+    assert "pulls (y - law)/err at I = 0.001 " in table and "at P* = 0.436 " in table
+    assert "scale" in table
 
 
 def test_fit_campaign_on_a_suspension_dataset_fits_Vi_laws_and_divergence():

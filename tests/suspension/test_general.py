@@ -68,6 +68,28 @@ def _xi_t_equal_spheres(g, g_min, g_max):
     return 0.5 * np.pi * (np.log(1.0 / (2.0 * g_min)) - (g - g_min) / g_min)
 
 
+def _jo_g(lam):
+    """log(1/xi) coefficients of Jeffrey & Onishi (1984) for radius ratio lam = R_j / R_i:
+    Y^A_11, Y^B_11, Y^C_11 and Y^C_12 (the g-functions LF-DEM tabulates)."""
+    return ((4 / 15) * lam * (2 + lam + 2 * lam**2) / (1 + lam) ** 3,
+            -(1 / 5) * lam * (4 + lam) / (1 + lam) ** 2,
+            (2 / 5) * lam / (1 + lam),
+            (4 / 5) * lam**2 / (1 + lam) ** 4)
+
+
+def _jo_levers_and_rolling(di, dj, xt, dist):
+    """Lubrication lever arms and the rolling resistance of the complete Jeffrey–Onishi form,
+    from the sliding drag xt: l_i = -(2/3) R_i Y^B_11 / Y^A_11 (scaled to the distance), and
+    k_R from Y^C_11 less the sliding drag's own torque."""
+    Ri = di / 2
+    gA, gB, gC, _ = _jo_g(dj / di)
+    li = -(2 / 3) * Ri * gB / gA
+    L = xt / (6 * np.pi * Ri * gA)  # the log factor of this gap
+    kr = 6 * np.pi * L * ((4 / 3) * Ri**3 * gC - Ri * gA * li**2)
+    li_d = dist * li / (Ri + dj / 2)
+    return li_d, dist - li_d, kr
+
+
 def _potential(sim, u):
     """W - power of (P, contact springs, external) for the unknowns u, in plain numpy (an
     independent transcription of SPEC §2.7, T1.61-1.65; the dashpot of a sticking contact
@@ -99,24 +121,32 @@ def _potential(sim, u):
             lg = np.log(dm / (2 * gap)) if gap > gm else np.log(dm / (2 * gm)) - (gap - gm) / gm
             xt = max(pref * lg, 0.0) if p.tangential_lubrication else 0.0
             q = key[(i, j)]
-            if sim.friction and gap < 0 and not sim._slide[q]:
-                xt += sim.dashpot
+            xd = sim.dashpot if sim.friction and gap < 0 and not sim._slide[q] else 0.0
             li, lj = dist * d[i] / (d[i] + d[j]), dist * d[j] / (d[i] + d[j])
-            dv = vt[i] - vt[j] + np.array([-sim.gamma_dot * r[1], eps * r[1], 0.0]) \
-                + np.cross(li * om[i] + lj * om[j], n)
+            lli, llj, kr = li, lj, 0.0
+            if p.lubrication_model == "jeffrey_onishi":
+                lli, llj, kr = _jo_levers_and_rolling(d[i], d[j], xt, dist)
+            aff = np.array([-sim.gamma_dot * r[1], eps * r[1], 0.0])
+            dv = vt[i] - vt[j] + aff + np.cross(li * om[i] + lj * om[j], n)
+            dvl = vt[i] - vt[j] + aff + np.cross(lli * om[i] + llj * om[j], n)
+            roll = om[i] - om[j] - n * (n @ (om[i] - om[j]))
             dn = n @ dv
             dtan = dv - dn * n
-            total += 0.5 * xn * dn**2 + 0.5 * xt * dtan @ dtan
+            dltan = dvl - (n @ dvl) * n
+            total += 0.5 * xn * dn**2 + 0.5 * xd * dtan @ dtan + 0.5 * xt * dltan @ dltan \
+                + 0.5 * kr * roll @ roll
             if gap < 0:
                 fc = sim.kn * (-gap) * n + (sim.kt * sim._xt[q] if sim.friction else 0.0)
                 total += fc @ dv  # the contact force on j does the power -F_c . dV
     return total
 
 
-@pytest.mark.parametrize("control,mu", [("pressure", 0.0), ("rate", 0.0), ("pressure", 0.5)])
+@pytest.mark.parametrize("control,mu,model", [("pressure", 0.0, "pair"), ("rate", 0.0, "pair"),
+                                              ("pressure", 0.5, "pair"),
+                                              ("pressure", 0.5, "jeffrey_onishi")])
 def test_resistance_matrix_with_rotations_is_the_hessian_of_the_dissipation_function(
-        warm_kernels, control, mu):
-    sim = _dense_sim(11, control=control, mu=mu)
+        warm_kernels, control, mu, model):
+    sim = _dense_sim(11, control=control, mu=mu, lubrication_model=model)
     sysm = sim._system(sim._pos, sim._box, sim._shift)
     assert sim.ndof == NB * sim.params.N + (control == "pressure")
     if mu:
@@ -125,9 +155,10 @@ def test_resistance_matrix_with_rotations_is_the_hessian_of_the_dissipation_func
                       np.random.default_rng(0))
 
 
-@pytest.mark.parametrize("seed,mu", [(1, 0.0), (2, 0.5), (3, 0.5)])
-def test_resistance_matrix_with_rotations_is_positive_definite(warm_kernels, seed, mu):
-    sim = _dense_sim(seed, N=40, mu=mu)
+@pytest.mark.parametrize("seed,mu,model", [(1, 0.0, "pair"), (2, 0.5, "pair"), (3, 0.5, "pair"),
+                                           (3, 0.5, "jeffrey_onishi")])
+def test_resistance_matrix_with_rotations_is_positive_definite(warm_kernels, seed, mu, model):
+    sim = _dense_sim(seed, N=40, mu=mu, lubrication_model=model)
     sysm = sim._system(sim._pos, sim._box, sim._shift)
     assert np.any(sysm["gap"] < 0) and np.any((sysm["gap"] > 0) & (sysm["gap"] < 1e-3))
     A = _full(sim, sysm)
@@ -152,19 +183,29 @@ def test_pair_matrix_without_one_body_drag_is_singular_for_rolling_without_slidi
         SuspensionParams(mu=0.3, stokes_drag=False)
 
 
-@pytest.mark.parametrize("mu", [0.0, 0.5])
-def test_solution_balances_every_force_and_torque_and_the_antisymmetric_stress_vanishes(warm_kernels, mu):
-    sim = _dense_sim(5, N=60, mu=mu)
+@pytest.mark.parametrize("mu,model", [(0.0, "pair"), (0.5, "pair"), (0.5, "jeffrey_onishi")])
+def test_solution_balances_every_force_and_torque_and_the_antisymmetric_stress_vanishes(
+        warm_kernels, mu, model):
+    sim = _dense_sim(5, N=60, mu=mu, lubrication_model=model)
     m = sim._measure()
     sysm = m["sys"]
-    F = m["fh"] + m["fc"]  # force on j by i, at the mid-gap point
-    lev, n = sysm["lev"], sysm["nrm"]
+    F = m["fh"] + m["fc"]  # force on j by i
+    lev, levl, n = sysm["lev"], sysm["levl"], sysm["nrm"]
     net = -sim._drag[:, None] * m["vt"]
     torque = -sim._rdrag[:, None] * (m["omega"] - [0.0, 0.0, -0.5 * sim.gamma_dot])
     np.add.at(net, sim._pj, F)
     np.add.at(net, sim._pi, -F)
-    np.add.at(torque, sim._pi, -lev[:, :1] * np.cross(n, F))  # T1.65, R_ij = l_i n
-    np.add.at(torque, sim._pj, -lev[:, 1:] * np.cross(n, F))
+    # T1.65, R_ij = l_i n: the tangential lubrication at its own lever arms (Jeffrey–Onishi),
+    # the rest at the contact point; the rolling couples -+k_R (omega_i - omega_j)_t
+    Fc = F - m["fh_t"]
+    for f, lv in ((Fc, lev), (m["fh_t"], levl)):
+        np.add.at(torque, sim._pi, -lv[:, :1] * np.cross(n, f))
+        np.add.at(torque, sim._pj, -lv[:, 1:] * np.cross(n, f))
+    dw = m["omega"][sim._pi] - m["omega"][sim._pj]
+    roll = sysm["xir"][:, None] * (dw - np.sum(dw * n, axis=1)[:, None] * n)
+    assert (np.abs(roll).max() > 0) == (model == "jeffrey_onishi")
+    np.add.at(torque, sim._pi, -roll)
+    np.add.at(torque, sim._pj, roll)
     scale = np.abs(F).max()
     assert np.abs(net).max() < 1e-6 * scale
     assert np.abs(torque).max() < 1e-6 * scale
@@ -231,6 +272,73 @@ def test_rolling_without_sliding_is_resisted_by_the_rotational_drag_alone(warm_k
     m = sim._measure()
     np.testing.assert_allclose(m["omega"][:, 1], [1 / np.pi, -1 / np.pi], rtol=1e-9)
     assert np.abs(m["vt"]).max() < 1e-12 and np.abs(m["fh"]).max() < 1e-9
+
+
+def _two_grains(d0, d1, gap, **kw):
+    """Grains of diameters d0, d1 along e3, rate control, no imposed flow to speak of."""
+    p = SuspensionParams(N=2, control="rate", Vi=1e-9, tangential_lubrication=True,
+                         polydispersity={"size_ratio": max(d0, d1) / min(d0, d1)}, **kw)
+    sim = SuspensionSimulation(p)
+    pos = np.array([[3.0, 3.0, 2.0], [3.0, 3.0, 2.0 + 0.5 * (d0 + d1) + gap]])
+    sim.initialize(0, start=make_state(pos, np.array([d0, d1]), (6.0, 6.0, 7.0)))
+    return sim
+
+
+@pytest.mark.parametrize("d1", [1.0, 1.4, 2.0])
+def test_jeffrey_onishi_pair_block_has_the_y_functions_of_two_spheres(warm_kernels, d1):
+    # the 12 x 12 pair block (one-body drags removed) against Jeffrey & Onishi's log terms:
+    # F_0 from U_0 (Y^A_11), from omega_0 and omega_1 (Y^B_11, Y^B_21), torques from
+    # omega_0, omega_1 (Y^C_11, Y^C_12, Y^C_22); normal e3, tangential e1 / rotations e2
+    # (at a gap of 1e-8: the lever arms are scaled to the centre distance, |r| / (R_0 + R_1)
+    # = 1 + 1e-8 from the at-contact values of the asymptotics)
+    g = 1e-8
+    sim = _two_grains(1.0, d1, g, lubrication_model="jeffrey_onishi")
+    sysm = sim._system(sim._pos, sim._box, sim._shift)
+    A = _full(sim, sysm)[:12, :12]
+    for i in range(2):
+        for k in range(NB):
+            A[NB * i + k, NB * i + k] -= sim._drag[i] if k < 3 else sim._rdrag[i]
+    R0, R1 = 0.5, 0.5 * d1
+    lam, ro = R1 / R0, R0 + R1
+    gA, gB, gC, gC12 = _jo_g(lam)
+    gA_, gB_, gC_, _ = _jo_g(1 / lam)
+    L = A[0, 0] / (6 * np.pi * R0 * gA)  # the regularised ln(1/xi) of this gap
+    assert L > 5
+    U0, W0, U1, W1 = 0, 4, 6, 10  # U_0 e1, omega_0 e2, U_1 e1, omega_1 e2
+    six = 6 * np.pi * L
+    tol = dict(rtol=1e-7)
+    np.testing.assert_allclose(A[U1, U1], six * R1 * gA_, rtol=1e-12)
+    np.testing.assert_allclose(A[U0, U1], -six * R0 * gA, rtol=1e-12)
+    np.testing.assert_allclose(A[U0, W0], -six * (2 / 3) * R0**2 * gB, **tol)
+    np.testing.assert_allclose(A[U0, W1], -six * (ro**2 / 6) * (4 * lam**2 / (1 + lam) ** 2) * gB_,
+                               **tol)
+    np.testing.assert_allclose(A[W0, W0], six * (4 / 3) * R0**3 * gC, **tol)
+    np.testing.assert_allclose(A[W1, W1], six * (4 / 3) * R1**3 * gC_, **tol)
+    np.testing.assert_allclose(A[W0, W1], six * (ro**3 / 6) * gC12, **tol)
+    # a rigid motion of the pair (rotation about any axis, with its translations) costs nothing
+    rng = np.random.default_rng(1)
+    x = sim._pos
+    for _ in range(3):
+        w, c, v = rng.standard_normal((3, 3))
+        u = np.concatenate([np.concatenate([v + np.cross(w, x[g] - c), w]) for g in range(2)])
+        assert abs(u @ A @ u) < 1e-12 * np.abs(A).max() * (u @ u)
+    # the pair model: no rolling resistance, lubrication at the contact point
+    B = _full(_two_grains(1.0, d1, g), sim._system(sim._pos, sim._box, sim._shift))
+    assert sysm["xir"][0] > 0 and not np.array_equal(A, B[:12, :12])
+
+
+def test_jeffrey_onishi_resists_rolling_without_sliding(warm_kernels):
+    # equal spheres: k_R = (3/5) R^2 xi_T; torques +-tau e2 roll the pair without sliding,
+    # resisted by the rotational drag and 2 k_R: omega = tau / (pi + 2 k_R)
+    sim = _two_grains(1.0, 1.0, 1e-3, lubrication_model="jeffrey_onishi")
+    sim.external_torque = np.array([[0, 1.0, 0], [0, -1.0, 0.0]])
+    m = sim._measure()
+    kr = 0.15 * _xi_t_equal_spheres(1e-3, 1e-4, 0.1)
+    np.testing.assert_allclose(m["omega"][:, 1], [1 / (np.pi + 2 * kr), -1 / (np.pi + 2 * kr)],
+                               rtol=1e-9)
+    assert np.abs(m["vt"]).max() < 1e-12
+    with pytest.raises(ValueError, match="needs tangential_lubrication: true"):
+        SuspensionParams(lubrication_model="jeffrey_onishi")
 
 
 def _follower_load(sim, load, Ft):

@@ -1,9 +1,26 @@
 """Constitutive fits on a merged dataset (SPEC §1.10, §2.6).
 
 Every law is fitted by weighted least squares (``scipy.optimize.curve_fit`` with
-``sigma`` = the blocking error bars and ``absolute_sigma=True``), so the reported standard
-errors are those the error bars imply, and ``chi2_red`` says whether the law (and the bars)
-describe the data: ~1 when they do. Points from several seeds are independent points.
+``sigma`` = the blocking error bars and ``absolute_sigma=True``), so the raw standard errors
+(``value_err_raw``) are those the error bars imply, and ``chi2_red`` says whether the law
+(and the bars) describe the data: ~1 when they do. Points from several seeds are
+independent points.
+
+Fit quality, per point and per law (issue 27, item 5):
+
+* ``pull`` = (y - law(x)) / y_err of every fitted point, at its abscissa ``pull_x`` (the
+  rate I or Vi, P* (inf for the dry point), or Phi for the viscosity divergence; for the
+  1/Phi laws y is 1/Phi with its propagated error). With honest bars and the right law the
+  pulls scatter like standard normal residuals of a fit, sum of squares = chi^2 ~ n - p, so
+  their rms is ~sqrt((n - p)/n); a pull of 3 names the point that does not fit.
+* ``value_err`` = ``value_err_raw`` x ``err_scale``, ``err_scale = sqrt(chi2_red)`` when
+  chi2_red > 1 and 1 otherwise (the Birge ratio, the Particle Data Group's scale factor):
+  when the points scatter more than their bars say (the blocking bars of a slow variable
+  are too small, or the law is not quite right), the errors the scatter implies are
+  reported rather than those of the too-small bars; ``cov`` is scaled by ``err_scale^2``
+  likewise (it feeds the yield locus). Never scaled down: with chi2_red < 1 a few points
+  may just scatter little. With correct bars the scaled errors are slightly conservative
+  (tests/analysis/test_fits.py measures the coverage of both).
 
 Laws (``law`` name: parameters):
 
@@ -36,10 +53,12 @@ several seeds per grid point the fits use the replica-combined points of
 point per grid point, after those masks.
 
 Result layout (PRODUCT.md): each fit group is an ``xarray.Dataset`` with a ``param``
-dimension and the variables ``value``, ``value_err``, ``chi2_red``, ``n_points`` (per
-parameter, repeated for the parameters of one law), ``cov`` (param x param_j, block
-diagonal per law), the coordinate ``law(param)`` and ``message``; its other dimensions are
-the campaign axes the law is fitted at (e.g. ``Pstar``).
+dimension and the variables ``value``, ``value_err``, ``value_err_raw``, ``err_scale``,
+``chi2_red``, ``n_points`` (per parameter, repeated for the parameters of one law), ``cov``
+(param x param_j, block diagonal per law, scaled), the coordinate ``law(param)`` and
+``message``; ``pull`` and ``pull_x`` over (``fit_law``, ``point``), NaN-padded, points in
+increasing ``pull_x``; its other dimensions are the campaign axes the law is fitted at
+(e.g. ``Pstar``).
 """
 
 from __future__ import annotations
@@ -76,20 +95,28 @@ class FitResult:
     law: str
     params: tuple[str, ...]
     value: np.ndarray
-    err: np.ndarray
-    cov: np.ndarray
+    err: np.ndarray  # err_raw x err_scale (module docstring)
+    cov: np.ndarray  # scaled by err_scale^2
     chi2_red: float
     n_points: int
     message: str = ""  # why the fit gave NaN, or which parameter sits at its bound
-    x: np.ndarray = field(default_factory=lambda: np.empty(0))
+    x: np.ndarray = field(default_factory=lambda: np.empty(0))  # abscissa of the points used
     y: np.ndarray = field(default_factory=lambda: np.empty(0))
     y_err: np.ndarray = field(default_factory=lambda: np.empty(0))
+    pull: np.ndarray = field(default_factory=lambda: np.empty(0))  # (y - law(x)) / y_err
+    err_scale: float = 1.0  # sqrt(chi2_red) when chi2_red > 1, else 1
 
     @classmethod
     def failed(cls, law: str, params: Sequence[str], n_points: int, message: str) -> "FitResult":
         p = len(params)
         return cls(law, tuple(params), np.full(p, np.nan), np.full(p, np.nan),
-                   np.full((p, p), np.nan), math.nan, int(n_points), message)
+                   np.full((p, p), np.nan), math.nan, int(n_points), message,
+                   err_scale=math.nan)
+
+    @property
+    def err_raw(self) -> np.ndarray:
+        """Standard errors the error bars alone imply (before the chi2_red scaling)."""
+        return self.err / self.err_scale
 
     @property
     def ok(self) -> bool:
@@ -119,8 +146,11 @@ def weighted_fit(law: str, model: Callable, x, y, err, p0: Sequence[float],
     Returns
     -------
     FitResult
-        ``err`` = sqrt(diag(cov)) with ``absolute_sigma=True``; ``chi2_red`` =
-        chi^2/(n - p) (NaN when n = p); NaN values and a message when n < p or the fit fails.
+        ``err_raw`` = sqrt(diag(pcov)) with ``absolute_sigma=True``; ``chi2_red`` =
+        chi^2/(n - p) (NaN when n = p); ``err`` = ``err_raw`` x ``err_scale`` and ``cov`` =
+        pcov x ``err_scale``^2 with ``err_scale = sqrt(max(chi2_red, 1))`` (1 when chi2_red
+        is NaN); ``pull`` = (y - model(x))/err per point; NaN values and a message when
+        n < p or the fit fails.
     """
     x, y, err = _select(x, y, err)
     n, p = x.size, len(params)
@@ -133,13 +163,16 @@ def weighted_fit(law: str, model: Callable, x, y, err, p0: Sequence[float],
         return FitResult.failed(law, params, n, f"fit did not converge ({exc})")
     resid = (y - model(x, *popt)) / err
     chi2_red = float(resid @ resid / (n - p)) if n > p else math.nan
+    # the Birge ratio: errors of the scatter when the points scatter more than their bars
+    scale = math.sqrt(chi2_red) if np.isfinite(chi2_red) and chi2_red > 1.0 else 1.0
+    pcov = np.asarray(pcov, float) * scale**2
     perr = np.sqrt(np.clip(np.diag(pcov), 0.0, np.inf))
     # a parameter stuck at a bound is ill-determined by the data: keep it, but say so
     lo, hi = (np.broadcast_to(np.asarray(b, float), popt.shape) for b in bounds)
     at = [f"{name} at its bound {b:g}" for name, v, l, h in zip(params, popt, lo, hi, strict=False)
           for b in (l, h) if np.isfinite(b) and abs(v - b) <= 1e-6 * max(1.0, abs(b))]
-    return FitResult(law, tuple(params), np.asarray(popt, float), perr, np.asarray(pcov, float),
-                     chi2_red, n, "; ".join(at), x, y, err)
+    return FitResult(law, tuple(params), np.asarray(popt, float), perr, pcov,
+                     chi2_red, n, "; ".join(at), x, y, err, resid, scale)
 
 
 def _offset_power_guess(x, y, err, sign: float = 1.0) -> tuple[float, float, float]:
@@ -205,7 +238,14 @@ def fit_phi_rate(rate, Phi, Phi_err, law: str = "Phi_I") -> FitResult:
     value = np.array([1.0 / r.value[0], r.value[1], r.value[2]])
     return FitResult(law, ("Phi0", "e", "nu"), value, np.sqrt(np.clip(np.diag(cov), 0, np.inf)), cov,
                      r.chi2_red, r.n_points, r.message.replace("inv_Phi0 at its bound 1", "Phi0 at its bound 1"),
-                     r.x, r.y, r.y_err)
+                     r.x, r.y, r.y_err, r.pull, r.err_scale)
+
+
+def _on_pstar(r: FitResult) -> FitResult:
+    """A P* law's points at their P* (fitted on s = 1/P*; s = 0, the dry point, is inf)."""
+    with np.errstate(divide="ignore"):
+        r.x = np.where(r.x == 0, np.inf, 1.0 / r.x) if r.x.size else r.x
+    return r
 
 
 def fit_mu_pstar(Pstar, mu, mu_err) -> FitResult:
@@ -216,9 +256,10 @@ def fit_mu_pstar(Pstar, mu, mu_err) -> FitResult:
         return FitResult.failed("mu_Pstar", ("mu_inf", "B", "beta"), x.size,
                                 f"{x.size} usable point(s) for 3 parameters")
     a, b, p = _offset_power_guess(x, y, e)
-    return weighted_fit("mu_Pstar", _mu_pstar, x, y, e, (a, b, np.clip(p, *EXPONENT_BOUNDS)),
-                        ("mu_inf", "B", "beta"),
-                        bounds=([-np.inf, -np.inf, EXPONENT_BOUNDS[0]], [np.inf, np.inf, EXPONENT_BOUNDS[1]]))
+    return _on_pstar(weighted_fit("mu_Pstar", _mu_pstar, x, y, e, (a, b, np.clip(p, *EXPONENT_BOUNDS)),
+                                  ("mu_inf", "B", "beta"),
+                                  bounds=([-np.inf, -np.inf, EXPONENT_BOUNDS[0]],
+                                          [np.inf, np.inf, EXPONENT_BOUNDS[1]])))
 
 
 def fit_phi_pstar(Pstar, Phi, Phi_err) -> FitResult:
@@ -229,9 +270,10 @@ def fit_phi_pstar(Pstar, Phi, Phi_err) -> FitResult:
         return FitResult.failed("Phi_Pstar", ("Phi_inf", "C", "lambda"), x.size,
                                 f"{x.size} usable point(s) for 3 parameters")
     a, b, p = _offset_power_guess(x, y, e)
-    return weighted_fit("Phi_Pstar", _phi_pstar, x, y, e, (a, -b, np.clip(p, *EXPONENT_BOUNDS)),
-                        ("Phi_inf", "C", "lambda"),
-                        bounds=([-np.inf, -np.inf, EXPONENT_BOUNDS[0]], [np.inf, np.inf, EXPONENT_BOUNDS[1]]))
+    return _on_pstar(weighted_fit("Phi_Pstar", _phi_pstar, x, y, e, (a, -b, np.clip(p, *EXPONENT_BOUNDS)),
+                                  ("Phi_inf", "C", "lambda"),
+                                  bounds=([-np.inf, -np.inf, EXPONENT_BOUNDS[0]],
+                                          [np.inf, np.inf, EXPONENT_BOUNDS[1]])))
 
 
 def _ln_eta_divergence(Phi, A, Phi_star, alpha_eta):
@@ -319,38 +361,60 @@ def _results_to_dataset(results: list[tuple[dict, list[FitResult]]], group_dims:
     P = len(param)
     value = np.full(shape + (P,), np.nan)
     err = np.full(shape + (P,), np.nan)
+    scale = np.full(shape + (P,), np.nan)
     chi2 = np.full(shape + (P,), np.nan)
     npts = np.zeros(shape + (P,), dtype=int)
     cov = np.full(shape + (P, P), np.nan)
     msg = np.full(shape + (P,), "", dtype=object)
+    law_names = [r.law for r in laws]
+    n_max = max([1] + [r.pull.size for _, fits in results for r in fits])
+    pull = np.full(shape + (len(laws), n_max), np.nan)
+    pull_x = np.full(shape + (len(laws), n_max), np.nan)
     for sel, fits in results:
         idx = tuple(int(np.flatnonzero(_same(coords[d], sel[d]))[0]) for d in group_dims)
         k = 0
-        for r in fits:
+        for j, r in enumerate(fits):
             n = len(r.params)
             value[idx + (slice(k, k + n),)] = r.value
             err[idx + (slice(k, k + n),)] = r.err
+            scale[idx + (slice(k, k + n),)] = r.err_scale
             chi2[idx + (slice(k, k + n),)] = r.chi2_red
             npts[idx + (slice(k, k + n),)] = r.n_points
             cov[idx + (slice(k, k + n), slice(k, k + n))] = r.cov
             msg[idx + (slice(k, k + n),)] = r.message
+            if r.pull.size:
+                order = np.argsort(r.x, kind="stable")
+                pull[idx + (j, slice(0, r.pull.size))] = r.pull[order]
+                pull_x[idx + (j, slice(0, r.pull.size))] = r.x[order]
             k += n
     dims = tuple(group_dims) + ("param",)
+    pdims = tuple(group_dims) + ("fit_law", "point")
+    with np.errstate(invalid="ignore"):
+        err_raw = err / scale
     ds = xr.Dataset(
         {"value": (dims, value, {"long_name": "fitted parameter value", "units": "1",
-                                 "ancillary_variables": "value_err chi2_red n_points message"}),
-         "value_err": (dims, err, {"long_name": "standard error (absolute_sigma, from the blocking error bars)",
-                                   "units": "1"}),
+                                 "ancillary_variables": "value_err value_err_raw err_scale chi2_red n_points message"}),
+         "value_err": (dims, err, {"long_name": "standard error: value_err_raw x err_scale (scaled by "
+                                                "sqrt(chi2_red) when chi2_red > 1)", "units": "1"}),
+         "value_err_raw": (dims, err_raw, {"long_name": "standard error the error bars imply (absolute_sigma, "
+                                                        "not scaled by chi2_red)", "units": "1"}),
+         "err_scale": (dims, scale, {"long_name": "error scale factor sqrt(max(chi2_red, 1)) of the law "
+                                                  "(1 when chi2_red is NaN)", "units": "1"}),
          "chi2_red": (dims, chi2, {"long_name": "reduced chi^2 of the law the parameter belongs to (NaN: no degree of freedom)",
                                   "units": "1"}),
          "n_points": (dims, npts, {"long_name": "points used by the fit", "units": "1"}),
-         "cov": (dims + ("param_j",), cov, {"long_name": "covariance of the parameters (block diagonal per law)",
-                                           "units": "1"}),
-         "message": (dims, msg.astype(str), {"long_name": "why a fit gave NaN, or a parameter at its bound (empty when fine)"})},
+         "cov": (dims + ("param_j",), cov, {"long_name": "covariance of the parameters (block diagonal per law, "
+                                                        "scaled by err_scale^2)", "units": "1"}),
+         "message": (dims, msg.astype(str), {"long_name": "why a fit gave NaN, or a parameter at its bound (empty when fine)"}),
+         "pull": (pdims, pull, {"long_name": "pull (y - law(x))/y_err of each fitted point (NaN: padding)",
+                                "units": "1", "ancillary_variables": "pull_x"}),
+         "pull_x": (pdims, pull_x, {"long_name": "abscissa of each fitted point (I or Vi; P*, inf = dry; Phi "
+                                                 "for eta_Phi), increasing", "units": "1"})},
         coords={**{d: coords[d] for d in group_dims},
                 "param": ("param", param, {"long_name": "fitted parameter (all dimensionless)"}),
                 "param_j": ("param_j", param, {"long_name": "fitted parameter (second index of cov)"}),
-                "law": ("param", law_of, {"long_name": "law the parameter belongs to"})},
+                "law": ("param", law_of, {"long_name": "law the parameter belongs to"}),
+                "fit_law": ("fit_law", law_names, {"long_name": "law the pulls belong to"})},
         attrs=attrs or {})
     return ds
 
@@ -545,9 +609,20 @@ def _jsonable(v):
     return jsonable(v)
 
 
+def _pulls_of(sub: xr.Dataset, law: str) -> tuple[np.ndarray, np.ndarray]:
+    """(x, pull) of the fitted points of ``law`` in one group point (padding dropped)."""
+    if "pull" not in sub or law not in sub["fit_law"].values:
+        return np.empty(0), np.empty(0)
+    pull = np.asarray(sub["pull"].sel(fit_law=law).values, float)
+    x = np.asarray(sub["pull_x"].sel(fit_law=law).values, float)
+    keep = np.isfinite(pull)
+    return x[keep], pull[keep]
+
+
 def fits_to_json(fits: dict[str, xr.Dataset]) -> dict:
-    """{group: [{coords, law, params: {name: {value, err}}, chi2_red, n_points, message}]}
-    (standard JSON as every JSON file of wetshear: ``inf`` as the string "inf", NaN as null)."""
+    """{group: [{coords, law, params: {name: {value, err, err_raw}}, chi2_red, err_scale,
+    n_points, pulls: {x, pull}, message}]} (standard JSON as every JSON file of wetshear:
+    ``inf`` as the string "inf", NaN as null)."""
     out: dict = {}
     for group, fds in fits.items():
         if "value" not in fds:
@@ -562,14 +637,19 @@ def fits_to_json(fits: dict[str, xr.Dataset]) -> dict:
             sub = fds.isel(dict(zip(gdims, idx, strict=False)))
             for law in dict.fromkeys(sub["law"].values.tolist()):
                 s = sub.sel(param=sub["param"].values[sub["law"].values == law])
+                raw = s["value_err_raw"] if "value_err_raw" in s else s["value_err"]
+                px, pull = _pulls_of(sub, law)
                 rows.append({
                     "coords": {d: _jsonable(sub[d].values.item()) for d in gdims},
                     "law": law,
                     "params": {p: {"value": _jsonable(s["value"].sel(param=p).item()),
-                                   "err": _jsonable(s["value_err"].sel(param=p).item())}
+                                   "err": _jsonable(s["value_err"].sel(param=p).item()),
+                                   "err_raw": _jsonable(raw.sel(param=p).item())}
                                for p in s["param"].values.tolist()},
                     "chi2_red": _jsonable(s["chi2_red"].values[0]),
+                    "err_scale": _jsonable(s["err_scale"].values[0]) if "err_scale" in s else 1.0,
                     "n_points": int(s["n_points"].values[0]),
+                    "pulls": {"x": _jsonable(px), "pull": _jsonable(pull)},
                     "message": str(s["message"].values[0]),
                 })
         entry = {"fits": rows, "attrs": {k: _jsonable(v) for k, v in fds.attrs.items()}}
@@ -630,8 +710,18 @@ def _coord_text(v) -> str:
     return str(v)
 
 
+def _pulls_text(x: np.ndarray, pull: np.ndarray, law: str) -> str:
+    """``pulls (y - law)/err at I = 0.01 +0.41, 0.0316 -1.10, ...`` (dry P* as "dry")."""
+    axis = {"Pstar": "P*", "Phi": "Phi"}.get(law.rsplit("_", 1)[-1], law.rsplit("_", 1)[-1])
+    points = ", ".join(f"{'dry' if math.isinf(v) else f'{v:.3g}'} {q:+.2f}"
+                       for v, q in zip(x, pull, strict=True))
+    return f"pulls (y - law)/err at {axis} = {points}"
+
+
 def format_table(fits: dict[str, xr.Dataset]) -> str:
-    """A plain-text table of every fitted law with uncertainties (value ± err)."""
+    """A plain-text table of every fitted law with uncertainties (value ± err, err scaled by
+    sqrt(chi2_red) when chi2_red > 1: the scale is printed), chi2_red, and under each row the
+    pulls (y - law)/err of its points."""
     lines: list[str] = []
     for group, fds in fits.items():
         if "value" not in fds:
@@ -644,7 +734,7 @@ def format_table(fits: dict[str, xr.Dataset]) -> str:
         for law in laws:
             params = fds["param"].values[fds["law"].values == law].tolist()
             head = "".join(f"{d:>10}" for d in gdims) + "".join(f"{p:>22}" for p in params) + \
-                f"{'chi2_red':>10}{'n':>4}"
+                f"{'chi2_red':>10}{'scale':>7}{'n':>4}"
             lines.append(f"  {law}")
             lines.append("  " + head)
             shape = tuple(fds.sizes[d] for d in gdims)
@@ -655,11 +745,18 @@ def format_table(fits: dict[str, xr.Dataset]) -> str:
                     row += " " + f"{pm(sub['value'].sel(param=p).item(), sub['value_err'].sel(param=p).item()):>21}"
                 c = sub["chi2_red"].sel(param=params[0]).item()
                 n = int(sub["n_points"].sel(param=params[0]).item())
-                row += f"{c:>10.3g}{n:>4}"
+                k = sub["err_scale"].sel(param=params[0]).item() if "err_scale" in sub else 1.0
+                row += f"{c:>10.3g}{k:>7.3g}{n:>4}"
                 m = str(sub["message"].sel(param=params[0]).item())
                 lines.append("  " + row + (f"   ({m})" if m else ""))
+                px, pull = _pulls_of(sub, law)
+                if pull.size:
+                    lines.append("      " + _pulls_text(px, pull, law))
         if "I_used" in fds:
             used = ", ".join(f"P*={p:g}: I={i:g}" for p, i in zip(fds["Pstar"].values, np.ravel(fds["I_used"].values), strict=False)
                              if np.isfinite(i))
             lines.append(f"  points at the smallest I: {used}")
+    if lines:
+        lines.append("errors are scaled by 'scale' = sqrt(chi2_red) where chi2_red > 1 "
+                     "(fits.json: err_raw unscaled)")
     return "\n".join(lines)

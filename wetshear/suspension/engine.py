@@ -300,9 +300,10 @@ class SuspensionSimulation(Simulation):
         sliding flags ``slide`` (which decide the contact dashpots)."""
         p = self.params
         t0 = _time.perf_counter()
-        nrm, lev, xin, xit, xid = gen.pair_coefficients(
+        jo = p.lubrication_model == "jeffrey_onishi"
+        nrm, lev, levl, xin, xit, xir, xid = gen.pair_coefficients(
             r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max, p.tangential_lubrication,
-            self.dashpot, slide, self.friction)
+            self.dashpot, slide, self.friction, jo)
         fcon = gen.contact_forces(gap, nrm, xt, self.kn, self.kt)
         N = p.N
         f_ext = np.zeros((N, 6))
@@ -312,12 +313,13 @@ class SuspensionSimulation(Simulation):
             f_ext[:, 3:] = self.external_torque
         P_omega = P_REF * float(np.prod(box))
         data, b = gen.assemble(self._indices.shape[0], N, self.pressure, self._pi, self._pj, r, nrm,
-                               lev, xin, xit, xid, fcon, self._diag_ptr, self._pair_ptr,
+                               lev, levl, xin, xit, xir, xid, fcon, self._diag_ptr, self._pair_ptr,
                                self._eps_ptr, self._drag, self._rdrag, self.gamma_dot, P_omega,
-                               f_ext)
+                               f_ext, jo)
         fc = np.where(gap < 0.0, self.kn * (-gap), 0.0)
         self.timers["build"] += _time.perf_counter() - t0
-        return {"r": r, "gap": gap, "nrm": nrm, "lev": lev, "xi": xin, "xit": xit, "xid": xid,
+        return {"r": r, "gap": gap, "nrm": nrm, "lev": lev, "levl": levl if jo else lev,
+                "xi": xin, "xit": xit, "xir": xir, "xid": xid,
                 "fcon": fcon, "data": data, "b": b, "fc": fc, "P_omega": P_omega,
                 "xt": xt, "slide": slide, "box": box}
 
@@ -358,6 +360,19 @@ class SuspensionSimulation(Simulation):
                                                  self.gamma_dot)
             sysm["dv_of"] = u
         return sysm["dv"]
+
+    def _lubrication_velocity(self, sysm, u):
+        """dV at the tangential lubrication's point: the mid-gap one (:meth:`_relative_velocity`)
+        but for the Jeffrey–Onishi lever arms of unequal spheres."""
+        if sysm["levl"] is sysm["lev"]:
+            return self._relative_velocity(sysm, u)
+        return gen.relative_velocities(self._pi, self._pj, sysm["r"], sysm["nrm"], sysm["levl"],
+                                       u, self.params.N, self.pressure, self.gamma_dot)
+
+    def _rolling(self, sysm, omega):
+        """Tangential part of omega_i - omega_j per pair (M, 3)."""
+        dw = omega[self._pi] - omega[self._pj]
+        return dw - np.sum(dw * sysm["nrm"], axis=1)[:, None] * sysm["nrm"]
 
     def _advance_springs(self, sa, ua, sb, ub, dt, gap, nrm):
         """Tangential springs after a move of dt from the current state.
@@ -567,10 +582,11 @@ class SuspensionSimulation(Simulation):
         vt, eps = self._split(u)
         if self.rotations:
             dv = self._relative_velocity(sysm, u)
+            dvl = self._lubrication_velocity(sysm, u)
             fn, ft, fcn, fct = gen.pair_forces(sysm["nrm"], sysm["xi"], sysm["xit"], sysm["xid"],
-                                               sysm["fcon"], dv)
+                                               sysm["fcon"], dv, dvl)
             m = {"sys": sysm, "vt": vt, "eps": eps, "fh": fn + ft, "fc": fcn, "fh_t": ft,
-                 "fc_t": fct, "dv": dv, "omega": self._omega(u)}
+                 "fc_t": fct, "dv": dv, "dvl": dvl, "omega": self._omega(u)}
         else:
             fh, fcn = rs.pair_forces(self._pi, self._pj, sysm["r"], sysm["R"], sysm["nrm"],
                                      sysm["fc"], vt, self.gamma_dot, eps)
@@ -617,10 +633,14 @@ class SuspensionSimulation(Simulation):
             dw = m["omega"].copy()
             dw[:, 2] += 0.5 * self.gamma_dot
             drag_diss = float(np.sum(self._drag[:, None] * vt**2) + np.sum(self._rdrag[:, None] * dw**2))
-            dv = m["dv"]
-            dn = np.sum(dv * sysm["nrm"], axis=1)
-            dt2 = np.sum(dv * dv, axis=1) - dn * dn
-            pair_diss = float(np.sum(sysm["xi"] * dn * dn + (sysm["xit"] + sysm["xid"]) * dt2))
+            def tangential2(v):
+                vn = np.sum(v * sysm["nrm"], axis=1)
+                return vn, np.sum(v * v, axis=1) - vn * vn
+            dn, dt2 = tangential2(m["dv"])
+            _, dl2 = tangential2(m["dvl"])
+            roll = self._rolling(sysm, m["omega"])
+            pair_diss = float(np.sum(sysm["xi"] * dn * dn + sysm["xid"] * dt2 + sysm["xit"] * dl2
+                                     + sysm["xir"] * np.sum(roll * roll, axis=1)))
             return drag_diss, pair_diss
         drag_diss = float(np.sum(self._drag[:, None] * vt**2))
         dv = (vt[self._pi] - vt[self._pj])

@@ -98,16 +98,54 @@ def xi_tangential(g, dmean, di, dj, g_min, g_max):
     return v if v > 0.0 else 0.0
 
 
+@njit(cache=True, inline="always")
+def jeffrey_onishi_factors(di, dj):
+    """Lever fraction f_i and rolling ratio k_R / xi_T (an area) of the complete
+    Jeffrey–Onishi leading log terms of two spheres of diameters di, dj (SPEC §2.7).
+
+    With radii R_i, R_j = lambda R_i, the log(1/xi) parts of Y^A_11, Y^B_11, Y^C_11 (Jeffrey &
+    Onishi 1984; LF-DEM's ``func_g2_YA``, ``func_g2_YB``, ``func_g2_YC``)::
+
+        g_A = (4/15) lambda (2 + lambda + 2 lambda^2) / (1 + lambda)^3
+        g_B = -(1/5) lambda (4 + lambda) / (1 + lambda)^2
+        g_C = (2/5) lambda / (1 + lambda)
+
+    are, exactly, a sliding drag xi_T = 6 pi eta0 R_i g_A ln(1/xi) on the relative velocity
+    at the point at l_i = -(2/3) R_i g_B / g_A from the centre of i (l_i + l_j = R_i + R_j:
+    the Y^B couplings of both grains), plus a rolling resistance k_R on the tangential part of
+    omega_i - omega_j with ``k_R = 6 pi eta0 ln(1/xi) ((4/3) R_i^3 g_C - R_i g_A l_i^2)``, which
+    reproduces Y^C_11, Y^C_12 and Y^C_22 together (tests/suspension/test_general.py checks
+    the whole 12 x 12 block against the Y functions). Both parts vanish for a rigid motion of
+    the pair. Equal spheres: f = 1/2, k_R / xi_T = (3/5) R^2."""
+    ri = 0.5 * di
+    lam = dj / di
+    l1 = 1.0 + lam
+    g_a = (4.0 / 15.0) * lam * (2.0 + lam + 2.0 * lam * lam) / (l1 * l1 * l1)
+    g_b = -0.2 * lam * (4.0 + lam) / (l1 * l1)
+    g_c = 0.4 * lam / l1
+    li = -(2.0 / 3.0) * ri * g_b / g_a
+    frac = li / (ri * l1)
+    ratio = ((4.0 / 3.0) * ri * ri * ri * g_c - ri * g_a * li * li) / (ri * g_a)
+    return frac, ratio
+
+
 @njit(cache=True)
-def pair_coefficients(r, gap, diam, pi, pj, g_min, g_max, tangential, dashpot, sliding, mu_on):
-    """Normals n (M, 3), lever arms (M, 2), xi_N (M,), lubrication xi_T (M,) and the contact
-    dashpot coefficient (M,): ``dashpot`` on sticking contacts (gap < 0, not sliding) when
-    friction is on, else 0. ``tangential``: xi_T on (else 0)."""
+def pair_coefficients(r, gap, diam, pi, pj, g_min, g_max, tangential, dashpot, sliding, mu_on,
+                      jeffrey_onishi):
+    """Normals n (M, 3), lever arms (M, 2) of the contact point, those of the tangential
+    lubrication (M, 2), xi_N (M,), lubrication xi_T (M,), the rolling resistance k_R (M,) and
+    the contact dashpot coefficient (M,): ``dashpot`` on sticking contacts (gap < 0, not
+    sliding) when friction is on, else 0. ``tangential``: xi_T on (else 0);
+    ``jeffrey_onishi``: the complete Jeffrey–Onishi form (:func:`jeffrey_onishi_factors`:
+    lubrication lever arms of Y^B and k_R of Y^C), else the pair drag of T1.62 (lubrication
+    at the contact point, k_R = 0)."""
     m = pi.shape[0]
     nrm = np.empty((m, 3))
     lev = np.empty((m, 2))
+    levl = np.empty((m, 2))
     xin = np.empty(m)
     xit = np.zeros(m)
+    xir = np.zeros(m)
     xid = np.zeros(m)
     for p in range(m):
         di = diam[pi[p]]
@@ -120,12 +158,19 @@ def pair_coefficients(r, gap, diam, pi, pj, g_min, g_max, tangential, dashpot, s
             nrm[p, k] = r[p, k] / dist
         lev[p, 0] = dist * di / (di + dj)
         lev[p, 1] = dist * dj / (di + dj)
+        levl[p, 0] = lev[p, 0]
+        levl[p, 1] = lev[p, 1]
         xin[p] = xi_normal(g, dmean, a_red * a_red, g_min, g_max)  # the special case's law
         if tangential:
             xit[p] = xi_tangential(g, dmean, di, dj, g_min, g_max)
+            if jeffrey_onishi:
+                frac, ratio = jeffrey_onishi_factors(di, dj)
+                levl[p, 0] = dist * frac
+                levl[p, 1] = dist - levl[p, 0]
+                xir[p] = ratio * xit[p]
         if mu_on and g < 0.0 and not sliding[p]:
             xid[p] = dashpot
-    return nrm, lev, xin, xit, xid
+    return nrm, lev, levl, xin, xit, xir, xid
 
 
 @njit(cache=True, inline="always")
@@ -156,14 +201,32 @@ def _pair_tensor(n0, n1, n2, xn, xt, R):
         R[a, a] += xt
 
 
+@njit(cache=True, inline="always")
+def _add_btrb(B, R, RB, K, w, nloc, gy, fcon, p, with_springs, b_loc):
+    """K += B^T R B (lower triangle, nloc x nloc) and b_loc += B^T (gamma_dot y R e1 - F_c)
+    (F_c, the spring force of pair p, if ``with_springs``); gy = gamma_dot y."""
+    for a in range(3):
+        for c in range(nloc):
+            RB[a, c] = R[a, 0] * B[0, c] + R[a, 1] * B[1, c] + R[a, 2] * B[2, c]
+        w[a] = gy * R[a, 0] - (fcon[p, a] if with_springs else 0.0)
+    for rr in range(nloc):
+        for c in range(rr + 1):
+            K[rr, c] += B[0, rr] * RB[0, c] + B[1, rr] * RB[1, c] + B[2, rr] * RB[2, c]
+    for c in range(nloc):
+        b_loc[c] += B[0, c] * w[0] + B[1, c] * w[1] + B[2, c] * w[2]
+
+
 @njit(cache=True)
-def assemble(nnz, n_grains, pressure, pi, pj, r, nrm, lev, xin, xit, xid, fcon, diag_ptr,
-             pair_ptr, eps_ptr, drag, rdrag, gamma_dot, P_omega, f_ext):
+def assemble(nnz, n_grains, pressure, pi, pj, r, nrm, lev, levl, xin, xit, xir, xid, fcon,
+             diag_ptr, pair_ptr, eps_ptr, drag, rdrag, gamma_dot, P_omega, f_ext, jeffrey_onishi):
     """Lower-triangle data (nnz,) of Xi and the right-hand side b (ndof,).
 
     fcon (M, 3): contact force on j by i (spring parts; the dashpot xid is in the matrix);
     drag, rdrag (N,): one-body translational and rotational drag; f_ext (N, 6): external
-    forces and torques."""
+    forces and torques. ``jeffrey_onishi``: the tangential lubrication xi_T acts at the lever
+    arms ``levl`` (the contact forces and dashpot at ``lev``) and the rolling resistance xir
+    on the tangential part of omega_i - omega_j (:func:`jeffrey_onishi_factors`); otherwise
+    levl = lev and xir = 0, one product B^T R B per pair."""
     m = pi.shape[0]
     ndof = NB * n_grains + (1 if pressure else 0)
     nloc = 13 if pressure else 12
@@ -176,6 +239,7 @@ def assemble(nnz, n_grains, pressure, pi, pj, r, nrm, lev, xin, xit, xid, fcon, 
     RB = np.empty((3, 13))
     K = np.empty((13, 13))
     w = np.empty(3)
+    b_loc = np.empty(13)
     for p in range(m):
         if xin[p] == 0.0 and xit[p] == 0.0 and xid[p] == 0.0 \
                 and fcon[p, 0] == 0.0 and fcon[p, 1] == 0.0 and fcon[p, 2] == 0.0:
@@ -184,15 +248,29 @@ def assemble(nnz, n_grains, pressure, pi, pj, r, nrm, lev, xin, xit, xid, fcon, 
         j = pj[p]
         y = r[p, 1]
         n0, n1, n2 = nrm[p, 0], nrm[p, 1], nrm[p, 2]
+        K[:, :] = 0.0
+        b_loc[:] = 0.0
         _local_b(n0, n1, n2, lev[p, 0], lev[p, 1], y, pressure, B)
-        _pair_tensor(n0, n1, n2, xin[p], xit[p] + xid[p], R)
-        for a in range(3):
-            for c in range(nloc):
-                RB[a, c] = R[a, 0] * B[0, c] + R[a, 1] * B[1, c] + R[a, 2] * B[2, c]
-            w[a] = gamma_dot * y * R[a, 0] - fcon[p, a]
-        for rr in range(nloc):
-            for c in range(rr + 1):
-                K[rr, c] = B[0, rr] * RB[0, c] + B[1, rr] * RB[1, c] + B[2, rr] * RB[2, c]
+        if jeffrey_onishi:
+            # contact point: squeeze, dashpot, springs; lubrication point: xi_T; rolling
+            _pair_tensor(n0, n1, n2, xin[p], xid[p], R)
+            _add_btrb(B, R, RB, K, w, nloc, gamma_dot * y, fcon, p, True, b_loc)
+            if xit[p] != 0.0:
+                _local_b(n0, n1, n2, levl[p, 0], levl[p, 1], y, pressure, B)
+                _pair_tensor(n0, n1, n2, 0.0, xit[p], R)
+                _add_btrb(B, R, RB, K, w, nloc, gamma_dot * y, fcon, p, False, b_loc)
+            kr = xir[p]
+            nv = (n0, n1, n2)
+            for a in range(3):
+                for c in range(a + 1):
+                    t = kr * ((1.0 if a == c else 0.0) - nv[a] * nv[c])
+                    K[3 + a, 3 + c] += t
+                    K[9 + a, 9 + c] += t
+                for c in range(3):
+                    K[9 + a, 3 + c] -= kr * ((1.0 if a == c else 0.0) - nv[a] * nv[c])
+        else:
+            _pair_tensor(n0, n1, n2, xin[p], xit[p] + xid[p], R)
+            _add_btrb(B, R, RB, K, w, nloc, gamma_dot * y, fcon, p, True, b_loc)
         # scatter K (lower triangle in global order: i-block < j-block < epsdot)
         for c in range(6):
             q = diag_ptr[i, c]
@@ -210,10 +288,10 @@ def assemble(nnz, n_grains, pressure, pi, pj, r, nrm, lev, xin, xit, xid, fcon, 
         if pressure:
             eps_diag += K[12, 12]
         for c in range(6):
-            b[NB * i + c] += B[0, c] * w[0] + B[1, c] * w[1] + B[2, c] * w[2]
-            b[NB * j + c] += B[0, 6 + c] * w[0] + B[1, 6 + c] * w[1] + B[2, 6 + c] * w[2]
+            b[NB * i + c] += b_loc[c]
+            b[NB * j + c] += b_loc[6 + c]
         if pressure:
-            b[e] += y * w[1]
+            b[e] += b_loc[12]
     w_inf = -0.5 * gamma_dot  # vorticity of the imposed flow, along e3
     for i in range(n_grains):
         for k in range(6):
@@ -248,9 +326,10 @@ def relative_velocities(pi, pj, r, nrm, lev, u, n_grains, pressure, gamma_dot):
 
 
 @njit(cache=True)
-def pair_forces(nrm, xin, xit, xid, fcon, dv):
-    """Forces on j by i (M, 3): lubrication normal, lubrication tangential, contact (spring
-    parts + dashpot), contact tangential (spring + dashpot)."""
+def pair_forces(nrm, xin, xit, xid, fcon, dv, dvl):
+    """Forces on j by i (M, 3): lubrication normal, lubrication tangential (on dvl, the
+    relative velocity at the lubrication's point: dv but for the Jeffrey–Onishi lever arms),
+    contact (spring parts + dashpot), contact tangential (spring + dashpot)."""
     m = nrm.shape[0]
     fn = np.empty((m, 3))
     ft = np.empty((m, 3))
@@ -258,11 +337,12 @@ def pair_forces(nrm, xin, xit, xid, fcon, dv):
     fct = np.empty((m, 3))
     for p in range(m):
         dn = nrm[p, 0] * dv[p, 0] + nrm[p, 1] * dv[p, 1] + nrm[p, 2] * dv[p, 2]
+        dln = nrm[p, 0] * dvl[p, 0] + nrm[p, 1] * dvl[p, 1] + nrm[p, 2] * dvl[p, 2]
         fcn = fcon[p, 0] * nrm[p, 0] + fcon[p, 1] * nrm[p, 1] + fcon[p, 2] * nrm[p, 2]
         for a in range(3):
             t = dv[p, a] - dn * nrm[p, a]
             fn[p, a] = xin[p] * dn * nrm[p, a]
-            ft[p, a] = xit[p] * t
+            ft[p, a] = xit[p] * (dvl[p, a] - dln * nrm[p, a])
             fct[p, a] = fcon[p, a] - fcn * nrm[p, a] + xid[p] * t
             fc[p, a] = fcn * nrm[p, a] + fct[p, a]
     return fn, ft, fc, fct

@@ -75,6 +75,14 @@ class SuspensionParams(BaseModel):
         False, description="tangential log term xi_T = (pi eta0 a/2) ln(a/(2g)) of the pair drag "
                            "(SPEC §2.1, §2.7); switches on the rotations (6 unknowns per grain, "
                            "torque balance)")
+    lubrication_model: Literal["pair", "jeffrey_onishi"] = Field(
+        "pair", json_schema_extra={"identity_neutral": "pair"},
+        description="form of the tangential lubrication (with tangential_lubrication: true): "
+                    "pair = the study's pair drag T1.62, xi_T on the relative velocity at the "
+                    "mid-gap point (no resistance to rolling without sliding); jeffrey_onishi = "
+                    "the complete Jeffrey-Onishi leading log terms Y^A, Y^B, Y^C of two spheres "
+                    "(LF-DEM's model, SPEC §2.7): the same xi_T with the Y^B lever arms and a "
+                    "rolling resistance from Y^C (docs/suspension.md)")
     stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3); "
                                                 "with rotations also the rotational drag pi eta0 a_i^3 "
                                                 "(SPEC §2.7)")
@@ -128,6 +136,11 @@ class SuspensionParams(BaseModel):
     def _gaps(self):
         if not self.g_min < self.g_max:
             raise ValueError("g_min must be smaller than g_max")
+        if self.lubrication_model == "jeffrey_onishi" and not self.tangential_lubrication:
+            raise ValueError(
+                "lubrication_model: jeffrey_onishi is a form of the tangential lubrication: it "
+                "needs tangential_lubrication: true (allowed: lubrication_model pair | "
+                "jeffrey_onishi)")
         if self.rotations and not self.stokes_drag:
             raise ValueError(
                 "stokes_drag: false is allowed only for the central-force case: with rotations "
