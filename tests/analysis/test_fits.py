@@ -244,6 +244,31 @@ def test_drifting_runs_are_excluded_unless_asked():
     assert with_drift["n_points"].sel(Pstar=0.436, param="Phi0").item() == len(I_GRID)
     assert with_drift["chi2_red"].sel(Pstar=0.436, param="Phi0").item() > 100
 
+def test_values_without_a_blocking_plateau_are_excluded_per_variable_unless_asked():
+    """A Phi without plateau (its bar a lower bound) leaves the Phi fit, not the mu fit."""
+    rng = np.random.default_rng(7)
+    ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
+    point = {"I": I_GRID[4], "Pstar": 1.0, "seed": 1}
+    ds["mu_plateau"] = xr.ones_like(ds["mu"])
+    ds["Phi_plateau"] = xr.ones_like(ds["Phi"])
+    ds["Phi_plateau"].loc[point] = 0.0
+    ds["Phi_plateau"].loc[{"I": I_GRID[0], "Pstar": 1.0, "seed": 1}] = np.nan  # no flag: fitted
+    ds["Phi"].loc[point] = 0.4  # far off, with its too-small bar
+    fits = fit_rate_laws(ds)
+    at = fits.sel(Pstar=1.0)
+    assert at["n_points"].sel(param="Phi0").item() == len(I_GRID) - 1
+    assert at["n_points"].sel(param="mu0").item() == len(I_GRID)
+    assert I_GRID[4] not in at["pull_x"].sel(fit_law="Phi_I").values
+    assert fits.attrs["include_no_plateau"] == 0
+    with_all = fit_rate_laws(ds, include_no_plateau=True)
+    assert with_all.sel(Pstar=1.0)["n_points"].sel(param="Phi0").item() == len(I_GRID)
+    # the bad point is the one with the large pull
+    pulls = with_all.sel(Pstar=1.0)["pull"].sel(fit_law="Phi_I")
+    x = with_all.sel(Pstar=1.0)["pull_x"].sel(fit_law="Phi_I")
+    assert x.values[int(np.nanargmax(np.abs(pulls.values)))] == I_GRID[4]
+    assert fit_campaign(ds)["quasistatic"].attrs["include_no_plateau"] == 0
+
+
 def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):
     rng = np.random.default_rng(3)
     ds, mu0, Phi0 = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))

@@ -43,9 +43,10 @@ def make_campaign(tmp_path: Path, axes: dict, *, engine: str = "dem", seeds=(1,)
 
 def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: str = "done",
               strain: float = 10.0, localized: bool = False, microstructure: dict | None = None,
-              drift: dict | None = None) -> Path:
+              drift: dict | None = None, no_plateau: tuple[str, ...] = ()) -> Path:
     """Write a run folder; ``values`` = {name: (mean, err)} or None for no result.json;
-    ``drift`` = ``steady.drift`` ({column: bool}; None: a result older than the drift test)."""
+    ``drift`` = ``steady.drift`` ({column: bool}; None: a result older than the drift test);
+    ``no_plateau``: the values whose blocking curve reached no plateau."""
     d = campaign.run_dir(run)
     d.mkdir(parents=True, exist_ok=True)
     (d / "params.json").write_text(json.dumps({"run_id": run.run_id, "engine": run.engine,
@@ -59,7 +60,7 @@ def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: s
             "seed": run.seed, "strain": strain, "state": state,
             "steady": {"transient_strain": 1.0, "method": "test", "n_samples": 900,
                        "window": [1.0, strain], "plateau_reached": True},
-            "values": {name: {"mean": m, "err": e, "plateau": True,
+            "values": {name: {"mean": m, "err": e, "plateau": name not in no_plateau,
                               "units": "1", "long_name": f"test {name}"}
                        for name, (m, e) in values.items()},
             "localized": localized,

@@ -47,7 +47,10 @@ fewer points than parameters, or one that does not converge, gives NaN and a ``m
 instead of raising. Localized runs (``localized == 1``) are excluded unless asked, and so
 are runs whose steady window still drifts (``drifting == 1``: the drift test of
 :mod:`wetshear.statistics.steady`; ``include_drifting`` / ``analyse --include-drifting``
-uses them). Results older than the drift test (``drifting`` NaN) are fitted. With
+uses them) and, per variable, runs whose blocking curve of that variable reached no
+plateau (``<var>_plateau == 0``: the bar is a lower bound; ``include_no_plateau`` /
+``analyse --include-no-plateau``), :func:`wetshear.statistics.selection.exclusions`.
+Results older than a flag (NaN) are fitted. With
 several seeds per grid point the fits use the replica-combined points of
 :mod:`wetshear.analysis.replicas` (mean; error = max(propagated, between-replica)), one
 point per grid point, after those masks.
@@ -80,11 +83,14 @@ from wetshear.analysis.merge import (
     netcdf_encoding,
 )
 from wetshear.analysis.replicas import combined_for_fits
+from wetshear.statistics.selection import excluded
 from wetshear.atomic import atomic_path, dumps, jsonable, write_bytes
 
 log = logging.getLogger(__name__)
 
 EXPONENT_BOUNDS = (1e-3, 10.0)
+#: the variables the laws are fitted to (masked per run by :func:`_usable`)
+FITTED = ("mu", "Phi", "eta_r")
 
 
 # -- one weighted fit -----------------------------------------------------------------------
@@ -316,22 +322,23 @@ def fit_viscosity_divergence(Phi, Phi_err, eta_r, eta_r_err) -> FitResult:
 
 
 # -- on datasets -----------------------------------------------------------------------------
-def _usable(ds: xr.Dataset, include_localized: bool, include_drifting: bool = False
-            ) -> xr.Dataset:
-    """``ds`` with localized runs' values masked (NaN) unless ``include_localized``, and
-    drifting runs' unless ``include_drifting``."""
-    drop = []
-    if not include_localized and "localized" in ds:
-        drop.append(ds["localized"] == 1)
-    if not include_drifting and "drifting" in ds:
-        drop.append(ds["drifting"] == 1)
-    if not drop:
-        return ds
-    keep = ~drop[0] if len(drop) == 1 else ~(drop[0] | drop[1])
+def _usable(ds: xr.Dataset, include_localized: bool, include_drifting: bool = False,
+            include_no_plateau: bool = False) -> xr.Dataset:
+    """``ds`` with the values (and errors) of the fitted variables masked (NaN) in the runs
+    :func:`wetshear.statistics.selection.exclusions` leaves out: localized unless
+    ``include_localized``, drifting unless ``include_drifting``, without a blocking plateau
+    of that variable unless ``include_no_plateau``."""
     out = ds.copy()
-    for name in ("mu", "mu_err", "Phi", "Phi_err", "eta_r", "eta_r_err"):
-        if name in out:
-            out[name] = out[name].where(keep)
+    for name in FITTED:
+        if name not in out:
+            continue
+        drop = excluded(ds, name, include_localized=include_localized,
+                        include_drifting=include_drifting,
+                        include_no_plateau=include_no_plateau)
+        if bool(drop.any()):
+            for var in (name, f"{name}_err"):
+                if var in out:
+                    out[var] = out[var].where(~drop)
     return out
 
 
@@ -426,7 +433,7 @@ def _same(coord: np.ndarray, v) -> np.ndarray:
 
 
 def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = False, *,
-                  include_drifting: bool = False) -> xr.Dataset:
+                  include_drifting: bool = False, include_no_plateau: bool = False) -> xr.Dataset:
     """mu*(rate) and 1/Phi(rate) laws at each point of the other axes (e.g. per P*).
 
     Parameters
@@ -440,7 +447,7 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
     """
     if rate not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": f"no '{rate}' axis or no mu in the dataset"})
-    ds = combined_for_fits(_usable(ds, include_localized, include_drifting))
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau))
     gdims = _group_dims(ds["mu"], [rate])
     results = []
     for sel in _iter_groups(ds["mu"], gdims):
@@ -457,16 +464,17 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
     return _results_to_dataset(results, gdims, coords, {
         "laws": f"mu*({rate}) = mu0 + c {rate}^alpha; 1/Phi({rate}) = 1/Phi0 + e {rate}^nu (SPEC 1.10, T2.12)",
         "rate_axis": rate, "include_localized": int(include_localized),
-        "include_drifting": int(include_drifting)})
+        "include_drifting": int(include_drifting),
+        "include_no_plateau": int(include_no_plateau)})
 
 
 def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
-                    include_drifting: bool = False) -> xr.Dataset:
+                    include_drifting: bool = False, include_no_plateau: bool = False) -> xr.Dataset:
     """mu* = mu_inf + B P*^-beta and Phi = Phi_inf - C P*^-lambda (T2.13) at the smallest
     I available for each P* (``I_used``, recorded), at each point of the other axes."""
     if "Pstar" not in ds.dims or "I" not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": "needs I and Pstar axes"})
-    ds = combined_for_fits(_usable(ds, include_localized, include_drifting))
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau))
     gdims = _group_dims(ds["mu"], ["I", "Pstar"])
     results = []
     i_used = np.full(tuple(ds.sizes[d] for d in gdims) + (ds.sizes["Pstar"],), np.nan)
@@ -497,7 +505,8 @@ def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
     out = _results_to_dataset(results, gdims, coords, {
         "laws": "mu* = mu_inf + B Pstar^-beta; Phi = Phi_inf - C Pstar^-lambda at the smallest I (SPEC 1.10, T2.13)",
         "include_localized": int(include_localized),
-        "include_drifting": int(include_drifting)})
+        "include_drifting": int(include_drifting),
+        "include_no_plateau": int(include_no_plateau)})
     out["I_used"] = xr.DataArray(i_used, dims=tuple(gdims) + ("Pstar",),
                                  coords={"Pstar": ds["Pstar"].values},
                                  attrs={"long_name": "inertial number of the point used per P*", "units": "1"})
@@ -565,11 +574,11 @@ def yield_locus(quasistatic: xr.Dataset, sigma=None) -> xr.Dataset:
 
 
 def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
-                   include_drifting: bool = False) -> xr.Dataset:
+                   include_drifting: bool = False, include_no_plateau: bool = False) -> xr.Dataset:
     """eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta over all Vi (at each point of other axes)."""
     if "eta_r" not in ds or "Phi" not in ds or "Vi" not in ds.dims:
         return xr.Dataset(attrs={"message": "needs eta_r, Phi and a Vi axis"})
-    ds = combined_for_fits(_usable(ds, include_localized, include_drifting))
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau))
     gdims = _group_dims(ds["eta_r"], ["Vi"])
     results = []
     for sel in _iter_groups(ds["eta_r"], gdims):
@@ -580,27 +589,33 @@ def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
             log.info("fit %s at %s: %s", r.law, sel, r.message)
         results.append((sel, [r]))
     return _results_to_dataset(results, gdims, {d: ds[d].values for d in gdims}, {
-        "law": "eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta (SPEC 2.6, T1.56), fitted on ln(eta/eta0)"})
+        "law": "eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta (SPEC 2.6, T1.56), fitted on ln(eta/eta0)",
+        "include_localized": int(include_localized), "include_drifting": int(include_drifting),
+        "include_no_plateau": int(include_no_plateau)})
 
 
 def fit_campaign(ds: xr.Dataset, include_localized: bool = False, *,
-                 include_drifting: bool = False) -> dict[str, xr.Dataset]:
+                 include_drifting: bool = False, include_no_plateau: bool = False
+                 ) -> dict[str, xr.Dataset]:
     """All fits that the dataset supports: ``rate`` (per P*: mu_I, Phi_I; or mu_Vi, Phi_Vi),
     ``quasistatic`` and ``yield_locus`` (dem with a P* axis), ``divergence`` (suspension)."""
     fits: dict[str, xr.Dataset] = {}
     rate = "Vi" if "Vi" in ds.dims else "I"
     if rate in ds.dims and ds.sizes[rate] > 1:
         fits["rate"] = fit_rate_laws(ds, rate, include_localized,
-                                     include_drifting=include_drifting)
+                                     include_drifting=include_drifting,
+                                     include_no_plateau=include_no_plateau)
     if "Pstar" in ds.dims and "I" in ds.dims and ds.sizes["Pstar"] > 1:
-        qs = fit_quasistatic(ds, include_localized, include_drifting=include_drifting)
+        qs = fit_quasistatic(ds, include_localized, include_drifting=include_drifting,
+                             include_no_plateau=include_no_plateau)
         fits["quasistatic"] = qs
         finite = ds["Pstar"].values[np.isfinite(ds["Pstar"].values)]
         sigma = np.unique(np.concatenate([finite, np.geomspace(0.1, 100.0, 31)]))
         fits["yield_locus"] = yield_locus(qs, sigma)
     if rate == "Vi":
         fits["divergence"] = fit_divergence(ds, include_localized,
-                                            include_drifting=include_drifting)
+                                            include_drifting=include_drifting,
+                                            include_no_plateau=include_no_plateau)
     return fits
 
 

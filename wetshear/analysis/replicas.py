@@ -1,4 +1,6 @@
-"""Replica-combined values (issue 27, item 3): the runs that differ only by ``seed``.
+"""Replica-combined values (issue 27, item 3): the runs that differ only by ``seed``
+(:func:`combine_replicas` lives in :mod:`wetshear.statistics.selection`, shared with the
+figures).
 
 For a variable ``x`` with blocking errors ``e_i`` over the ``n`` replicas (seeds) of a grid
 point that have both finite:
@@ -13,52 +15,35 @@ point that have both finite:
 * count ``n``.
 
 :func:`wetshear.analysis.merge.merge_campaign` writes them as ``<x>_rep``, ``<x>_rep_err``,
-``<x>_rep_n`` (campaigns with several seeds; localized and drifting runs left out) and
+``<x>_rep_n`` (campaigns with several seeds; localized, drifting and no-plateau runs left
+out) and
 :mod:`wetshear.analysis.fits` fits the combined points (after its own masks).
 """
 
 from __future__ import annotations
 
-import numpy as np
 import xarray as xr
+
+from wetshear.statistics.selection import combine_replicas, excluded
+
+__all__ = ["COMBINED", "combine_replicas", "combined_for_fits", "replica_variables"]
 
 #: variables combined over replicas (those present)
 COMBINED = ("mu", "Phi", "eta_r", "z_c")
 
 
-def combine_replicas(da: xr.DataArray, err: xr.DataArray, dim: str = "seed"
-                     ) -> tuple[xr.DataArray, xr.DataArray, xr.DataArray]:
-    """(mean, error, count) of ``da`` over ``dim`` (module docstring); NaN where no
-    replica has a finite value and error."""
-    ok = np.isfinite(da) & np.isfinite(err)
-    x = da.where(ok)
-    e = err.where(ok)
-    n = ok.sum(dim)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = x.sum(dim) / n
-        prop = np.sqrt((e**2).sum(dim)) / n
-        between = x.std(dim, ddof=1) / np.sqrt(n)
-    between = between.where(n >= 2)
-    error = xr.where(np.isfinite(between), np.fmax(prop, between), prop)
-    mean, error = mean.where(n > 0), error.where(n > 0)
-    return mean, error, n.astype(float)
-
-
 def replica_variables(ds: xr.Dataset, dim: str = "seed") -> dict[str, xr.DataArray]:
     """``<x>_rep``, ``<x>_rep_err``, ``<x>_rep_n`` for the :data:`COMBINED` variables of
-    ``ds`` (values of runs flagged ``localized`` or ``drifting`` left out); empty when
-    ``ds`` has fewer than two replicas."""
+    ``ds`` (values of runs the fits leave out by default, localized, drifting or without a
+    blocking plateau of that variable, :func:`wetshear.statistics.selection.exclusions`,
+    left out); empty when ``ds`` has fewer than two replicas."""
     if dim not in ds.dims or ds.sizes[dim] < 2:
         return {}
-    drop = xr.zeros_like(ds[COMBINED[0]] if COMBINED[0] in ds else ds["state"], dtype=bool)
-    for flag in ("localized", "drifting"):
-        if flag in ds:
-            drop = drop | (ds[flag] == 1)
     out = {}
     for name in COMBINED:
         if name not in ds or f"{name}_err" not in ds:
             continue
-        m, e, n = combine_replicas(ds[name].where(~drop), ds[f"{name}_err"], dim)
+        m, e, n = combine_replicas(ds[name].where(~excluded(ds, name)), ds[f"{name}_err"], dim)
         attrs = dict(ds[name].attrs)
         long_name = attrs.get("long_name", name)
         out[f"{name}_rep"] = m.assign_attrs(
