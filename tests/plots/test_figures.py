@@ -328,3 +328,70 @@ def test_frictional_rheology_over_a_mu_axis_draws_the_frictional_runs(tmp_path, 
     for run in d.runs:
         write_run(d, run, {"mu": (0.4, 0.01), "Phi": (0.58, 0.002)})
     assert fig_frictional_rheology(FigureContext(merge_campaign(d), {}, tmp_path / "dem_figs")) == []
+
+
+# -- issue 27: the points a fit uses, the runs it left out, replica-combined points -----------
+def test_rate_figure_draws_combined_fitted_points_and_flagged_runs_apart(tmp_path, monkeypatch):
+    """Three seeds per I: the filled points are the replica-combined values of the runs the
+    fit used (mean, max(propagated, between-replica) error); a drifting run and a run whose
+    mu reached no blocking plateau are drawn apart with open markers and named in the
+    legend; --include-drifting fits (and draws) the drifting run with the others."""
+    from wetshear.plots import figures as figmod
+
+    I = [0.01, 0.03, 0.1, 0.3]
+    c = make_campaign(tmp_path, {"I": I}, seeds=(1, 2, 3))
+    rng = np.random.default_rng(4)
+    truth = {}
+    for run in c.runs:
+        mu = 0.35 + 0.9 * run.axes["I"] ** 0.85 + rng.normal(0, 0.01)
+        truth[(run.axes["I"], run.seed)] = mu
+        flagged = run.axes["I"] == 0.03 and run.seed == 2
+        no_plateau = run.axes["I"] == 0.1 and run.seed == 3
+        write_run(c, run, {"mu": (mu + (0.5 if flagged else 0.0), 0.002), "Phi": (0.58, 0.001)},
+                  drift={"mu": flagged, "Phi": False}, no_plateau=("mu",) if no_plateau else ())
+    ds = merge_campaign(c)
+
+    def draw(fits):
+        captured = {}
+        real_save = figmod.save
+
+        def capture(fig, outdir, name):
+            ax = fig.axes[0]
+            captured["points"] = [(c.lines[0].get_marker(), c.lines[0].get_markerfacecolor(),
+                                   np.asarray(c.lines[0].get_xdata(), float),
+                                   np.asarray(c.lines[0].get_ydata(), float), c)
+                                  for c in ax.containers if hasattr(c, "lines")]
+            captured["legend"] = [t.get_text() for t in ax.get_legend().get_texts()]
+            return real_save(fig, outdir, name)
+
+        monkeypatch.setattr(figmod, "save", capture)
+        figmod.fig_mu_rate(FigureContext(ds, fits, tmp_path / "figs"))
+        monkeypatch.setattr(figmod, "save", real_save)
+        return captured
+
+    out = draw(fit_campaign(ds))
+    assert "drifting (not fitted)" in out["legend"]
+    assert "no blocking plateau (not fitted)" in out["legend"]
+    filled = [p for p in out["points"] if p[0] == "o"]
+    assert len(filled) == 1
+    _, _, x, y, container = filled[0]
+    np.testing.assert_allclose(x, I)
+    for k, i in enumerate(I):
+        good = [truth[(i, s)] for s in (1, 2, 3) if (i, s) not in ((0.03, 2), (0.1, 3))]
+        assert y[k] == pytest.approx(np.mean(good))
+        # the drawn bar: max(propagated, between-replica)
+        bar = max(0.002 * math.sqrt(len(good)) / len(good), np.std(good, ddof=1) / math.sqrt(len(good)))
+        seg = container.lines[2][0].get_segments()[k]
+        assert seg[1][1] - seg[0][1] == pytest.approx(2 * bar, rel=1e-6)
+    opened = {p[0]: p for p in out["points"] if p[0] != "o"}
+    assert set(opened) == {"^", "D"}
+    for marker, at in (("^", 0.03), ("D", 0.1)):
+        _, face, x, y, _ = opened[marker]
+        assert face == "white"
+        assert list(x[np.isfinite(y)]) == [at]
+    assert opened["^"][3][np.isfinite(opened["^"][3])][0] == pytest.approx(truth[(0.03, 2)] + 0.5)
+
+    out = draw(fit_campaign(ds, include_drifting=True))
+    assert "drifting (not fitted)" not in out["legend"]
+    y = next(p for p in out["points"] if p[0] == "o")[3]
+    assert y[1] == pytest.approx(np.mean([truth[(0.03, s)] for s in (1, 2, 3)]) + 0.5 / 3)

@@ -9,8 +9,14 @@ never stops the others. :func:`make_figures` calls them all.
 Conventions: rate axes (I, Vi) and P* are logarithmic; the dry runs (P* = inf) are drawn at
 the right end of a P* axis, at 3x the largest finite P*, with the tick labelled "dry" and a
 dashed line separating them from the wet points;
-error bars are the blocking errors (``<name>_err``); several seeds are averaged (mean, error
-sqrt(sum err^2)/n); fitted laws are drawn as lines in the colour of their data.
+error bars are the blocking errors (``<name>_err``); several seeds are drawn as their
+replica-combined point (mean, error max(sqrt(sum err^2)/n, std/sqrt(n)):
+:func:`wetshear.statistics.selection.combine_replicas`, as the fits use them); fitted laws
+are drawn as lines in the colour of their data. The fitted figures (mu*, Phi against I or
+Vi) draw the runs a fit left out apart, with open markers and a legend entry naming the
+reason (:func:`wetshear.statistics.selection.exclusions`, with the ``include_*`` choices the
+fits record in their attributes): localized (squares), drifting (triangles), no blocking
+plateau (diamonds).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import numpy as np
 import xarray as xr
 
 from wetshear.plots.style import colors, label, new_figure, save, units_of
+from wetshear.statistics.selection import REASONS, combine_replicas, exclusions
 
 log = logging.getLogger("wetshear.plots")
 
@@ -75,14 +82,17 @@ def _skip(name: str, why: str) -> list[Path]:
 
 
 def seed_mean(da: xr.DataArray, err: xr.DataArray | None):
-    """Average over ``seed`` (NaN-aware); error sqrt(sum err^2)/n."""
+    """The replica-combined values over ``seed`` (NaN-aware): with errors, mean and
+    max(propagated, between-replica) error of
+    :func:`wetshear.statistics.selection.combine_replicas`; without, the plain mean."""
     if "seed" not in da.dims:
         return da, err
-    n = np.isfinite(da).sum("seed")
-    mean = da.mean("seed", skipna=True)
-    if err is not None:
-        err = np.sqrt((err.where(np.isfinite(da)) ** 2).sum("seed", skipna=True)) / n.where(n > 0)
-    return mean, err
+    if err is None:
+        return da.mean("seed", skipna=True), None
+    if not np.isfinite(err).any():  # values without bars: average them, no bar
+        return da.mean("seed", skipna=True), err.isel(seed=0, drop=True)
+    mean, error, _ = combine_replicas(da, err.fillna(0.0).where(np.isfinite(da)))
+    return mean, error
 
 
 def fmt_value(dim: str, v) -> str:
@@ -180,6 +190,61 @@ def rate_axis(ds: xr.Dataset) -> str | None:
 
 
 # -- figures: rheology ----------------------------------------------------------------------
+#: open marker of the runs a fit left out, per reason (:data:`REASONS`)
+EXCLUDED_MARKERS = {"localized": "s", "drifting": "^", "no_plateau": "D"}
+
+
+def fit_exclusions(ds: xr.Dataset, var: str, fit: xr.Dataset | None) -> dict[str, xr.DataArray]:
+    """The runs the fit ``fit`` left out of its ``var`` points, per reason, with the
+    ``include_*`` choices it records (none recorded: the defaults, all left out)."""
+    attrs = fit.attrs if fit is not None else {}
+    return exclusions(ds, var, **{k: bool(int(attrs.get(k, 0))) for k in
+                                  ("include_localized", "include_drifting", "include_no_plateau")})
+
+
+def _per_run_along(da: xr.DataArray, sel: dict, x: str) -> np.ndarray:
+    """Values of ``da`` at ``sel`` as (len(x), runs at each x) (e.g. the seeds)."""
+    sub = da.sel({k: v for k, v in sel.items() if k in da.dims})
+    sub = sub.transpose(x, ...)
+    return np.asarray(sub.values, float).reshape(sub.sizes[x], -1)
+
+
+def draw_fitted_and_excluded(ax, ds: xr.Dataset, var: str, x: str, sel: dict, color,
+                             lbl: str | None, reasons: dict[str, xr.DataArray],
+                             labelled: set) -> tuple[np.ndarray, np.ndarray]:
+    """Draw the points of ``var`` along ``x`` at ``sel`` that a fit uses (filled, replicas
+    combined) and each run it left out (open marker of its reason, one legend entry per
+    reason across the figure: ``labelled`` holds those already given). Returns the x and
+    y of the fitted points (NaN where none)."""
+    err_name = f"{var}_err"
+    drop = xr.zeros_like(ds[var], dtype=bool)
+    for mask in reasons.values():
+        drop = drop | mask
+    kept = ds[var].where(~drop)
+    kept_err = ds[err_name].where(~drop) if err_name in ds else None
+    y, e = seed_mean(kept.sel({k: v for k, v in sel.items() if k in kept.dims}),
+                     None if kept_err is None else
+                     kept_err.sel({k: v for k, v in sel.items() if k in kept_err.dims}))
+    xv = ds[x].values.astype(float)
+    y = np.asarray(y.transpose(x, ...).values, float).reshape(xv.size)
+    e = np.full_like(y, np.nan) if e is None else np.asarray(e.transpose(x, ...).values, float).reshape(xv.size)
+    errorbar(ax, xv, y, e, color, lbl)
+    values = _per_run_along(ds[var], sel, x)
+    errors = _per_run_along(ds[err_name], sel, x) if err_name in ds else np.full_like(values, np.nan)
+    for reason, mask in reasons.items():
+        m = _per_run_along(mask, sel, x).astype(bool) & np.isfinite(values)
+        if not m.any():
+            continue
+        for k in range(values.shape[1]):
+            if not m[:, k].any():
+                continue
+            text = None if reason in labelled else f"{REASONS[reason]} (not fitted)"
+            labelled.add(reason)
+            errorbar(ax, xv, np.where(m[:, k], values[:, k], np.nan), errors[:, k], color, text,
+                     marker=EXCLUDED_MARKERS[reason])
+    return xv, y
+
+
 def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] | None,
                  model: Callable | None, fname: str, ylog: bool = False) -> list[Path]:
     ds = ctx.ds
@@ -190,18 +255,16 @@ def _rate_figure(ctx: FigureContext, name: str, var: str, fit_params: list[str] 
     ax = axs[0, 0]
     groups = list(series(ds, var, x))
     fit = ctx.fits.get("rate")
-    marked = False
-    for (sel, xv, y, e), c in zip(groups, colors(len(groups)), strict=False):
-        loc = _localized_along(ds, sel, x)
-        errorbar(ax, xv, np.where(loc, np.nan, y), e, c, series_label(sel))
-        if loc.any():  # left out of the fits (analyse --include-localized uses them)
-            errorbar(ax, xv, np.where(loc, y, np.nan), e, c,
-                     None if marked else "localized (not fitted)", marker="s")
-            marked = True
+    reasons = fit_exclusions(ds, var, fit)
+    labelled: set = set()
+    for (sel, _, _, _), c in zip(groups, colors(len(groups)), strict=False):
+        xv, y = draw_fitted_and_excluded(ax, ds, var, x, sel, c, series_label(sel), reasons,
+                                         labelled)
         p = _fit_params(fit, sel, fit_params) if fit_params else None
-        if p is not None and model is not None:
+        if p is not None and model is not None and np.isfinite(y).any():
             xs = np.geomspace(np.nanmin(xv[np.isfinite(y)]), np.nanmax(xv[np.isfinite(y)]), 100)
             ax.plot(xs, model(xs, *p), "-", color=c, lw=0.8)
+    marked = bool(labelled)
     ax.set_xscale("log")
     if ylog:
         ax.set_yscale("log")
