@@ -136,7 +136,7 @@ def merge(campaign):
 @click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--include-localized", is_flag=True, help="Also fit localized runs.")
 @click.option("--include-drifting", is_flag=True,
-              help="Also fit runs whose steady window still drifts (mu or Phi).")
+              help="Also fit runs whose steady window still drifts (mu, Phi or eta_r).")
 @click.option("--include-no-plateau", is_flag=True,
               help="Also fit values whose blocking error reached no plateau (a lower-bound bar).")
 @click.option("--no-figures", is_flag=True, help="Skip the standard figures.")

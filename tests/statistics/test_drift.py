@@ -65,3 +65,27 @@ def test_summarize_records_drift_per_key_column():
     assert set(out["steady"]["drift_test"]) == {"mu", "Phi"}
     stationary = summarize({"strain": strain, "mu": mu, "Phi": 0.56 + ar1(n, 0.8, 0.001, rng)})
     assert stationary["steady"]["drift"]["Phi"] is False
+
+
+def test_the_suspension_viscosity_is_a_drift_column():
+    """A suspension time series has eta_r: a trend in it flags the run while mu and Phi are
+    stationary; the dem engine's series (no eta_r) is tested on mu and Phi only."""
+    rng = np.random.default_rng(5)
+    n = 4000
+    strain = np.arange(n) * 0.005
+    mu = 0.4 + ar1(n, 0.8, 0.02, rng)
+    phi = 0.56 + ar1(n, 0.8, 0.001, rng)
+    eta = 40.0 * (1 + 0.05 * strain / strain[-1]) + ar1(n, 0.8, 0.5, rng)
+    out = summarize({"strain": strain, "mu": mu, "Phi": phi, "eta_r": eta})
+    assert set(out["steady"]["drift_test"]) == {"mu", "Phi", "eta_r"}
+    assert out["steady"]["drift"]["eta_r"] is True and out["drifting"] is True
+    assert out["steady"]["drift"]["mu"] is False and out["steady"]["drift"]["Phi"] is False
+    steady_eta = 40.0 + ar1(n, 0.8, 0.5, rng)
+    quiet = summarize({"strain": strain, "mu": mu, "Phi": phi, "eta_r": steady_eta})
+    assert quiet["steady"]["drift"]["eta_r"] is False and quiet["drifting"] is False
+    # the stop rule waits for eta_r too
+    from wetshear.statistics.steady import relative_error_reached
+
+    ts = {"strain": strain, "mu": mu, "Phi": phi, "eta_r": eta}
+    assert relative_error_reached({**ts, "eta_r": steady_eta}, "mu", 0.05)
+    assert not relative_error_reached(ts, "mu", 0.05)

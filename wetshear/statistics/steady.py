@@ -38,9 +38,10 @@ samples per third the test gives no verdict (None). Measured false-alarm rate on
 stationary AR(1) series (tests/statistics/test_steady.py): ~5 % per column when the
 thirds' bars reach a blocking plateau (as for a two-sided 2-sigma test); higher (15-35 %)
 when the correlation time is a sizeable share of a third, where the thirds' bars are
-themselves too small, so a flagged run there may only be too short. Stored per key
-column as ``steady.drift`` {column: bool|None} with the numbers in ``steady.drift_test``;
-``drifting`` = any key column drifts.
+themselves too small, so a flagged run there may only be too short. The columns tested
+are :data:`DRIFT_COLUMNS` present in the time series: ``mu``, ``Phi`` and, for the
+suspension engine, ``eta_r``. Stored per column as ``steady.drift`` {column: bool|None}
+with the numbers in ``steady.drift_test``; ``drifting`` = any tested column drifts.
 
 Localization (T2.9): ``Delta_mean`` = <Delta>_t over the window, from the ``Delta_loc``
 column or else from the ``velocity_profile`` microstructure samples; ``localized`` =
@@ -59,6 +60,13 @@ from wetshear.measure.sampling import microstructure_coords
 from wetshear.statistics.blocking import blocking, blocking_columns
 
 KEY_COLUMNS = ("mu", "Phi")
+#: columns the drift test checks, those present: the key columns and the suspension
+#: engine's relative viscosity eta_r = -sigma_12/(eta0 gamma_dot) (its time series has it,
+#: the dem engine's does not). At fixed volume (``control: rate``) Phi is imposed and mu*
+#: = |sigma_12|/sigma_22 has a near-zero denominator, so eta_r is the observable that can
+#: trend; under pressure control it is a separate series too (sigma_12 over the imposed
+#: rate, not over the fluctuating sigma_22 of mu*).
+DRIFT_COLUMNS = KEY_COLUMNS + ("eta_r",)
 MSER_BATCH = 5
 LOCALIZATION_THRESHOLD = 0.05
 #: drift test (module docstring): significance of first third vs last third of the window
@@ -158,8 +166,9 @@ def drift_test(x: np.ndarray, *, z: float = DRIFT_Z,
             "err": _num(err), "z": _num(score)}
 
 
-def window_drift(timeseries: dict[str, np.ndarray], start: int, columns=KEY_COLUMNS) -> dict:
-    """:func:`drift_test` of each key column present, over the samples from ``start``."""
+def window_drift(timeseries: dict[str, np.ndarray], start: int, columns=DRIFT_COLUMNS) -> dict:
+    """:func:`drift_test` of each of ``columns`` present (:data:`DRIFT_COLUMNS`: mu, Phi and,
+    for the suspension engine, eta_r), over the samples from ``start``."""
     return {c: drift_test(np.asarray(timeseries[c], float)[start:])
             for c in columns if c in timeseries}
 
@@ -347,7 +356,8 @@ def relative_error_reached(timeseries: dict[str, np.ndarray], column: str = "mu"
     the window grew by 25 % since) asks for two estimates that share only 80 % of their
     samples, so a dip of one does not stop the run, and the rule stays a function of the
     samples alone (the same verdict after a resume or at another checkpoint grid). With
-    ``check_drift`` every key column present must also pass :func:`drift_test` (a trending
+    ``check_drift`` every :data:`DRIFT_COLUMNS` column present (mu, Phi, the suspension
+    engine's eta_r) must also pass :func:`drift_test` (a trending
     window has no honest bar however small it looks); a too-short window (no verdict)
     does not stop. ``confirm_growth=None, check_drift=False`` is the old first-dip rule.
     """
