@@ -115,11 +115,12 @@ def lfdem_tangential_dashpot(diam: np.ndarray, delta: float = LFDEM_DELTA) -> di
     return out
 
 
-def lfdem_params_text(base: str, time_end: float, mu: float, kt_ratio: float) -> str:
-    """The LF-DEM parameter file: ``base`` with time_end set and, for mu > 0, Coulomb
-    friction (friction_model 1, mu_static = mu, mu_dynamic = mu, kt = kt_ratio * kn,
-    tangential contact dashpot = tangential lubrication at contact)."""
-    over = {"time_end": f"{time_end}h"}
+def lfdem_params_text(base: str, time_end: float, mu: float, kt_ratio: float,
+                      lubrication: str = "normal") -> str:
+    """The LF-DEM parameter file: ``base`` with time_end and ``lubrication_model`` set and,
+    for mu > 0, Coulomb friction (friction_model 1, mu_static = mu, mu_dynamic = mu,
+    kt = kt_ratio * kn, tangential contact dashpot = tangential lubrication at contact)."""
+    over = {"time_end": f"{time_end}h", "lubrication_model": lubrication}
     if mu > 0:
         over.update({"friction_model": "1", "mu_static": f"{mu}", "mu_dynamic": f"{mu}",
                      "kt": f"{kt_ratio * LFDEM_KN:g}h", "contact_relaxation_time_tan": "-1h"})
@@ -145,8 +146,9 @@ def _blocking_err(x) -> float:
 
 
 def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: float, window: float,
-              mu: float = 0.0, kt_ratio: float = 0.5):
-    (work / "params.txt").write_text(lfdem_params_text(params_file.read_text(), skip + window, mu, kt_ratio))
+              mu: float = 0.0, kt_ratio: float = 0.5, lubrication: str = "normal"):
+    (work / "params.txt").write_text(lfdem_params_text(params_file.read_text(), skip + window, mu,
+                                                       kt_ratio, lubrication))
     for f in glob.glob(str(work / "data_*params_rate1h_shear.dat")):
         os.remove(f)
     c0, t0 = _children_cpu(), time.perf_counter()
@@ -169,17 +171,20 @@ def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: floa
 
 
 def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_min: float = 5e-5,
-             mu: float = 0.0, kt_ratio: float = 0.5, contact_relaxation: float = 1e-3):
+             mu: float = 0.0, kt_ratio: float = 0.5, contact_relaxation: float = 1e-3,
+             lubrication: str = "normal"):
     from wetshear.suspension.engine import SuspensionSimulation, make_state
     from wetshear.suspension.params import SuspensionParams
 
     N = pos.shape[0]
+    model = {}
+    if mu > 0:
+        model.update(mu=mu, tangential_stiffness=kt_ratio, contact_relaxation=contact_relaxation)
+    if lubrication == "tangential":
+        model.update(tangential_lubrication=True, lubrication_model="jeffrey_onishi")
     p = SuspensionParams(N=N, Vi=1.0, control="rate", kappa=3 * np.pi * 1e4, g_min=g_min,
                          Phi=float(np.pi * np.sum(diam**3) / 6 / np.prod(box)),
-                         polydispersity={"size_ratio": 1.4},
-                         **({"mu": mu, "tangential_stiffness": kt_ratio,
-                             "contact_relaxation": contact_relaxation,
-                             "tangential_lubrication": False} if mu > 0 else {}))
+                         polydispersity={"size_ratio": 1.4}, **model)
     sim = SuspensionSimulation(p)
     sim.initialize(0, start=make_state(pos, diam, box))
     sim.advance_steps(2)  # compile / first factorization outside the timing
@@ -231,6 +236,13 @@ def main(argv=None) -> int:
     ap.add_argument("--contact-relaxation", default="lfdem",
                     help="ours, strain units, with --mu > 0: a number, or lfdem = K_T tau_c equal "
                          "to LF-DEM's mean at-contact tangential dashpot")
+    ap.add_argument("--lubrication", choices=["normal", "tangential"], default="normal",
+                    help="normal: squeeze only in both (LF-DEM lubrication_model normal; ours "
+                         "tangential_lubrication false); tangential: the complete Jeffrey-Onishi "
+                         "log terms in both (LF-DEM tangential; ours tangential_lubrication true, "
+                         "lubrication_model jeffrey_onishi), the like-for-like frictional case: "
+                         "both codes' at-contact tangential resistance is then the lubrication's, "
+                         "and --contact-relaxation defaults to 1e-6 (our extra dashpot negligible)")
     ap.add_argument("--only", choices=["both", "ours", "lfdem"], default="both")
     ap.add_argument("--json", default=None, help="also write the results to this file")
     a = ap.parse_args(argv)
@@ -250,15 +262,19 @@ def main(argv=None) -> int:
     if a.mu > 0:
         dp = lfdem_tangential_dashpot(diam)
         k_t = a.tangential_stiffness * 3 * np.pi * LFDEM_KN
-        c_rel = dp["mean"] / k_t if a.contact_relaxation == "lfdem" else float(a.contact_relaxation)
+        if a.contact_relaxation != "lfdem":
+            c_rel = float(a.contact_relaxation)
+        else:
+            c_rel = 1e-6 if a.lubrication == "tangential" else dp["mean"] / k_t
         print(f"friction mu = {a.mu}, K_T/K_N = {a.tangential_stiffness}; LF-DEM at-contact tangential "
               f"dashpot {', '.join(f'{k}: {v:.2f}' for k, v in dp.items())}; ours K_T tau_c = "
               f"{k_t * c_rel:.2f} (contact_relaxation = {c_rel:.3e})", flush=True)
     run_lf = not a.skip_lfdem and a.only != "ours"
     ours = None if a.only == "lfdem" else run_ours(pos, diam, box, a.skip, a.window, g_min=a.g_min, mu=a.mu,
-                                                    kt_ratio=a.tangential_stiffness, contact_relaxation=c_rel)
+                                                    kt_ratio=a.tangential_stiffness, contact_relaxation=c_rel,
+                                                    lubrication=a.lubrication)
     lf = run_lfdem(binary, work, conf, Path(a.lfdem_params), a.skip, a.window, mu=a.mu,
-                   kt_ratio=a.tangential_stiffness) if run_lf else None
+                   kt_ratio=a.tangential_stiffness, lubrication=a.lubrication) if run_lf else None
     rows = ([("wetshear", ours)] if ours else []) + ([("LF-DEM", lf)] if lf else [])
     print(f"{'code':10s} {'ms/step':>9s} {'cpu ms/step':>12s} {'steps/strain':>13s} {'s/strain':>9s} "
           f"{'cpu s/strain':>13s} {'eta_r':>14s}")
@@ -272,6 +288,7 @@ def main(argv=None) -> int:
         import json
 
         Path(a.json).write_text(json.dumps({"N": int(pos.shape[0]), "phi": a.phi, "mu": a.mu,
+                                            "lubrication": a.lubrication,
                                             "skip": a.skip, "window": a.window,
                                             "contact_relaxation": c_rel, "wetshear": ours,
                                             "lfdem": lf}, indent=1, default=float))
