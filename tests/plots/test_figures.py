@@ -395,3 +395,25 @@ def test_rate_figure_draws_combined_fitted_points_and_flagged_runs_apart(tmp_pat
     assert "drifting (not fitted)" not in out["legend"]
     y = next(p for p in out["points"] if p[0] == "o")[3]
     assert y[1] == pytest.approx(np.mean([truth[(0.03, s)] for s in (1, 2, 3)]) + 0.5 / 3)
+
+
+def test_viscosity_figure_draws_drifting_runs_apart(tmp_path, drawn):
+    """A run whose eta_r still drifts leaves the divergence fit and is drawn with open
+    triangles, named in the legend; the fitted points are filled."""
+    Vi = [0.0005, 0.001, 0.005, 0.01, 0.05, 0.1]
+    c = make_campaign(tmp_path, {"Vi": Vi}, engine="suspension")
+    for run in c.runs:
+        v = run.axes["Vi"]
+        mu = 0.1 + 1.5 * v**0.5
+        write_run(c, run, {"mu": (mu, 0.002), "Phi": (1 / (1 / 0.64 + 0.5 * v**0.5), 0.0005),
+                           "eta_r": (mu / v, 0.01 * mu / v)},
+                  drift={"mu": False, "Phi": False, "eta_r": v == 0.005})
+    ds = merge_campaign(c)
+    fits = fit_campaign(ds)
+    assert fits["divergence"]["n_points"].sel(param="A").item() == len(Vi) - 1
+    make_figures(ds, fits, tmp_path / "figs")
+    ax = drawn["viscosity_Phi"]["axes"][0]
+    assert "drifting (not fitted)" in ax["legend"]
+    assert "sheared, pressure imposed" in ax["legend"]
+    sizes = sorted(int(np.isfinite(y).sum()) for y in ax["y"])
+    assert sizes == [1, len(Vi) - 1]

@@ -809,8 +809,27 @@ def fig_viscosity(ctx):
         return _skip("viscosity", "needs eta_r and Phi over Vi")
     fig, axs = new_figure()
     ax = axs[0, 0]
-    eta, eerr = seed_mean(ds["eta_r"], ds.get("eta_r_err"))
-    phi, perr = seed_mean(ds["Phi"], ds.get("Phi_err"))
+    # the divergence fit uses a run's point when neither its eta_r nor its Phi is left out;
+    # the others are drawn apart, per reason (a run counts under its first one)
+    fit = ctx.fits.get("divergence")
+    reasons: dict[str, xr.DataArray] = {}
+    for var in ("eta_r", "Phi"):
+        for reason, mask in fit_exclusions(ds, var, fit).items():
+            reasons[reason] = reasons[reason] | mask if reason in reasons else mask
+    taken = xr.zeros_like(ds["eta_r"], dtype=bool)
+    for reason in list(reasons):
+        reasons[reason] = reasons[reason] & ~taken
+        taken = taken | reasons[reason]
+
+    def combined(keep):
+        e, ee = seed_mean(ds["eta_r"].where(keep), ds["eta_r_err"].where(keep) if "eta_r_err" in ds else None)
+        f, fe = seed_mean(ds["Phi"].where(keep), ds["Phi_err"].where(keep) if "Phi_err" in ds else None)
+        return e, ee, f, fe
+
+    sets = [("fitted", ~taken, "o", None)] + [
+        (reason, mask, EXCLUDED_MARKERS[reason], "white") for reason, mask in reasons.items()]
+    drawn = [(name, marker, mfc, combined(mask)) for name, mask, marker, mfc in sets]
+    eta = drawn[0][3][0]
     # one curve per combination of the axes other than Vi (e.g. stokes_drag), each with
     # the divergence fit of its own group
     extra = [d for d in eta.dims if d != "Vi"]
@@ -819,22 +838,24 @@ def fig_viscosity(ctx):
     for sel, color in zip(groups, colors(len(groups)), strict=True):
         def pick(a, sel=sel):
             return None if a is None else a.sel(sel) if sel else a
-        y, x = pick(eta).values.ravel(), pick(phi).values.ravel()
-        ye = pick(eerr).values.ravel() if eerr is not None else np.zeros_like(y)
-        xe = pick(perr).values.ravel() if perr is not None else np.zeros_like(x)
-        loc = _localized_along(ds, sel, "Vi")
-        ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
         tag = ", ".join(f"{k}={v}" for k, v in sel.items())
-        for keep, fmt, mfc, text in ((ok & ~loc, "o", color, "sheared, pressure imposed"),
-                                     (ok & loc, "s", "white", "localized (not fitted)")):
+        fitted_x = np.empty(0)
+        for name, marker, mfc, (e, ee, f, fe) in drawn:
+            y, x = pick(e).values.ravel(), pick(f).values.ravel()
+            ye = pick(ee).values.ravel() if ee is not None else np.zeros_like(y)
+            xe = pick(fe).values.ravel() if fe is not None else np.zeros_like(x)
+            keep = np.isfinite(x) & np.isfinite(y) & (y > 0)
+            if name == "fitted":
+                fitted_x = x[keep]
+            text = "sheared, pressure imposed" if name == "fitted" else f"{REASONS[name]} (not fitted)"
             if keep.any():
                 ax.errorbar(x[keep], y[keep], yerr=np.nan_to_num(ye[keep]),
-                            xerr=np.nan_to_num(xe[keep]), fmt=fmt, color=color, ms=3.5,
-                            mfc=mfc, label=text + (f" ({tag})" if tag else ""))
-        ok &= ~loc  # the fitted curve spans the points it was fitted to
-        p = _fit_params(ctx.fits.get("divergence"), sel, ["A", "Phi_star", "alpha_eta"])
-        if p is not None and ok.any() and p[1] > x[ok].min() - 0.02 + 1e-3:
-            xs = np.linspace(x[ok].min() - 0.02, min(p[1] - 1e-3, x[ok].max() + 0.01), 100)
+                            xerr=np.nan_to_num(xe[keep]), fmt=marker, color=color, ms=3.5,
+                            mfc=mfc or color, label=text + (f" ({tag})" if tag else ""))
+        # the fitted curve spans the points it was fitted to
+        p = _fit_params(fit, sel, ["A", "Phi_star", "alpha_eta"])
+        if p is not None and fitted_x.size and p[1] > fitted_x.min() - 0.02 + 1e-3:
+            xs = np.linspace(fitted_x.min() - 0.02, min(p[1] - 1e-3, fitted_x.max() + 0.01), 100)
             ax.plot(xs, p[0] * (1 - xs / p[1]) ** -p[2], "-", color=color,
                     label=rf"$A(1-\Phi/\Phi^*)^{{-\alpha}}$, $\Phi^*$={p[1]:.3f}")
     iso = ctx.isotropic
