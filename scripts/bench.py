@@ -44,6 +44,9 @@ from wetshear.bench.dem import (  # noqa: E402
     run_sample_cost,
 )
 
+#: the migration block of the benchmark's migration case (films of 3 V: 6 bridges' worth)
+MIGRATION_BENCH = {"chi": 0.8, "film": 3.0e-3}
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="dem engine throughput table (issue 3)")
@@ -58,6 +61,9 @@ def main(argv=None) -> int:
     # (one slab of grains on each side of each of the two boundaries between the threads'
     # regions), a smaller share of the step as N grows
     cases += [dict(N=16000, threads=2, Pstar=math.inf)]
+    # liquid migration (issue 30): the wet case with films of 3 V per grain (the liquid of
+    # 6 bridges of V per grain), against the constant-V wet case of the same rounds
+    cases += [dict(N=4000, threads=1, Pstar=1.0, migration=MIGRATION_BENCH)]
     rounds = args.rounds or (3 if args.quick else 20)
     print(f"dem benchmark: {len(cases)} cases in one process, {rounds} interleaved rounds "
           f"(ratios are medians of per-round ratios)", flush=True)
@@ -65,15 +71,16 @@ def main(argv=None) -> int:
     print(f"{'N':>6} {'case':>5} {'thr':>3} {'start':>8} {'steps':>6} {'part-steps/s':>13} "
           f"{'us/part-step':>12} {'compile s':>9} {'steps/rebuild':>13} {'Phi':>7} {'mu':>6}")
     for r in rows:
-        case = "dry" if r["Pstar"] == "inf" else "wet"
+        case = "dry" if r["Pstar"] == "inf" else ("mig" if r.get("migration") else "wet")
         print(f"{r['N']:>6} {case:>5} {r['threads']:>3} {r['start']:>8} {r['steps']:>6} "
               f"{r['particle_steps_per_s']:>13.4g} {1e6 / r['particle_steps_per_s']:>12.4f} "
               f"{r['compile_seconds']:>9.2f} {r['steps_per_rebuild'] or 0:>13.0f} "
               f"{r['Phi']:>7.4f} {r['mu']:>6.3f}")
 
-    def row(N, Pstar, threads):
+    def row(N, Pstar, threads, migration=False):
         for r in rows:
-            if r["N"] == N and r["threads"] == threads and (r["Pstar"] == "inf") == math.isinf(Pstar):
+            if r["N"] == N and r["threads"] == threads and (r["Pstar"] == "inf") == math.isinf(Pstar) \
+                    and r.get("migration", False) == migration:
                 return r
         return None
 
@@ -94,14 +101,16 @@ def main(argv=None) -> int:
                                ("2 threads / 1 thread, wet", w2, w1, ">= 1.85"),
                                ("wet / dry, 1 thread", w1, d1, ">= 0.7"),
                                ("2 threads / 1 thread, dry, N = 16000", row(16000, math.inf, 2),
-                                row(16000, math.inf, 1), ">= 1.85")):
+                                row(16000, math.inf, 1), ">= 1.85"),
+                               ("wet with migration / wet constant V, 1 thread",
+                                row(4000, 1.0, 1, migration=True), w1, ">= 0.8")):
         if a and b:
             m, lo, hi, best = ratio(a, b)
             summary[name] = {"median": m, "min": lo, "max": hi, "best_segments": best}
             print(f"{name}: {m:.2f} (rounds {lo:.2f}-{hi:.2f}; fastest segments {best:.2f}; "
                   f"target {target})")
     scale = [(r["N"], np.array(r["round_seconds"])) for r in rows
-             if r["threads"] == 1 and r["Pstar"] == "inf"]
+             if r["threads"] == 1 and r["Pstar"] == "inf" and not r.get("migration")]
     if len(scale) >= 2:
         Ns = np.array([n for n, _ in scale], float)
         per_round = np.array([t for _, t in scale])  # (cases, rounds)

@@ -66,7 +66,8 @@ class PairProbe:
         K._pair_forces(s, sd, w, self.istart, self.pj, self.spring, self.bridge, self.cbirth,
                        self.bbirth, self.hprev, self.seen, self.k, pfw, own, self.sim.consts,
                        self.sim.flags, L[0], L[1], L[2], 0.0, self.delta, self.t, vir, maxh,
-                       np.zeros(1, np.int64), *K.pair_work(1, 1), tiles, sweep_tiles, shares, far)
+                       np.zeros(1, np.int64), *K.pair_work(1, 1), tiles, sweep_tiles, shares, far,
+                       K.no_liquid(2))
         # as run_steps does on return: pairs out of range now have fresh history
         K._reset_stale_history(self.seen, self.k, self.spring, self.bridge, self.cbirth,
                                self.bbirth, self.hprev)

@@ -112,15 +112,17 @@ def bench_state(N: int, start: str = "auto", seed: int = 0):
 
 def make_simulation(N: int, threads: int = 1, Pstar: float = math.inf, *, control: str = "pressure",
                     integrator: str = "gear3", start: str = "auto", dt: float = BENCH_DT,
-                    schedule: str = "blocks"):
-    """A :class:`DEMSimulation` in the benchmark state (not yet warmed up)."""
+                    schedule: str = "blocks", migration: dict | None = None):
+    """A :class:`DEMSimulation` in the benchmark state (not yet warmed up); ``migration``:
+    a ``capillary.migration`` block (liquid migration, docs/migration.md) for wet cases."""
     from wetshear.dem import kernel as K
     from wetshear.dem.engine import DEMSimulation
     from wetshear.dem.params import DEMParams
 
     pos, box, vel, om, delta, origin = bench_state(N, start)
+    extra = {} if migration is None else {"capillary": {"migration": migration}}
     params = DEMParams(N=N, I=BENCH_I, Pstar=Pstar, V=1e-3, dt=dt, skin=BENCH_SKIN,
-                       control=control, integrator=integrator, schedule=schedule)
+                       control=control, integrator=integrator, schedule=schedule, **extra)
     sim = DEMSimulation(params, threads=threads)
     sim.set_configuration(pos, box, velocities=vel, angular_velocities=om)
     if delta != 0.0:
@@ -257,6 +259,7 @@ def _result(sim, *, N, threads, steps, segments, rebuilds, compile_seconds, cach
         "mu": sample["mu"],
         "sigma22_over_P": sample["sigma22_over_P"],
         "z_c": sample["z_c"],
+        "migration": getattr(sim, "migration", None) is not None,
         **extra,
     }
 

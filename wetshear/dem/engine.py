@@ -34,6 +34,7 @@ import numba
 import numpy as np
 
 from wetshear.dem import kernel as K
+from wetshear.dem import migration as MG
 from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
 from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
 from wetshear.dem.neighbours import (
@@ -145,6 +146,26 @@ class DEMSimulation(Simulation):
         law = "none" if p.dry else p.capillary.law
         self.law = law
         self.D0 = 0.0 if law == "none" else rupture_distance(p.capillary.rupture, p.V, p.capillary.theta)
+        # liquid migration (SPEC §1.11, docs/migration.md); inert when dry
+        self.migration = None if law == "none" else p.capillary.migration
+        self.mconsts = np.zeros(MG.N_MCONSTS)
+        if self.migration is not None:
+            mig = self.migration
+            self.V_max = float(mig.V_max if mig.V_max is not None else p.V)
+            rup = p.capillary.rupture
+            mc = self.mconsts
+            mc[MG.M_QUANTUM] = self.V_max / 2.0**MG.QUANTUM_BITS
+            mc[MG.M_VMAX] = 2.0**MG.QUANTUM_BITS
+            mc[MG.M_VMIN] = max(1.0, math.ceil(mig.V_min * 2.0**MG.QUANTUM_BITS))
+            mc[MG.M_CHI] = mig.chi
+            mc[MG.M_THETA] = p.capillary.theta
+            mc[MG.M_RUPTURE] = MG.RUPTURES[rup] if isinstance(rup, str) else MG.RUPTURES["explicit"]
+            mc[MG.M_D0X] = 0.0 if isinstance(rup, str) else float(rup)
+            mc[MG.M_FULL_C1], mc[MG.M_FULL_C2], mc[MG.M_FULL_C3] = law_constants(
+                law, self.V_max, p.capillary.theta, DIAMETER)
+            # the list reaches the rupture gap of the largest bridge
+            self.D0 = rupture_distance(rup, self.V_max, p.capillary.theta)
+            mc[MG.M_FULL_D0] = self.D0
         self.reach = self.D0
         self.r_list = DIAMETER + self.reach + p.skin
         c1, c2, c3 = law_constants(law, p.V, p.capillary.theta, DIAMETER)
@@ -176,7 +197,9 @@ class DEMSimulation(Simulation):
         flags[K.F_INTEGRATOR] = 0 if p.integrator == "gear3" else 1
         flags[K.F_CONTROL] = 0 if p.control == "pressure" else 1
         flags[K.F_CLAMP] = 1 if p.normal_clamp else 0
+        flags[K.F_MIGRATION] = 0 if self.migration is None else 1
         self.flags = flags
+        self._bc = np.zeros((0, 4))  # the bridges' own law constants (migration; derived)
         self._a: dict[str, np.ndarray] = {}
         self._steps = 0
         self.rebuilds = 0
@@ -238,10 +261,49 @@ class DEMSimulation(Simulation):
                                   ("bridge_birth", (0,), np.float64),
                                   ("sqrt_overlap_prev", (0,), np.float64)):
             a[key] = np.zeros(shape, dtype)
+        if self.migration is not None:
+            a["film_volume"] = np.zeros(N, np.int64)
+            a["bridge_volume"] = np.zeros(0, np.int64)
         self._steps = 0
         self._rebuild()
+        if self.migration is not None:
+            a["film_volume"] = MG.even_films(self._initial_liquid(), a["grain_id"])
+
+    def _initial_liquid(self) -> int:
+        """Total liquid of a fresh migration run, in quanta (docs/migration.md): ``film``
+        on every grain, or ``saturation`` x the pore volume of the initial cell, or (the
+        default) V times the bridges the constant-V engine forms at the first step (the
+        contacts of the initial packing)."""
+        mig, a = self.migration, self._a
+        q = self.mconsts[MG.M_QUANTUM]
+        N = self.params.N
+        if mig.film is not None:
+            total = N * int(round(mig.film / q))
+        elif mig.saturation is not None:
+            c = a["cell"]
+            pores = c[K.K_L1] * c[K.K_L2] * c[K.K_L3] - N * math.pi * DIAMETER**3 / 6.0
+            total = int(round(mig.saturation * pores / q))
+        else:
+            c = a["cell"]
+            pi, _ = pairs_within_unit(a["s"], c[K.K_L1], c[K.K_L2], c[K.K_L3], c[K.K_DELTA],
+                                      DIAMETER)
+            total = int(pi.shape[0]) * int(round(self.params.V / q))
+        if total >= 2**62:
+            raise RunFailure(f"initial liquid {total * q:.4g} a^3 is too large for the "
+                             f"volume counts (at most {2**62 * q:.4g} a^3 with V_max = {self.V_max})")
+        return total
+
+    def liquid_total(self) -> int:
+        """Total liquid (films + bridges) in quanta of ``mconsts[M_QUANTUM]`` a^3: an
+        integer that migration conserves exactly (0 without migration)."""
+        if self.migration is None:
+            return 0
+        return int(self._a["film_volume"].sum()) + int(self._a["bridge_volume"].sum())
 
     def _chain_from(self, start: State) -> None:
+        if self.migration is not None and "film_volume" not in start:
+            raise RunFailure("a liquid-migration run cannot be chained from a state without "
+                             "liquid volumes (a constant-V run): chain it from a migration run")
         self.load_state(start, _check_params=False)
         a = self._a
         old_gd = float(start["shear_rate"])
@@ -308,12 +370,21 @@ class DEMSimulation(Simulation):
         order, new_index = cell_order(a["s"], *(int(n) for n in self._cell_counts(cell[K.K_L2])))
         grains = {k: take_rows(a[k], order) for k in _GRAIN_KEYS if k != "grain_id"}
         grains["grain_id"] = a["grain_id"][order]
+        if self.migration is not None:
+            grains["film_volume"] = a["film_volume"][order]
         pi, pj = orient_pairs(*pairs_within_unit(grains["s"], cell[K.K_L1], cell[K.K_L2],
                                                  cell[K.K_L3], cell[K.K_DELTA], self.r_list),
                               grains["s"])
         self._check_pairs(pi.shape[0])
         history = carry_history(a["pair_i"], a["pair_j"], new_index, pi, pj,
                                 *(a[k] for k in _PAIR_KEYS[2:]))
+        if self.migration is not None:
+            vol, lost = MG.carry_pair_values(a["pair_i"], a["pair_j"], new_index, pi, pj,
+                                             a["bridge_volume"])
+            if lost:
+                raise RunFailure(f"dem list build at step {self._steps} dropped a pair holding "
+                                 f"liquid ({lost} quanta): a bridge beyond the list reach")
+            a["bridge_volume"] = vol
         a.update(grains)
         a.update(zip(_PAIR_KEYS, (pi, pj, *history), strict=True))
         a["nl_disp"][:] = 0.0
@@ -374,6 +445,15 @@ class DEMSimulation(Simulation):
         self._far = K.far_pairs(pi, pj, a["tile_bounds"], n_cols, R)
         self._tile_load = K.tile_work(a["tile_bounds"], pi)
         self._istart, self._joffsets, self._jentries = grain_pair_csr(pi, pj, N, self._far)
+        if self.migration is not None:
+            # every pair by its second member: a grain's bridges in the liquid bookkeeping
+            _, self._joff_all, self._jent_all = grain_pair_csr(
+                pi, pj, N, np.ones(pi.shape[0], np.bool_))
+            self._bc = MG.all_bridge_constants(a["bridge_volume"], LAWS[self.law],
+                                               self.mconsts, DIAMETER)
+        else:
+            self._joff_all = np.zeros(N + 1, np.int64)
+            self._jent_all = np.zeros(0, np.int64)
 
     # -- state ----------------------------------------------------------------------------
     def state(self) -> State:
@@ -405,6 +485,11 @@ class DEMSimulation(Simulation):
         a["bridge_alive"] = a["bridge_alive"].astype(np.bool_)
         a["pair_i"] = a["pair_i"].astype(np.int64)
         a["pair_j"] = a["pair_j"].astype(np.int64)
+        if self.migration is not None:
+            if "film_volume" not in state or "bridge_volume" not in state:
+                raise RunFailure("state has no liquid volumes, parameters ask for liquid migration")
+            a["film_volume"] = np.array(state["film_volume"], np.int64)
+            a["bridge_volume"] = np.array(state["bridge_volume"], np.int64)
         self._a = a
         self._steps = int(state["steps"])
         self._sanitize()
@@ -472,7 +557,7 @@ class DEMSimulation(Simulation):
                 self._istart, a["pair_i"], a["pair_j"], a["tangential_spring"], a["bridge_alive"],
                 a["contact_birth"], a["bridge_birth"], a["sqrt_overlap_prev"], self._joffsets,
                 self._jentries, self.consts, self.flags, a["tile_bounds"], run_tiles,
-                shares, cshares, self._far)
+                shares, cshares, self._far, *self._liquid_arrays())
             self._steps += int(taken)
             if status == K.STATUS_FAILED:
                 raise RunFailure(
@@ -481,16 +566,26 @@ class DEMSimulation(Simulation):
             if status == K.STATUS_REBUILD:
                 self._rebuild()
 
+    def _liquid_arrays(self):
+        """The migration arguments of :func:`kernel.run_steps` (empty without migration)."""
+        a = self._a
+        if self.migration is None:
+            film = vol = np.zeros(0, np.int64)
+        else:
+            film, vol = a["film_volume"], a["bridge_volume"]
+        return film, vol, self._bc, self.mconsts, self._joff_all, self._jent_all
+
     # -- measurements ---------------------------------------------------------------------
     def _cellview(self):
         c = self._a["cell"]
         return c[K.K_L1], c[K.K_L2], c[K.K_L3], c[K.K_L2D], c[K.K_DELTA]
 
-    def _snapshot(self, pi, pj, spring, bridge):
+    def _snapshot(self, pi, pj, spring, bridge, bc=None):
         a = self._a
         L1, L2, L3, L2d, delta = self._cellview()
         return K.pair_snapshot(a["s"], a["s_dot"], a["omega"], pi, pj, spring, bridge,
-                               self.consts, self.flags, L1, L2, L3, L2d, delta)
+                               self.consts, self.flags, L1, L2, L3, L2d, delta,
+                               self._bc if bc is None else bc)
 
     def velocities(self) -> np.ndarray:
         """(N, 3) total grain velocities v = L ds/dt + dL/dt s (length/time), id order."""
@@ -588,15 +683,25 @@ class DEMSimulation(Simulation):
                 a["pair_i"], a["pair_j"], np.arange(self.params.N), pi, pj,
                 a["tangential_spring"], a["bridge_alive"], a["contact_birth"], a["bridge_birth"],
                 a["sqrt_overlap_prev"])
+            vol = bc = None
+            if self.migration is not None:
+                vol, _ = MG.carry_pair_values(a["pair_i"], a["pair_j"], np.arange(self.params.N),
+                                              pi, pj, a["bridge_volume"])
+                bc = MG.all_bridge_constants(vol, LAWS[self.law], self.mconsts, DIAMETER)
         else:
             pi, pj = a["pair_i"], a["pair_j"]
             spring, bridge = a["tangential_spring"], a["bridge_alive"]
             cbirth, bbirth = a["contact_birth"], a["bridge_birth"]
-        branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge)
+            vol = a.get("bridge_volume")
+            bc = None
+        branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge, bc)
+        if vol is None:
+            vol = np.zeros(pi.shape[0], np.int64)
         if not full:
             keep = np.flatnonzero(contact | bridge)  # indices: one count, not one per array
-            pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth = (
-                x[keep] for x in (pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth))
+            pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth, vol = (
+                x[keep] for x in (pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth,
+                                  bbirth, vol))
         n = branch / np.linalg.norm(branch, axis=1)[:, None]
         force = (Ne + Nv + Fcap)[:, None] * n + T
         t = self.time
@@ -609,6 +714,14 @@ class DEMSimulation(Simulation):
                          contact_age=cage, bridge_age=bage)
         N = self.params.N
         p = self.params
+        extra = {}
+        if self.migration is not None:
+            q = float(self.mconsts[MG.M_QUANTUM])
+            pairs.bridge_volume = vol * q
+            extra["film_volumes"] = self._in_id_order(a["film_volume"]) * q
+            extra_params = {"V_max": self.V_max, "chi": self.migration.chi}
+        else:
+            extra_params = {}
         return Configuration(
             positions=self.positions(), velocities=self.velocities(),
             diameters=np.full(N, DIAMETER), masses=np.full(N, MASS),
@@ -616,7 +729,8 @@ class DEMSimulation(Simulation):
             strain=self.strain, time=t, pairs=pairs, dilation_rate=L2d / L2,
             angular_velocities=self._in_id_order(a["omega"]),
             parameters={"F0": p.F0, "D0": self.D0, "Pstar": p.Pstar, "P": 1.0, "V": p.V,
-                        "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt})
+                        "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt, **extra_params},
+            **extra)
 
     def microstructure(self) -> dict[str, np.ndarray]:
         """Fixed-shape microstructure arrays (SPEC §1.8) of

@@ -68,6 +68,15 @@ from wetshear.dem.contact import (
     objective_rotation_series,
     zeta_damping,
 )
+from wetshear.dem.migration import (
+    EV_FORM,
+    EV_RUPTURE,
+    M_VMAX,
+    M_VMIN,
+    formation_volume,
+    liquid_phase,
+    set_bridge_constants,
+)
 from wetshear.dem.neighbours import fresh_history
 from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import (
@@ -109,8 +118,8 @@ FASTMATH = {"nsz", "arcp", "contract", "afn"}
  C_GAMMA_DOT, C_MASS, C_INERTIA, C_P, C_CELL_MASS, C_SKIN, C_RLIST, C_OVERLAP_BOUND, C_REACH) = range(21)
 N_CONSTS = 21
 # indices into the flag vector
-F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_CLAMP = range(5)
-N_FLAGS = 5
+F_LAW, F_RULE, F_INTEGRATOR, F_CONTROL, F_CLAMP, F_MIGRATION = range(6)
+N_FLAGS = 6
 # indices into the cell vector
 (K_L1, K_L2, K_L3, K_L2D, K_L2DD, K_L2DDD, K_DELTA) = range(7)
 N_CELL = 7
@@ -710,7 +719,7 @@ def _add_pair_force(p, i, j, far, own, pfw, fx, fy, fz, wx, wy, wz):
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
 def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir22, maxh, tiles,
-                sweep_tiles):
+                sweep_tiles, liq):
     """Pair forces at the predicted state of the tiles ``sweep_tiles[m0:m1]`` (a thread's
     share of a sweep, see :func:`_step_region`); updates the per-pair history in place;
     ``rows`` are this thread's work rows (:func:`pair_work`). ``pairs`` = (istart, pi, pj,
@@ -761,8 +770,18 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
     pair's contact history is reset while its bridge lives), they get no force and keep no
     bridge, exactly as if they were out of range; a stale bridge flag (a pair back in range)
     sends a pair to pass 2, which resets it. Measured: wet step 1.08-1.12x, same bits.
+
+    Liquid migration (``flags[F_MIGRATION]``, docs/migration.md; ``liq`` = (film, vol, bc,
+    evbuf, nev, mc, ...), see :func:`run_steps`): every pair holding a bridge goes to pass 2
+    whatever its distance (so that no bridge leaves the range unseen and its liquid is always
+    returned), whose rupture gap and force constants are the bridge's own (``bc[p]``); a
+    contact's capillary force is that of its own bridge; a contact without one forms it
+    from the films as they were at the start of the step (a guess: formations and
+    ruptures change the films in the serial :func:`migration.liquid_phase`). Formations
+    and ruptures are flagged in the tile's segment of ``evbuf`` (``nev[b]`` of them).
     """
     istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, act, far, pfw = pairs
+    film, vol, bc, evbuf, nev, mc = liq[0], liq[1], liq[2], liq[3], liq[4], liq[5]
     L1, L2, L3, L2d, delta, t_now = cell
     # hoist every constant into a local scalar (see module docstring)
     a = consts[C_A]
@@ -783,6 +802,10 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
     rule = flags[F_RULE]
     clamp = flags[F_CLAMP] != 0  # normal clamp N_e + N_v >= 0 (loop invariant)
     wet = law != 0
+    migr = flags[F_MIGRATION] != 0  # liquid migration (loop invariant)
+    migr_i = np.int64(1 if migr else 0)
+    vmax = np.int64(mc[M_VMAX])
+    vmin = np.int64(mc[M_VMIN])
     apart = np.int64(forms_apart(rule))
     rint = a + reach
     rint2 = rint * rint
@@ -798,6 +821,7 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
         q0 = istart[lo]
         acc = 0.0  # virial F_2 r_2 of the block's pairs
         hmax = 0.0
+        ne = 0  # liquid events of the tile (migration), into evbuf[q0:]
         # pass 1: branch vectors of all the block's list pairs in one flat loop, and two
         # branch-free compactions into the block's own slots q0 <= q < istart[hi]: the
         # pairs with r <= a (contacts; and NaN, so that it reaches the failure test)
@@ -816,7 +840,8 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
                 beyond = np.int64(r2 > a2)
                 q += 1 - beyond
                 live = np.int64(bridge[np.uint64(p_)]) | apart
-                qb -= beyond * (np.int64(r2 <= rint2) & live)
+                # (migration: every bridge, at any distance)
+                qb -= beyond * ((np.int64(r2 <= rint2) | migr_i) & live)
         else:
             # dry: reach = 0, only the first class
             for p_ in range(istart[lo], istart[hi]):
@@ -832,13 +857,26 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
             r = math.sqrt(dx * dx + dy * dy + dz * dz)
             g = r - a
             alive_old = bridge[p]
-            alive = bridge_update(rule, alive_old, g, D0)
+            if migr:  # the bridge's own rupture gap and law constants
+                D0p = bc[p, 3]
+                c1p = bc[p, 0]
+                c2p = bc[p, 1]
+                c3p = bc[p, 2]
+            else:
+                D0p = D0
+                c1p = c1
+                c2p = c2
+                c3p = c3
+            alive = bridge_update(rule, alive_old, g, D0p)
             if alive and not alive_old:
                 bbirth[p] = t_now
             elif not alive:
                 bbirth[p] = -1.0
+                if migr and vol[p] > 0:  # rupture: its liquid is returned in liquid_phase
+                    evbuf[np.uint64(q0 + ne)] = 2 * np.int64(p) + EV_RUPTURE
+                    ne += 1
             bridge[p] = alive
-            fcap = capillary_force(law, g, F0, c1, c2, c3) if alive else 0.0
+            fcap = capillary_force(law, g, F0, c1p, c2p, c3p) if alive else 0.0
             cbirth[p] = -1.0
             hprev[p] = 0.0
             spring[p, 0] = 0.0
@@ -874,10 +912,25 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
                 rows[W_HP, q] = hprev[p]
                 # capillary bridge of a contact (r <= a, g <= 0): every rule keeps or forms
                 # it and every law has its contact value there (capillary.py, tested)
-                if wet and not bridge[p]:
+                fc = fcap_contact
+                if migr:
+                    # migration: the contact value of the bridge's own volume; a contact
+                    # without a bridge forms one from the films (a guess, see above)
+                    if not bridge[p]:
+                        v, _, _ = formation_volume(film[i], film[j], vmax, vmin)
+                        if v > 0:
+                            bridge[p] = True
+                            bbirth[p] = t_now
+                            vol[p] = v
+                            set_bridge_constants(p, vol, bc, law, mc, a)
+                            evbuf[np.uint64(q0 + ne)] = 2 * np.int64(p) + EV_FORM
+                            ne += 1
+                    fc = capillary_force(law, 0.0, F0, bc[p, 0], bc[p, 1], bc[p, 2]) \
+                        if bridge[p] else 0.0
+                elif wet and not bridge[p]:
                     bridge[p] = True
                     bbirth[p] = t_now
-                rows[W_FCAP, q] = fcap_contact
+                rows[W_FCAP, q] = fc
             # pass 4: the contact law, SIMD over the slots
             _contact_batch(0, ch1 - ch0, rows, a, sqrt_aeff, Et, damp, kt_ratio, mu, dt, clamp)
             # pass 5: scatter
@@ -920,12 +973,24 @@ def _pair_share(m0, m1, rows, s, sd, w, pairs, own, k, cell, consts, flags, vir2
                 acc += fy * rows[W_DY, q]
         vir22[b] = acc
         maxh[b] = hmax
+        if migr:
+            nev[b] = ne
+
+
+def no_liquid(N: int = 0):
+    """The ``liq`` tuple of :func:`_pair_share` without liquid migration (empty arrays,
+    never read): for the probes that call :func:`_pair_forces`."""
+    from wetshear.dem.migration import N_MCONSTS
+
+    e = np.zeros(0, np.int64)
+    return (e, e, np.zeros((0, 4)), e, np.zeros(1, np.int64), np.zeros(N_MCONSTS),
+            np.zeros(N + 1, np.int64), e, e)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, seen, k, pfw, own,
                  consts, flags, L1, L2, L3, L2d, delta, t_now, vir22, maxh, pi, act, work, tiles,
-                 sweep_tiles, shares, far):
+                 sweep_tiles, shares, far, liq):
     """The pair forces of one step, every share of every sweep in order on this thread
     (:func:`_pair_share`; the step loop runs the same shares in parallel, with the same
     sums): the two-grain probes of the tests."""
@@ -934,7 +999,7 @@ def _pair_forces(s, sd, w, istart, pj, spring, bridge, cbirth, bbirth, hprev, se
     for c in range(shares.shape[0]):
         for u in range(shares.shape[1] - 1):
             _pair_share(shares[c, u], shares[c, u + 1], work[0], s, sd, w, pairs, own, k, cell,
-                        consts, flags, vir22, maxh, tiles, sweep_tiles)
+                        consts, flags, vir22, maxh, tiles, sweep_tiles, liq)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -1249,7 +1314,7 @@ def _phase_values(k, step0, stepv, cellv, consts, flags):
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
 def _phase(ph, k, u, rows, nsteps, step0, grains, pairs, own, cellv, nlref, joffsets, jentries,
-           consts, flags, tiles, sweep_tiles, shares, cshares, sums, stepv, outcome):
+           consts, flags, tiles, sweep_tiles, shares, cshares, sums, stepv, outcome, liq):
     """Share u of phase ph of step k (see :func:`_step_region`; inlined there, so that the
     pair loop and the corrector are compiled into the region itself, where numba declares
     the arrays free of aliases: as separate functions both ran 1.5x slower). ``grains``,
@@ -1257,6 +1322,15 @@ def _phase(ph, k, u, rows, nsteps, step0, grains, pairs, own, cellv, nlref, joff
     nsweeps = shares.shape[0]
     kin22, vir22, maxh, maxd2, _, _ = sums
     if ph == nsweeps:
+        if flags[F_MIGRATION] != 0:
+            # liquid bookkeeping of the step (serial, pair order), before the virial sum
+            (L1, L2p, L3, _, delta, _, _, _, _, _, _, _, _, _, _) = _phase_values(
+                k, step0, stepv, cellv, consts, flags)
+            film, vol, bc, evbuf, nev, mc, joff, jent, scratch = liq
+            liquid_phase(grains[7], (L1, L2p, L3, delta), pairs[1], pairs[2], pairs[0], joff,
+                         jent, pairs[4], pairs[6], pairs[10], own, pairs[11], vir22, film, vol,
+                         bc, evbuf, nev, tiles, scratch, mc, flags[F_LAW], consts[C_F0],
+                         consts[C_A])
         _cell_phase(k, stepv, cellv, kin22, vir22, maxh, consts, flags)
     elif ph == nsweeps + 2:
         _end_phase(k, nsteps, step0, stepv, cellv, nlref, kin22, maxd2, consts, outcome)
@@ -1267,7 +1341,7 @@ def _phase(ph, k, u, rows, nsteps, step0, grains, pairs, own, cellv, nlref, joff
             ps, psd, pw = grains[7:10]
             _pair_share(shares[ph, u], shares[ph, u + 1], rows, ps, psd, pw, pairs, own, k,
                         (L1, L2p, L3, L2dp, delta, t_now), consts, flags, vir22, maxh, tiles,
-                        sweep_tiles)
+                        sweep_tiles, liq)
         else:
             seen, pfw = pairs[8], pairs[11]
             _correct_share(cshares[u], cshares[u + 1], grains, own, pfw, joffsets, jentries,
@@ -1286,7 +1360,7 @@ def _phase_shares(ph, nsweeps, nthreads):
 def _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv, nlref, disp,
                  istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, pfw, own, act, work,
                  joffsets, jentries, consts, flags, tiles, sweep_tiles, shares, cshares, far,
-                 kin22, vir22, maxh, maxd2, dd2, vy2, stepv, outcome, sync, claims):
+                 kin22, vir22, maxh, maxd2, dd2, vy2, stepv, outcome, sync, claims, liq):
     """Steps 0 .. (at most) nsteps - 1 in one parallel region, as a sequence of phases per
     step: the pair loop's sweeps (each split into thread shares, :func:`_pair_share`), the
     cell (serial, :func:`_cell_phase`), the corrector and predictor (thread shares,
@@ -1366,15 +1440,21 @@ def _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv
                        (s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, disp),
                        (istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, act, far, pfw),
                        own, cellv, nlref, joffsets, jentries, consts, flags, tiles, sweep_tiles,
-                       shares, cshares, (kin22, vir22, maxh, maxd2, dd2, vy2), stepv, outcome)
+                       shares, cshares, (kin22, vir22, maxh, maxd2, dd2, vy2), stepv, outcome,
+                       liq)
                 _add_release(sync, np.intp(8 * ph), 1)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
               istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, joffsets, jentries, consts, flags,
-              tiles, sweep_tiles, shares, cshares, far):
+              tiles, sweep_tiles, shares, cshares, far, film, vol, bc, mconsts, joff_all, jent_all):
     """Advance up to ``nsteps`` steps from step index ``step0`` (:func:`_step_region`).
+
+    Liquid migration (``flags[F_MIGRATION]``; empty arrays otherwise): ``film`` (N,) and
+    ``vol`` (M,) int64 volumes in quanta, ``bc`` (M, 4) the bridges' constants,
+    ``mconsts`` (:data:`migration.N_MCONSTS`), ``joff_all``/``jent_all`` the CSR of every
+    pair by its second member (a grain's bridges in :func:`migration.liquid_phase`).
 
     Returns (steps_taken, status, max_overlap): status 0 = all done, 1 = neighbour list must
     be rebuilt before the next step, 2 = failure (NaN, or overlap above the bound).
@@ -1404,23 +1484,29 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     stepv[V_DELTA] = cellv[K_DELTA] + consts[C_GAMMA_DOT] * cellv[K_L2] * dt
     _predict(s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, dt, stepv[V_L2P], kin22)
     sync, claims = step_sync(shares)
+    nev = np.zeros(ntiles, np.int64)  # liquid events per tile (migration)
+    nbuf = M if flags[F_MIGRATION] != 0 else 0
+    liq = (film, vol, bc, np.empty(nbuf, np.int64), nev, mconsts, joff_all, jent_all,
+           np.empty(nbuf, np.int64))
     _step_region(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, ps, psd, pw, cellv, nlref, disp,
                  istart, pi, pj, spring, bridge, cbirth, bbirth, hprev, seen, pfw, own, act, work,
                  joffsets, jentries, consts, flags, tiles, sweep_tiles, shares, cshares, far,
-                 kin22, vir22, maxh, maxd2, dd2, vy2, stepv, outcome, sync, claims)
+                 kin22, vir22, maxh, maxd2, dd2, vy2, stepv, outcome, sync, claims, liq)
     last = outcome[O_LAST]
     _reset_stale_history(seen, last, spring, bridge, cbirth, bbirth, hprev)
     return last + 1, outcome[O_STATUS], stepv[V_HMAX]
 
 
 @nb.njit(cache=True)
-def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L2d, delta):
+def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L2d, delta, bc):
     """Per-pair quantities at the current state, history untouched (for stress and
     configuration snapshots).
 
     Returns branch (M,3), gap (M,), Ne (M,), Nv (M,), Fcap (M,), T (M,3), contact (M,),
     bridge (M,) with the conventions of :class:`wetshear.measure.configuration.PairData`.
+    ``bc`` (M, 4): the bridges' own constants under liquid migration (else unread).
     """
+    migr = flags[F_MIGRATION] != 0
     a = consts[C_A]
     sqrt_aeff = consts[C_SQRT_AEFF]
     Et = consts[C_ET]
@@ -1455,7 +1541,10 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
         ny = dy / r
         nz = dz / r
         if law != 0 and bridge[p]:
-            Fcap[p] = capillary_force(law, g, F0, c1, c2, c3)
+            if migr:
+                Fcap[p] = capillary_force(law, g, F0, bc[p, 0], bc[p, 1], bc[p, 2])
+            else:
+                Fcap[p] = capillary_force(law, g, F0, c1, c2, c3)
         if g < 0.0:
             h = -g
             contact[p] = True

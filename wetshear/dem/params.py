@@ -9,7 +9,51 @@ from __future__ import annotations
 import math
 from typing import Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+
+class MigrationModel(BaseModel):
+    """Liquid migration (SPEC §1.11, docs/migration.md): each grain carries a film, each
+    bridge its own volume; liquid is conserved exactly. Volumes in a^3 unless said
+    otherwise; ``V_max`` defaults to the run's ``V``.
+
+    The initial liquid is one of ``film`` (the same film on every grain) or ``saturation``
+    (S_w: liquid / pore volume of the initial cell); with neither, the total liquid is
+    ``V`` times the number of bridges the constant-V engine forms at the first step (the
+    contacts of the initial packing), spread evenly over the grains as films."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    chi: float = Field(
+        0.5, ge=0.0, le=1.0,
+        description="fraction of a ruptured bridge's liquid that each grain hands at once to its "
+                    "other bridges (equal shares, each capped at V_max); the rest goes to its film")
+    V_max: Optional[float] = Field(
+        None, gt=0.0, description="largest bridge volume / a^3; null = the run's V")
+    V_min: float = Field(
+        1.0e-3, gt=0.0, le=1.0,
+        description="smallest bridge volume, as a fraction of V_max: two films holding less "
+                    "form no bridge (default 1e-3: 1e-6 a^3 at V = 1e-3, the smallest volume the "
+                    "study tested)")
+    film: Optional[float] = Field(
+        None, ge=0.0, description="initial film volume / a^3 on every grain (exclusive with saturation)")
+    saturation: Optional[float] = Field(
+        None, ge=0.0, lt=1.0,
+        description="initial liquid as a saturation S_w = liquid volume / pore volume of the "
+                    "initial cell, spread evenly as films (exclusive with film)")
+
+    @field_validator("V_max", "film", "saturation")
+    @classmethod
+    def _finite_volume(cls, v):
+        if v is not None and not math.isfinite(v):
+            raise ValueError("must be a finite number")
+        return v
+
+    @model_validator(mode="after")
+    def _one_initial_liquid(self):
+        if self.film is not None and self.saturation is not None:
+            raise ValueError("give the initial liquid as film or as saturation, not both")
+        return self
 
 
 class CapillaryModel(BaseModel):
@@ -27,6 +71,17 @@ class CapillaryModel(BaseModel):
     hysteresis: bool = Field(
         True, description="bridges form at contact and break beyond D0 (true) or exist whenever g <= D0 (false)")
     theta: float = Field(0.0, ge=0.0, lt=math.pi / 2, description="contact angle (rad) < pi/2; the study uses 0. F0 = pi Gamma a cos(theta) is the contact force P* refers to")
+    migration: Optional[MigrationModel] = Field(
+        None, json_schema_extra={"identity_neutral": None},
+        description="liquid migration (SPEC §1.11): films and per-bridge volumes, liquid "
+                    "conserved; null (default) = every bridge holds V (the study's model)")
+
+    @model_validator(mode="after")
+    def _migration_needs_hysteresis(self):
+        if self.migration is not None and not self.hysteresis:
+            raise ValueError("migration forms bridges at contact (SPEC §1.11): it needs "
+                             "hysteresis: true")
+        return self
 
     @field_validator("rupture")
     @classmethod
@@ -136,5 +191,7 @@ class DEMParams(BaseModel):
         and, one variable each, to the merged dataset."""
         from wetshear.dem.capillary import rupture_distance
 
-        D0 = 0.0 if self.dry else rupture_distance(self.capillary.rupture, self.V, self.capillary.theta)
+        mig = self.capillary.migration
+        V = self.V if mig is None or mig.V_max is None else mig.V_max  # migration: the largest bridge's
+        D0 = 0.0 if self.dry else rupture_distance(self.capillary.rupture, V, self.capillary.theta)
         return {"kappa0": self.kappa0, "I_a": self.I_a, "F0": self.F0, "D0": D0}

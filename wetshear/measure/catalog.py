@@ -37,6 +37,17 @@ SCALARS: dict[str, tuple[str, str]] = {
     "F22_d": ("1", "distant-bridge fabric F_22"),
     "F33_d": ("1", "distant-bridge fabric F_33"),
     "S_w": ("1", "saturation 3 z Phi V / (pi (1 - Phi) a^3) (T2.2)"),
+    # liquid migration (measure/liquid.py)
+    "S_w_bridges": ("1", "saturation from the bridge volumes: bridge liquid / pore volume"),
+    "S_w_liquid": ("1", "saturation from all liquid (films + bridges) / pore volume"),
+    "liquid_total": ("a^3", "total liquid, films + bridges"),
+    "bridge_volume_mean": ("1", "mean bridge volume / V_max"),
+    "film_mean": ("1", "mean film volume per grain / V_max"),
+    "dry_grains": ("1", "fraction of grains without film"),
+    "w_spread": ("1", "standard deviation of w/<w> over slices of 0.1 L2"),
+    "w_band": ("1", "liquid content w/<w> in the sheared band (slices faster than the mean rate)"),
+    "w_outside": ("1", "liquid content w/<w> outside the sheared band"),
+    "band_fraction": ("1", "fraction of the 0.1 L2 slices in the sheared band"),
     "Delta_loc": ("1", "localization index Delta (T2.9)"),
     "Delta_mean": ("1", "time-averaged localization index <Delta>_t (T2.9)"),
     "H_over_L2": ("1", "equivalent shear band thickness H/L2 from Delta = (1-H/L2)^2 (T2.10)"),
@@ -111,6 +122,10 @@ MICROSTRUCTURE: dict[str, tuple[str, str]] = {
     "bridge_age_mean": ("1", "mean bridge age in strain units"),
     "cluster_size_hist": ("1", "clusters per log10(size) bin of width 1/4, per tau_cl"),
     "cluster_mass_size": ("1", "mass-averaged cluster size <S>_m (T2.28) per tau_cl"),
+    # liquid migration (measure/liquid.py)
+    "w_profile": ("1", "liquid content w/<w> (liquid / solid volume) over slices of 0.01 L2"),
+    "bridge_volume_pdf": ("1", "pdf of bridge volumes V_b/V_max"),
+    "film_pdf": ("1", "pdf of film volumes v/V_max (last bin: all beyond)"),
 }
 
 

@@ -47,6 +47,9 @@ class PairData:
         Time since the contact formed (time units; NaN when not in contact).
     bridge_age : (M,) float64
         Time since the bridge formed (time units; NaN when no bridge).
+    bridge_volume : (M,) float64 or None
+        Liquid volume of each pair's bridge (a^3; 0 when no bridge) under liquid migration
+        (SPEC §1.11); ``None`` where every bridge holds the run's V.
     """
 
     i: np.ndarray
@@ -62,6 +65,7 @@ class PairData:
     bridge: np.ndarray
     contact_age: np.ndarray
     bridge_age: np.ndarray
+    bridge_volume: np.ndarray | None = None
 
     @property
     def interacting(self) -> np.ndarray:
@@ -103,6 +107,9 @@ class Configuration:
     angular_velocities : (N, 3) float64 or None
         Grain angular velocities (rad per time unit); ``None`` where the engine gives none
         (left out of :meth:`to_arrays` then).
+    film_volumes : (N,) float64 or None
+        Free liquid film of each grain (a^3) under liquid migration (SPEC §1.11); ``None``
+        without.
     """
 
     positions: np.ndarray
@@ -118,6 +125,7 @@ class Configuration:
     parameters: dict
     dilation_rate: float = 0.0
     angular_velocities: np.ndarray | None = None
+    film_volumes: np.ndarray | None = None
 
     @property
     def volume(self) -> float:
@@ -155,7 +163,8 @@ class Configuration:
             value = getattr(self, f.name)
             if f.name == "pairs":
                 for g in fields(PairData):
-                    out["pairs." + g.name] = np.asarray(getattr(value, g.name))
+                    if getattr(value, g.name) is not None:  # optional fields: left out
+                        out["pairs." + g.name] = np.asarray(getattr(value, g.name))
             elif f.name == "parameters":
                 for k, v in value.items():
                     out["parameters." + k] = np.asarray(v)
@@ -165,7 +174,8 @@ class Configuration:
 
     @classmethod
     def from_arrays(cls, arrays) -> "Configuration":
-        pairs = PairData(**{g.name: np.asarray(arrays["pairs." + g.name]) for g in fields(PairData)})
+        pairs = PairData(**{g.name: np.asarray(arrays["pairs." + g.name]) for g in fields(PairData)
+                            if "pairs." + g.name in arrays or g.default is MISSING})
         params = {k.split(".", 1)[1]: arrays[k].item() if np.ndim(arrays[k]) == 0 else np.asarray(arrays[k])
                   for k in arrays if k.startswith("parameters.")}
         kw = {}

@@ -20,6 +20,7 @@ from wetshear.measure.clusters import LOG_SIZE_EDGES, TAU_CL, Clusters
 from wetshear.measure.coordination import Z_OF_H_GRID, Coordination, coordination, saturation
 from wetshear.measure.distributions import COORD_NAMES, EDGES, distributions
 from wetshear.measure.fabric import Fabric, fabric_tensor
+from wetshear.measure.liquid import liquid_coords, liquid_microstructure, liquid_scalars
 from wetshear.measure.localization import N_SLICES, Localization, slice_centres
 from wetshear.measure.micromechanics import micromechanics
 from wetshear.measure.stress import Stress
@@ -50,6 +51,7 @@ def scalar_measures(config, stress: Stress | None = None) -> dict[str, float]:
                             float(np.mean(config.diameters)))
     out["Delta_loc"] = float(Localization().compute(config).delta)
     out.update((stress or Stress().compute(config)).shares())
+    out.update(liquid_scalars(config))  # liquid migration only (measure/liquid.py)
     return {k: float(v) for k, v in out.items()}
 
 
@@ -112,6 +114,8 @@ def microstructure_measures(config) -> dict[str, np.ndarray]:
     res = {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
     for k, shape in MICROSTRUCTURE_SHAPES.items():
         assert res[k].shape == shape, (k, res[k].shape, shape)
+    # liquid migration only: bridge/film volume pdfs, w(x2) (measure/liquid.py)
+    res.update(liquid_microstructure(config))
     return res
 
 
@@ -130,6 +134,7 @@ def microstructure_coords() -> dict[str, dict[str, np.ndarray]]:
            "sigma_diag_Nc_estimate": {"a": np.array([1, 2, 3])}}
     for k, e in EDGES.items():
         out[k] = {COORD_NAMES[k]: 0.5 * (e[1:] + e[:-1])}
+    out.update(liquid_coords())
     for k, shape in MICROSTRUCTURE_SHAPES.items():
         if shape == (3, 3):
             out[k] = {"a": np.array([1, 2, 3]), "b": np.array([1, 2, 3])}

@@ -29,6 +29,8 @@ One frame of GSD (``gsd.hoomd.Frame``; N grains, M pairs)::
     log/bonds/elastic_normal_force, capillary_force, gap   (M,)
     log/bonds/tangential_force        (M, 3)
     log/bonds/bridge          (M,) uint8: the pair holds a capillary bridge
+    log/particles/film_volume, log/bonds/bridge_volume   (N,), (M,) liquid volumes (a^3),
+                              under liquid migration only (SPEC §1.11)
     log/wetshear/strain, time, shear_rate, image_shift, dilation_rate   (1,) float64
     log/wetshear/box          (3,) float64: (L1, L2, L3) unrounded
 
@@ -96,6 +98,8 @@ def grain_fields(config: Configuration) -> dict[str, np.ndarray]:
     }
     if config.angular_velocities is not None:
         out["angular_velocity"] = np.asarray(config.angular_velocities, float)
+    if getattr(config, "film_volumes", None) is not None:  # liquid migration (SPEC §1.11)
+        out["film_volume"] = np.asarray(config.film_volumes, float)
     return out
 
 
@@ -134,6 +138,8 @@ def gsd_frame(config: Configuration, step: int):
     f.log["bonds/tangential_force"] = np.asarray(p.force_tangential)[keep].reshape(-1, 3).astype(F32)
     f.log["bonds/gap"] = np.asarray(p.gap)[keep].astype(F32)
     f.log["bonds/bridge"] = np.asarray(p.bridge)[keep].astype(np.uint8)
+    if getattr(p, "bridge_volume", None) is not None:  # liquid migration (SPEC §1.11)
+        f.log["bonds/bridge_volume"] = np.asarray(p.bridge_volume)[keep].astype(F32)
     for name, value in (("strain", config.strain), ("time", config.time),
                         ("shear_rate", config.shear_rate), ("image_shift", shift),
                         ("dilation_rate", config.dilation_rate)):

@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""The liquid-migration comparison of ``campaigns/migration*.yaml`` (issue 30,
+docs/migration.md) as a markdown table, from the runs' ``result.json``.
+
+    python scripts/migration_report.py campaigns/migration_small.yaml [--json out.json]
+
+Per run (P*, I, constant V or migration): mu*, Phi, z_d, S_w (T2.2) and S_w_bridges,
+<Delta>, w_band and w_outside (w/<w> inside and outside the sheared band, with their
+blocking errors) and the mean bridge volume; below the table, the bridge-volume pdf of
+each migration run (V_b/V_max, averaged microstructure samples past the transient).
+Values are the steady-state means and blocking errors of ``result.json``; "-" where a run
+has no such value (constant V: no liquid columns), "n/p" after an error where the blocking
+found no plateau (the series is too short for a trusted error bar).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+# the repository instead of scripts/ first on the path (scripts/coverage.py would shadow the
+# coverage package numba imports)
+sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+from wetshear.campaign.expand import load_campaign  # noqa: E402
+
+COLUMNS = ("mu", "Phi", "z_d", "S_w", "S_w_bridges", "Delta_mean", "w_band", "w_outside",
+           "bridge_volume_mean")
+
+
+def _fmt(v: dict | None) -> str:
+    if not v or v.get("mean") is None:
+        return "-"
+    m, e = v["mean"], v.get("err")
+    if e is None:
+        return f"{m:.4g}"
+    return f"{m:.4g} ± {e:.2g}" + ("" if v.get("plateau", True) else " n/p")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("campaign", type=Path)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args(argv)
+    camp = load_campaign(args.campaign)
+    rows = []
+    for spec in camp.runs:
+        path = camp.run_dir(spec) / "result.json"
+        if not path.exists():
+            continue
+        r = json.loads(path.read_text())
+        mig = r["params"]["capillary"].get("migration")
+        rows.append({"run_id": r["run_id"], "Pstar": r["params"]["Pstar"], "I": r["params"]["I"],
+                     "liquid": "migration" if mig else "constant V", "strain": r["strain"],
+                     "transient": r["steady"]["transient_strain"], "localized": r["localized"],
+                     "values": {k: r["values"].get(k) for k in COLUMNS},
+                     "bridge_volume_pdf": (r["microstructure"].get("bridge_volume_pdf") or {}).get("mean")})
+    rows.sort(key=lambda x: (x["Pstar"], -x["I"], x["liquid"]))
+    print("| P* | I | liquid | strain (transient) | " + " | ".join(COLUMNS) + " |")
+    print("|" + "---|" * (4 + len(COLUMNS)))
+    for x in rows:
+        print(f"| {x['Pstar']:g} | {x['I']:g} | {x['liquid']} | {x['strain']:.3g} "
+              f"({x['transient'] if x['transient'] is None else round(x['transient'], 2)}) | "
+              + " | ".join(_fmt(x["values"][k]) for k in COLUMNS) + " |")
+    print("\nbridge-volume pdf, V_b/V_max in 20 bins of 0.05 (migration runs):")
+    for x in rows:
+        if x["bridge_volume_pdf"] is not None:
+            pdf = " ".join(f"{p:.2f}" if p is not None else "nan" for p in x["bridge_volume_pdf"])
+            print(f"  P* = {x['Pstar']:g}, I = {x['I']:g}: {pdf}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
