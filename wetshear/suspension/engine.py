@@ -60,9 +60,16 @@ def refactor_threshold(params: SuspensionParams) -> int:
     Automatic rule: if iterations grow linearly since the last factorization, the average
     cost per solve is least when refreshing at i0 + sqrt(2 s F / c) iterations (F: one
     factorization, c: one iteration); F/c grows like N^(2/3) for 3D nested-dissection
-    orderings, hence 8 (N/500)^(1/3), 8 being the best value measured at N = 500."""
+    orderings, hence 8 (N/500)^(1/3), 8 being the best value measured at N = 500.
+
+    With friction (mu > 0) the iterations grow much faster after a factorization (every
+    stick -> slide switch removes a contact dashpot, a rank-2 change the old factor does not
+    know; ~4 per step at Vi = 0.01), so the same rule puts the best threshold higher:
+    20 (N/500)^(1/3), 20 being the best of 8, 12, 20, 40 measured at N = 500, Vi = 0.01
+    (CPU per unit strain 1.5x below 8's; docs/benchmarks.md, issue 26)."""
     n = params.solver.refactor_iterations
-    return n if n > 0 else max(4, int(round(8.0 * (params.N / 500.0) ** (1.0 / 3.0))))
+    base = 20.0 if params.mu > 0.0 else 8.0
+    return n if n > 0 else max(4, int(round(base * (params.N / 500.0) ** (1.0 / 3.0))))
 
 
 def make_state(positions: np.ndarray, diameters: np.ndarray, box, shift: float = 0.0) -> State:

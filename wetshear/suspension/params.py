@@ -42,7 +42,9 @@ class SolverOptions(BaseModel):
     refactor_iterations: int = Field(
         0, ge=0,
         description="refactorize once a preconditioned CG solve needs more iterations; "
-                    "0 = automatic, round(8 (N/500)^(1/3)) (factor / iteration cost grows ~N^(2/3))")
+                    "0 = automatic, round(8 (N/500)^(1/3)) (factor / iteration cost grows ~N^(2/3)); "
+                    "with friction round(20 (N/500)^(1/3)) (stick -> slide switches make the "
+                    "iterations grow faster)")
     max_iterations: int = Field(200, ge=5, description="CG iterations before a forced refactor")
     constraint_rtol: float = Field(
         1e-5, gt=0.0, lt=1e-2, json_schema_extra={"identity_neutral": 1e-5},
