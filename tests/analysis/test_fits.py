@@ -244,8 +244,9 @@ def test_drifting_runs_are_excluded_unless_asked():
     assert with_drift["n_points"].sel(Pstar=0.436, param="Phi0").item() == len(I_GRID)
     assert with_drift["chi2_red"].sel(Pstar=0.436, param="Phi0").item() > 100
 
-def test_values_without_a_blocking_plateau_are_excluded_per_variable_unless_asked():
-    """A Phi without plateau (its bar a lower bound) leaves the Phi fit, not the mu fit."""
+def test_values_without_a_blocking_plateau_are_fitted_unless_left_out_per_variable():
+    """A Phi without plateau (its bar a lower bound) is fitted by default (the pulls name it
+    when it is off); include_no_plateau=False leaves it out of the Phi fit, not the mu fit."""
     rng = np.random.default_rng(7)
     ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
     point = {"I": I_GRID[4], "Pstar": 1.0, "seed": 1}
@@ -256,17 +257,15 @@ def test_values_without_a_blocking_plateau_are_excluded_per_variable_unless_aske
     ds["Phi"].loc[point] = 0.4  # far off, with its too-small bar
     fits = fit_rate_laws(ds)
     at = fits.sel(Pstar=1.0)
-    assert at["n_points"].sel(param="Phi0").item() == len(I_GRID) - 1
-    assert at["n_points"].sel(param="mu0").item() == len(I_GRID)
-    assert I_GRID[4] not in at["pull_x"].sel(fit_law="Phi_I").values
-    assert fits.attrs["include_no_plateau"] == 0
-    with_all = fit_rate_laws(ds, include_no_plateau=True)
-    assert with_all.sel(Pstar=1.0)["n_points"].sel(param="Phi0").item() == len(I_GRID)
-    # the bad point is the one with the large pull
-    pulls = with_all.sel(Pstar=1.0)["pull"].sel(fit_law="Phi_I")
-    x = with_all.sel(Pstar=1.0)["pull_x"].sel(fit_law="Phi_I")
+    assert fits.attrs["include_no_plateau"] == 1
+    assert at["n_points"].sel(param="Phi0").item() == len(I_GRID)
+    pulls, x = at["pull"].sel(fit_law="Phi_I"), at["pull_x"].sel(fit_law="Phi_I")
     assert x.values[int(np.nanargmax(np.abs(pulls.values)))] == I_GRID[4]
-    assert fit_campaign(ds)["quasistatic"].attrs["include_no_plateau"] == 0
+    left_out = fit_rate_laws(ds, include_no_plateau=False).sel(Pstar=1.0)
+    assert left_out["n_points"].sel(param="Phi0").item() == len(I_GRID) - 1
+    assert left_out["n_points"].sel(param="mu0").item() == len(I_GRID)
+    assert I_GRID[4] not in left_out["pull_x"].sel(fit_law="Phi_I").values
+    assert fit_campaign(ds, include_no_plateau=False)["quasistatic"].attrs["include_no_plateau"] == 0
 
 
 def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):

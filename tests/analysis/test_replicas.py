@@ -47,14 +47,19 @@ def test_merge_writes_combined_variables_without_localized_runs(tmp_path):
     assert "seed" not in ds["mu_rep"].dims
 
 
-def test_combined_variables_leave_out_values_without_a_plateau(tmp_path):
+def test_combined_variables_keep_values_without_a_plateau_as_the_fits_do(tmp_path):
+    from wetshear.statistics.selection import exclusions
+
     c = make_campaign(tmp_path, {"I": [0.1], "Pstar": [0.1]}, seeds=(1, 2, 3))
     write_run(c, c.runs[0], {"mu": (0.8, 0.01), "Phi": (0.55, 0.001)})
     write_run(c, c.runs[1], {"mu": (0.7, 0.01), "Phi": (0.56, 0.001)})
-    write_run(c, c.runs[2], {"mu": (5.0, 0.01), "Phi": (0.57, 0.001)}, no_plateau=("mu",))
+    write_run(c, c.runs[2], {"mu": (0.75, 0.01), "Phi": (0.57, 0.001)}, no_plateau=("mu",))
     ds = merge_campaign(c)
-    assert ds["mu_rep_n"].item() == 2 and ds["mu_rep"].item() == pytest.approx(0.75)
-    assert ds["Phi_rep_n"].item() == 3 and ds["Phi_rep"].item() == pytest.approx(0.56)
+    assert ds["mu_rep_n"].item() == 3 and ds["mu_rep"].item() == pytest.approx(0.75)
+    left_out = exclusions(ds, "mu", include_no_plateau=False)["no_plateau"]
+    assert left_out.values.ravel().tolist() == [False, False, True]
+    assert "no_plateau" not in exclusions(ds, "mu")
+    assert not exclusions(ds, "Phi", include_no_plateau=False)["no_plateau"].any()
 
 
 def test_fits_with_three_seeds_use_the_combined_points_and_pull_about_one():

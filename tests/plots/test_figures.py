@@ -335,7 +335,8 @@ def test_rate_figure_draws_combined_fitted_points_and_flagged_runs_apart(tmp_pat
     """Three seeds per I: the filled points are the replica-combined values of the runs the
     fit used (mean, max(propagated, between-replica) error); a drifting run and a run whose
     mu reached no blocking plateau are drawn apart with open markers and named in the
-    legend; --include-drifting fits (and draws) the drifting run with the others."""
+    legend (the no-plateau run is fitted by default: its combined point is an open diamond);
+    --include-drifting fits (and draws) the drifting run with the others."""
     from wetshear.plots import figures as figmod
 
     I = [0.01, 0.03, 0.1, 0.3]
@@ -369,27 +370,42 @@ def test_rate_figure_draws_combined_fitted_points_and_flagged_runs_apart(tmp_pat
         monkeypatch.setattr(figmod, "save", real_save)
         return captured
 
+    def check(out, left_out):
+        """Filled points: the combined runs the fit used; an open diamond where one of them
+        has no plateau (fitted) or, when it is left out, at that run alone."""
+        filled = [p for p in out["points"] if p[0] == "o"]
+        assert len(filled) == 1
+        _, _, x, y, container = filled[0]
+        segments = container.lines[2][0].get_segments()
+        points = {float(a): (b, seg[1][1] - seg[0][1]) for a, b, seg in zip(x, y, segments, strict=True)}
+        diamond = next(p for p in out["points"] if p[0] == "D")
+        assert diamond[1] == "white"
+        open_points = dict(zip(diamond[2].tolist(), diamond[3].tolist(), strict=True))
+        assert list(open_points) == [0.1]
+        assert set(points) == (set(I) if left_out else set(I) - {0.1})
+        for i in I:
+            good = [truth[(i, s)] for s in (1, 2, 3) if (i, s) not in ((0.03, 2),) + left_out]
+            bar = max(0.002 * math.sqrt(len(good)) / len(good), np.std(good, ddof=1) / math.sqrt(len(good)))
+            if i == 0.1 and not left_out:  # the fitted point holding the no-plateau run
+                assert open_points[0.1] == pytest.approx(np.mean(good))
+                continue
+            mean, height = points[i]
+            assert mean == pytest.approx(np.mean(good))
+            assert height == pytest.approx(2 * bar, rel=1e-6)  # max(propagated, between)
+        if left_out:
+            assert open_points[0.1] == pytest.approx(truth[(0.1, 3)])
+
     out = draw(fit_campaign(ds))
     assert "drifting (not fitted)" in out["legend"]
+    assert "no blocking plateau (fitted)" in out["legend"]
+    check(out, left_out=())
+    triangle = next(p for p in out["points"] if p[0] == "^")
+    assert triangle[1] == "white" and list(triangle[2][np.isfinite(triangle[3])]) == [0.03]
+    assert triangle[3][np.isfinite(triangle[3])][0] == pytest.approx(truth[(0.03, 2)] + 0.5)
+
+    out = draw(fit_campaign(ds, include_no_plateau=False))
     assert "no blocking plateau (not fitted)" in out["legend"]
-    filled = [p for p in out["points"] if p[0] == "o"]
-    assert len(filled) == 1
-    _, _, x, y, container = filled[0]
-    np.testing.assert_allclose(x, I)
-    for k, i in enumerate(I):
-        good = [truth[(i, s)] for s in (1, 2, 3) if (i, s) not in ((0.03, 2), (0.1, 3))]
-        assert y[k] == pytest.approx(np.mean(good))
-        # the drawn bar: max(propagated, between-replica)
-        bar = max(0.002 * math.sqrt(len(good)) / len(good), np.std(good, ddof=1) / math.sqrt(len(good)))
-        seg = container.lines[2][0].get_segments()[k]
-        assert seg[1][1] - seg[0][1] == pytest.approx(2 * bar, rel=1e-6)
-    opened = {p[0]: p for p in out["points"] if p[0] != "o"}
-    assert set(opened) == {"^", "D"}
-    for marker, at in (("^", 0.03), ("D", 0.1)):
-        _, face, x, y, _ = opened[marker]
-        assert face == "white"
-        assert list(x[np.isfinite(y)]) == [at]
-    assert opened["^"][3][np.isfinite(opened["^"][3])][0] == pytest.approx(truth[(0.03, 2)] + 0.5)
+    check(out, left_out=((0.1, 3),))
 
     out = draw(fit_campaign(ds, include_drifting=True))
     assert "drifting (not fitted)" not in out["legend"]

@@ -68,7 +68,7 @@ def _isotropic_dataset(ds: xr.Dataset, outdir: Path) -> xr.Dataset | None:
 
 
 def analyse_command(source: str | Path, include_localized: bool = False, figures: bool = True,
-                    include_drifting: bool = False, include_no_plateau: bool = False) -> dict:
+                    include_drifting: bool = False, include_no_plateau: bool = True) -> dict:
     """Fits (SPEC §1.10, §2.6) of a campaign (YAML: merged afresh) or of a ``dataset.nc``;
     writes ``fits.nc``, ``fits.json`` and (unless ``figures=False``) ``figures/`` next to the
     dataset, and prints the table of fitted laws with uncertainties."""
@@ -105,17 +105,15 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
         n_drift = int((ds["drifting"] == 1).sum())
         if n_drift:
             click.echo(f"{n_drift} drifting run(s) excluded from the fits (--include-drifting to use them)")
-    if not include_no_plateau:
-        from wetshear.statistics.selection import exclusions
-
-        counts = {v: int(exclusions(ds, v, include_localized=include_localized,
-                                    include_drifting=include_drifting)
-                         .get("no_plateau", xr.zeros_like(ds[v], dtype=bool)).sum())
-                  for v in ("mu", "Phi", "eta_r") if f"{v}_plateau" in ds}
+    if "mu_plateau" in ds or "Phi_plateau" in ds or "eta_r_plateau" in ds:
+        counts = {v: int((ds[f"{v}_plateau"] == 0).sum()) for v in ("mu", "Phi", "eta_r")
+                  if f"{v}_plateau" in ds and v in ds}
         text = ", ".join(f"{n} of {v}" for v, n in counts.items() if n)
-        if text:
-            click.echo(f"values without a blocking plateau (a lower-bound bar) excluded from the fits: "
-                       f"{text} (--include-no-plateau to use them)")
+        if text and include_no_plateau:
+            click.echo(f"values without a blocking plateau (bars are lower bounds) fitted: {text} "
+                       f"(--exclude-no-plateau leaves them out)")
+        elif text:
+            click.echo(f"values without a blocking plateau excluded from the fits: {text}")
     click.echo(format_table(fits) if fits else "nothing to fit (no rate axis with several values)")
     click.echo(f"fits -> {nc}, {js}")
     if figures:

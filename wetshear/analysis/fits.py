@@ -47,9 +47,10 @@ fewer points than parameters, or one that does not converge, gives NaN and a ``m
 instead of raising. Localized runs (``localized == 1``) are excluded unless asked, and so
 are runs whose steady window still drifts (``drifting == 1``: the drift test of
 :mod:`wetshear.statistics.steady`; ``include_drifting`` / ``analyse --include-drifting``
-uses them) and, per variable, runs whose blocking curve of that variable reached no
-plateau (``<var>_plateau == 0``: the bar is a lower bound; ``include_no_plateau`` /
-``analyse --include-no-plateau``), :func:`wetshear.statistics.selection.exclusions`.
+uses them); with ``include_no_plateau=False`` (``analyse --exclude-no-plateau``) also,
+per variable, the values whose blocking curve reached no plateau (``<var>_plateau == 0``:
+the bar is a lower bound; fitted by default, see
+:mod:`wetshear.statistics.selection` for the measurement behind that default).
 Results older than a flag (NaN) are fitted. With
 several seeds per grid point the fits use the replica-combined points of
 :mod:`wetshear.analysis.replicas` (mean; error = max(propagated, between-replica)), one
@@ -83,7 +84,7 @@ from wetshear.analysis.merge import (
     netcdf_encoding,
 )
 from wetshear.analysis.replicas import combined_for_fits
-from wetshear.statistics.selection import excluded
+from wetshear.statistics.selection import INCLUDE_NO_PLATEAU, excluded
 from wetshear.atomic import atomic_path, dumps, jsonable, write_bytes
 
 log = logging.getLogger(__name__)
@@ -323,11 +324,11 @@ def fit_viscosity_divergence(Phi, Phi_err, eta_r, eta_r_err) -> FitResult:
 
 # -- on datasets -----------------------------------------------------------------------------
 def _usable(ds: xr.Dataset, include_localized: bool, include_drifting: bool = False,
-            include_no_plateau: bool = False) -> xr.Dataset:
+            include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
     """``ds`` with the values (and errors) of the fitted variables masked (NaN) in the runs
     :func:`wetshear.statistics.selection.exclusions` leaves out: localized unless
     ``include_localized``, drifting unless ``include_drifting``, without a blocking plateau
-    of that variable unless ``include_no_plateau``."""
+    of that variable when ``include_no_plateau`` is False."""
     out = ds.copy()
     for name in FITTED:
         if name not in out:
@@ -433,7 +434,7 @@ def _same(coord: np.ndarray, v) -> np.ndarray:
 
 
 def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = False, *,
-                  include_drifting: bool = False, include_no_plateau: bool = False) -> xr.Dataset:
+                  include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
     """mu*(rate) and 1/Phi(rate) laws at each point of the other axes (e.g. per P*).
 
     Parameters
@@ -469,7 +470,7 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
 
 
 def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
-                    include_drifting: bool = False, include_no_plateau: bool = False) -> xr.Dataset:
+                    include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
     """mu* = mu_inf + B P*^-beta and Phi = Phi_inf - C P*^-lambda (T2.13) at the smallest
     I available for each P* (``I_used``, recorded), at each point of the other axes."""
     if "Pstar" not in ds.dims or "I" not in ds.dims or "mu" not in ds:
@@ -574,7 +575,7 @@ def yield_locus(quasistatic: xr.Dataset, sigma=None) -> xr.Dataset:
 
 
 def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
-                   include_drifting: bool = False, include_no_plateau: bool = False) -> xr.Dataset:
+                   include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
     """eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta over all Vi (at each point of other axes)."""
     if "eta_r" not in ds or "Phi" not in ds or "Vi" not in ds.dims:
         return xr.Dataset(attrs={"message": "needs eta_r, Phi and a Vi axis"})
@@ -595,7 +596,7 @@ def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
 
 
 def fit_campaign(ds: xr.Dataset, include_localized: bool = False, *,
-                 include_drifting: bool = False, include_no_plateau: bool = False
+                 include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU
                  ) -> dict[str, xr.Dataset]:
     """All fits that the dataset supports: ``rate`` (per P*: mu_I, Phi_I; or mu_Vi, Phi_Vi),
     ``quasistatic`` and ``yield_locus`` (dem with a P* axis), ``divergence`` (suspension)."""

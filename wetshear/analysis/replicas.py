@@ -15,8 +15,8 @@ point that have both finite:
 * count ``n``.
 
 :func:`wetshear.analysis.merge.merge_campaign` writes them as ``<x>_rep``, ``<x>_rep_err``,
-``<x>_rep_n`` (campaigns with several seeds; localized, drifting and no-plateau runs left
-out) and
+``<x>_rep_n`` (campaigns with several seeds; the runs the fits leave out by default,
+localized and drifting, left out) and
 :mod:`wetshear.analysis.fits` fits the combined points (after its own masks).
 """
 
@@ -34,9 +34,9 @@ COMBINED = ("mu", "Phi", "eta_r", "z_c")
 
 def replica_variables(ds: xr.Dataset, dim: str = "seed") -> dict[str, xr.DataArray]:
     """``<x>_rep``, ``<x>_rep_err``, ``<x>_rep_n`` for the :data:`COMBINED` variables of
-    ``ds`` (values of runs the fits leave out by default, localized, drifting or without a
-    blocking plateau of that variable, :func:`wetshear.statistics.selection.exclusions`,
-    left out); empty when ``ds`` has fewer than two replicas."""
+    ``ds`` (values of runs the fits leave out by default, localized or drifting,
+    :func:`wetshear.statistics.selection.exclusions`, left out); empty when ``ds`` has fewer
+    than two replicas."""
     if dim not in ds.dims or ds.sizes[dim] < 2:
         return {}
     out = {}

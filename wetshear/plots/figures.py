@@ -16,7 +16,7 @@ are drawn as lines in the colour of their data. The fitted figures (mu*, Phi aga
 Vi) draw the runs a fit left out apart, with open markers and a legend entry naming the
 reason (:func:`wetshear.statistics.selection.exclusions`, with the ``include_*`` choices the
 fits record in their attributes): localized (squares), drifting (triangles), no blocking
-plateau (diamonds).
+plateau (diamonds; "(fitted)" when the fit used them, the default).
 """
 
 from __future__ import annotations
@@ -34,7 +34,12 @@ import numpy as np
 import xarray as xr
 
 from wetshear.plots.style import colors, label, new_figure, save, units_of
-from wetshear.statistics.selection import REASONS, combine_replicas, exclusions
+from wetshear.statistics.selection import (
+    INCLUDE_NO_PLATEAU,
+    REASONS,
+    combine_replicas,
+    exclusions,
+)
 
 log = logging.getLogger("wetshear.plots")
 
@@ -198,8 +203,9 @@ def fit_exclusions(ds: xr.Dataset, var: str, fit: xr.Dataset | None) -> dict[str
     """The runs the fit ``fit`` left out of its ``var`` points, per reason, with the
     ``include_*`` choices it records (none recorded: the defaults, all left out)."""
     attrs = fit.attrs if fit is not None else {}
-    return exclusions(ds, var, **{k: bool(int(attrs.get(k, 0))) for k in
-                                  ("include_localized", "include_drifting", "include_no_plateau")})
+    defaults = {"include_localized": 0, "include_drifting": 0,
+                "include_no_plateau": int(INCLUDE_NO_PLATEAU)}
+    return exclusions(ds, var, **{k: bool(int(attrs.get(k, d))) for k, d in defaults.items()})
 
 
 def _per_run_along(da: xr.DataArray, sel: dict, x: str) -> np.ndarray:
@@ -213,9 +219,10 @@ def draw_fitted_and_excluded(ax, ds: xr.Dataset, var: str, x: str, sel: dict, co
                              lbl: str | None, reasons: dict[str, xr.DataArray],
                              labelled: set) -> tuple[np.ndarray, np.ndarray]:
     """Draw the points of ``var`` along ``x`` at ``sel`` that a fit uses (filled, replicas
-    combined) and each run it left out (open marker of its reason, one legend entry per
-    reason across the figure: ``labelled`` holds those already given). Returns the x and
-    y of the fitted points (NaN where none)."""
+    combined; an open diamond where a run in it has no blocking plateau of ``var``, its bar
+    a lower bound) and each run it left out (open marker of its reason, one legend entry
+    per reason across the figure: ``labelled`` holds those already given). Returns the x
+    and y of the fitted points (NaN where none)."""
     err_name = f"{var}_err"
     drop = xr.zeros_like(ds[var], dtype=bool)
     for mask in reasons.values():
@@ -228,7 +235,15 @@ def draw_fitted_and_excluded(ax, ds: xr.Dataset, var: str, x: str, sel: dict, co
     xv = ds[x].values.astype(float)
     y = np.asarray(y.transpose(x, ...).values, float).reshape(xv.size)
     e = np.full_like(y, np.nan) if e is None else np.asarray(e.transpose(x, ...).values, float).reshape(xv.size)
-    errorbar(ax, xv, y, e, color, lbl)
+    weak = np.zeros(xv.size, bool)  # fitted points with a run that has no plateau of var
+    if f"{var}_plateau" in ds:
+        flag = _per_run_along((ds[f"{var}_plateau"] == 0) & ~drop & np.isfinite(ds[var]), sel, x)
+        weak = flag.astype(bool).any(axis=1)
+    errorbar(ax, xv, np.where(weak, np.nan, y), e, color, lbl)
+    if weak.any():
+        text = None if "weak" in labelled else f"{REASONS['no_plateau']} (fitted)"
+        labelled.add("weak")
+        errorbar(ax, xv, np.where(weak, y, np.nan), e, color, text, marker=EXCLUDED_MARKERS["no_plateau"])
     values = _per_run_along(ds[var], sel, x)
     errors = _per_run_along(ds[err_name], sel, x) if err_name in ds else np.full_like(values, np.nan)
     for reason, mask in reasons.items():

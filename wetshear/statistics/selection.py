@@ -10,7 +10,16 @@ Reasons a run's value of a variable is left out (each unless its ``include_*`` i
 * ``drifting``: ``drifting == 1`` (the drift test of :mod:`wetshear.statistics.steady`:
   the steady window still trends in a key column);
 * ``no_plateau``: ``<var>_plateau == 0`` (the blocking curve of this variable reached no
-  plateau: its bar is a lower bound, SPEC §1.9, and would over-weight the point).
+  plateau: its bar is a lower bound, SPEC §1.9), only when asked
+  (``include_no_plateau=False``; default :data:`INCLUDE_NO_PLATEAU`).
+
+Why values without a plateau are fitted by default: measured on 48 fresh-packing replicas
+(dem, N = 500, I = 0.1, P* = 1; docs/measurements.md "Coverage"), Phi reaches a blocking
+plateau in no run at any length up to 20 strain units, yet from 10 strain on its fallback
+bar is close to the replicas' spread; leaving such values out would leave most campaigns
+of that size without a Phi fit. The fits' sqrt(chi2_red) scaling and the replicas'
+scatter catch the bars that are too small; the figures draw these points apart (open
+diamonds) all the same.
 
 NaN flags (results written before a flag existed) leave the run in.
 
@@ -29,10 +38,12 @@ import xarray as xr
 #: Exclusion reasons in the order they are reported (a run with several counts under the
 #: first), with their legend text.
 REASONS = {"localized": "localized", "drifting": "drifting", "no_plateau": "no blocking plateau"}
+#: values whose blocking curve reached no plateau are fitted unless asked (module docstring)
+INCLUDE_NO_PLATEAU = True
 
 
 def exclusions(ds: xr.Dataset, var: str, *, include_localized: bool = False,
-               include_drifting: bool = False, include_no_plateau: bool = False
+               include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU
                ) -> dict[str, xr.DataArray]:
     """{reason: boolean mask over the runs (the dims of ``ds[var]``)} of the runs whose
     value of ``var`` is left out (module docstring); a reason appears only when it is
