@@ -84,8 +84,8 @@ from wetshear.analysis.merge import (
     netcdf_encoding,
 )
 from wetshear.analysis.replicas import combined_for_fits
-from wetshear.statistics.selection import INCLUDE_NO_PLATEAU, excluded
 from wetshear.atomic import atomic_path, dumps, jsonable, write_bytes
+from wetshear.statistics.selection import INCLUDE_NO_PLATEAU, excluded
 
 log = logging.getLogger(__name__)
 
