@@ -336,7 +336,10 @@ def _is_number(v: Any) -> bool:
 def _axis_coordinate(values: Iterable[Any]) -> np.ndarray:
     """Coordinate array of one axis: floats sorted ascending (``inf`` last) when numeric,
     else the string values in campaign order."""
-    values = list(dict.fromkeys(values))  # unique, order kept
+    try:
+        values = list(dict.fromkeys(values))  # unique, order kept
+    except TypeError:  # mappings (e.g. capillary.migration blocks): unique by their labels
+        values = list(values)
     if all(_is_number(v) for v in values):
         return np.array(sorted(float(v) for v in values), dtype=float)
     return np.array(list(dict.fromkeys(_label(v) for v in values)), dtype=object)
@@ -345,6 +348,8 @@ def _axis_coordinate(values: Iterable[Any]) -> np.ndarray:
 def _label(value: Any) -> str:
     """String coordinate value of a mixed axis (e.g. ``capillary.rupture``: ``cube_root``,
     0, 0.01): numbers in one canonical form so that 0 and 0.0 are the same point."""
+    if isinstance(value, dict):  # a block as axis value: its canonical JSON
+        return json.dumps(value, sort_keys=True, default=str)
     return repr(float(value)) if _is_number(value) else str(value)
 
 
