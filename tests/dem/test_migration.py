@@ -270,3 +270,22 @@ def test_a_bridge_breaks_at_the_rupture_gap_of_its_own_volume_and_returns_its_li
     assert not any(alive for g, alive in seen if g > d0 + 1e-3)
     assert max(g for g, _ in seen) > 0.08  # went on beyond: a V bridge would still hold
     assert sorted(sim._a["film_volume"].tolist()) == [total // 2, total - total // 2]
+
+
+@pytest.mark.parametrize("cap", [
+    {"law": "soulie", "rupture": "lian", "migration": {"chi": 1.0, "V_max": 2e-3, "film": 2e-3}},
+    {"law": "maugis", "rupture": 0.05, "migration": {"chi": 0.0, "saturation": 0.002, "V_min": 0.1}},
+])
+def test_liquid_is_conserved_for_other_laws_rules_and_volumes(cap):
+    sim = _sim(dict(N=300, I=0.1, Pstar=0.5, capillary=cap))
+    total = sim.liquid_total()
+    vmax = round(cap["migration"].get("V_max", 1e-3) / sim.mconsts[MG.M_QUANTUM])
+    assert vmax == Q
+    for _ in range(4):
+        sim.advance_steps(2000)
+        assert sim.liquid_total() == total
+        _check_invariants(sim)
+    vol = sim._a["bridge_volume"]
+    assert np.count_nonzero((vol > 0) & (vol < Q)) > 20
+    if cap["migration"].get("V_min"):  # no bridge below V_min
+        assert vol[vol > 0].min() >= int(sim.mconsts[MG.M_VMIN])
