@@ -16,7 +16,8 @@ base:
 grid:
   I: [1.0e-2, 0.1]
   Pstar: [0.1, 1]
-  capillary.migration: [null, {chi: 0.8}]
+  # every key of the block written out (its defaults: docs/migration.md)
+  capillary.migration: [null, {chi: 0.8, V_max: null, V_min: 1.0e-3, film: null, saturation: null}]
 seeds: [1]
 stop: {strain: 10}
 sample: {every_strain: 0.01, microstructure_every_strain: 0.25}
