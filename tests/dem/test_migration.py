@@ -223,6 +223,12 @@ def test_the_default_liquid_is_v_per_initial_contact_and_configuration_carries_v
         assert np.array_equal(bv > 0, conf.pairs.bridge)
         assert math.isclose(bv.sum() + conf.film_volumes.sum(), sim.liquid_total() * q,
                             rel_tol=1e-12)
+    # snapshots carry the volumes (GSD frame logs)
+    from wetshear.measure.snapshot import gsd_frame
+
+    frame = gsd_frame(conf, 1)
+    assert np.allclose(frame.log["particles/film_volume"], conf.film_volumes, rtol=1e-6)
+    assert frame.log["bonds/bridge_volume"].max() > 0
     # saturation: liquid / pore volume of the initial cell
     sat = _sim(dict(N=200, I=0.1, Pstar=1.0, capillary={"migration": {"saturation": 0.01}}))
     c = sat._a["cell"]
