@@ -165,7 +165,9 @@ def test_full_films_and_vmax_v_give_the_constant_v_engine_to_the_bit():
         mig.advance_steps(2500)
         assert ref.rebuilds >= 3 and ref._a["bridge_alive"].sum() > 100
         assert _digest(ref.state()) == _digest(mig.state(), LIQUID_KEYS)
-        assert ref.sample() == mig.sample()
+        a, b = ref.sample(), mig.sample()
+        assert a == {k: b[k] for k in a}  # the same columns to the bit (b adds the liquid's)
+        assert b["S_w_bridges"] > 0
 
 
 def test_no_migration_block_is_the_engine_of_before():
