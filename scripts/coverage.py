@@ -73,7 +73,8 @@ def other_estimators(x: np.ndarray) -> dict[str, float]:
     try:
         # pymbar prints a banner at import and warns on every call; emcee logs a warning
         # when the series is shorter than 50 tau (quiet=True): the table says so instead
-        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()), \
+                contextlib.redirect_stderr(io.StringIO()):
             warnings.simplefilter("ignore")
             from pymbar import timeseries
 
@@ -143,6 +144,9 @@ def expected_coverage(R: int) -> float:
 
 
 def summary_table(per_run: list[dict], lengths, compare: bool) -> tuple[list[dict], str]:
+    """Rows per (variable, L) and two markdown tables: the blocking bars (all runs, and the
+    runs the drift test passes, as the fits use them), and with ``compare`` the other
+    estimators on the same windows."""
     rows = []
     estimators = ("blocking", "pymbar", "emcee") if compare else ("blocking",)
     for var in VARIABLES:
@@ -150,41 +154,52 @@ def summary_table(per_run: list[dict], lengths, compare: bool) -> tuple[list[dic
             entries = [r[L][var] for r in per_run if L in r and var in r[L]]
             if not entries:
                 continue
-            means = [e["mean"] for e in entries]
+            means = np.array([e["mean"] for e in entries], float)
+            steady = [e for e in entries if not e["drifting"]]
             row = {"variable": var, "strain": L, "R": len(entries),
+                   "replica_mean": float(means.mean()),
+                   "replica_mean_err": float(means.std(ddof=1) / math.sqrt(means.size)),
                    "plateau_share": float(np.mean([e["plateau"] for e in entries])),
                    "drifting_share": float(np.mean([e["drifting"] for e in entries])),
                    "transient_median": float(np.median([e["transient"] for e in entries
-                                                        if e["transient"] is not None] or [np.nan]))}
+                                                        if e["transient"] is not None] or [np.nan])),
+                   "not_drifting": coverage_stats([e["mean"] for e in steady], [e["err"] for e in steady])}
             block = np.array([e["err"] for e in entries], float)
             for est in estimators:
                 key = "err" if est == "blocking" else est
                 errs = np.array([e.get(key, math.nan) for e in entries], float)
                 row[est] = coverage_stats(means, errs)
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    row[est]["median_ratio_to_blocking"] = float(np.nanmedian(errs / block)) \
-                        if np.isfinite(errs / block).any() else math.nan
+                    ratio = errs / block
+                row[est]["median_ratio_to_blocking"] = float(np.nanmedian(ratio)) \
+                    if np.isfinite(ratio).any() else math.nan
             rows.append(row)
-    head = "| variable | strain | R | transient | plateau | drifting | " + " | ".join(
-        f"{est} coverage | {est} spread/bar" for est in estimators) + " | median bar (blocking) | spread |"
-    sep = "|" + "---|" * (6 + 2 * len(estimators) + 2)
-    lines = [head, sep]
+    lines = ["| variable | strain | R | transient (median) | plateau | drifting | replica mean | "
+             "median bar | spread | coverage | spread/bar | not drifting: R, coverage, spread/bar |",
+             "|" + "---|" * 12]
     for r in rows:
-        cells = [r["variable"], f"{r['strain']:g}", str(r["R"]), f"{r['transient_median']:.2f}",
-                 f"{r['plateau_share']:.2f}", f"{r['drifting_share']:.2f}"]
-        for est in estimators:
-            s = r[est]
-            cells += [f"{s['coverage']:.2f}", f"{s['spread_over_bar']:.2f}"]
-        b = r["blocking"]
-        cells += [f"{b.get('median_bar', math.nan):.2g}", f"{b.get('spread', math.nan):.2g}"]
-        lines.append("| " + " | ".join(cells) + " |")
+        b, nd = r["blocking"], r["not_drifting"]
+        digits = 4 if r["variable"] == "Phi" else 3
+        lines.append(
+            f"| {r['variable']} | {r['strain']:g} | {r['R']} | {r['transient_median']:.2f} | "
+            f"{r['plateau_share']:.2f} | {r['drifting_share']:.2f} | "
+            f"{r['replica_mean']:.{digits}f} ± {r['replica_mean_err']:.{digits}f} | "
+            f"{b.get('median_bar', math.nan):.2g} | {b.get('spread', math.nan):.2g} | "
+            f"{b['coverage']:.2f} | {b['spread_over_bar']:.2f} | "
+            f"{nd['R']}, {nd['coverage']:.2f}, {nd['spread_over_bar']:.2f} |")
     if compare:
-        lines += ["", "| variable | strain | median err pymbar/blocking | median err emcee/blocking |",
-                  "|---|---|---|---|"]
+        lines += ["", "| variable | strain | blocking coverage, spread/bar | pymbar coverage, spread/bar, "
+                  "median err ratio to blocking | emcee coverage, spread/bar, median ratio |",
+                  "|---|---|---|---|---|"]
         for r in rows:
-            lines.append(f"| {r['variable']} | {r['strain']:g} | "
-                         f"{r['pymbar']['median_ratio_to_blocking']:.2f} | "
-                         f"{r['emcee']['median_ratio_to_blocking']:.2f} |")
+            cells = []
+            for est in estimators:
+                e = r[est]
+                text = f"{e['coverage']:.2f}, {e['spread_over_bar']:.2f}"
+                if est != "blocking":
+                    text += f", {e['median_ratio_to_blocking']:.2f}"
+                cells.append(text)
+            lines.append(f"| {r['variable']} | {r['strain']:g} | " + " | ".join(cells) + " |")
     return rows, "\n".join(lines)
 
 
