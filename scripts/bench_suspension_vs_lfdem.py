@@ -172,7 +172,7 @@ def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: floa
 
 def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_min: float = 5e-5,
              mu: float = 0.0, kt_ratio: float = 0.5, contact_relaxation: float = 1e-3,
-             lubrication: str = "normal"):
+             lubrication: str = "normal", contact_lubrication: str = "tangent_line"):
     from wetshear.suspension.engine import SuspensionSimulation, make_state
     from wetshear.suspension.params import SuspensionParams
 
@@ -182,6 +182,8 @@ def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_
         model.update(mu=mu, tangential_stiffness=kt_ratio, contact_relaxation=contact_relaxation)
     if lubrication == "tangential":
         model.update(tangential_lubrication=True, lubrication_model="jeffrey_onishi")
+    if contact_lubrication != "tangent_line":
+        model.update(contact_lubrication=contact_lubrication)
     p = SuspensionParams(N=N, Vi=1.0, control="rate", kappa=3 * np.pi * 1e4, g_min=g_min,
                          Phi=float(np.pi * np.sum(diam**3) / 6 / np.prod(box)),
                          polydispersity={"size_ratio": 1.4}, **model)
@@ -243,6 +245,9 @@ def main(argv=None) -> int:
                          "lubrication_model jeffrey_onishi), the like-for-like frictional case: "
                          "both codes' at-contact tangential resistance is then the lubrication's, "
                          "and --contact-relaxation defaults to 1e-6 (our extra dashpot negligible)")
+    ap.add_argument("--contact-lubrication", choices=["tangent_line", "held"], default="tangent_line",
+                    help="ours, general case: lubrication inside overlaps continued along the "
+                         "tangent line (SPEC) or held at its g = 0 value (as LF-DEM's contacts)")
     ap.add_argument("--only", choices=["both", "ours", "lfdem"], default="both")
     ap.add_argument("--json", default=None, help="also write the results to this file")
     a = ap.parse_args(argv)
@@ -272,7 +277,8 @@ def main(argv=None) -> int:
     run_lf = not a.skip_lfdem and a.only != "ours"
     ours = None if a.only == "lfdem" else run_ours(pos, diam, box, a.skip, a.window, g_min=a.g_min, mu=a.mu,
                                                     kt_ratio=a.tangential_stiffness, contact_relaxation=c_rel,
-                                                    lubrication=a.lubrication)
+                                                    lubrication=a.lubrication,
+                                                    contact_lubrication=a.contact_lubrication)
     lf = run_lfdem(binary, work, conf, Path(a.lfdem_params), a.skip, a.window, mu=a.mu,
                    kt_ratio=a.tangential_stiffness, lubrication=a.lubrication) if run_lf else None
     rows = ([("wetshear", ours)] if ours else []) + ([("LF-DEM", lf)] if lf else [])
@@ -289,6 +295,7 @@ def main(argv=None) -> int:
 
         Path(a.json).write_text(json.dumps({"N": int(pos.shape[0]), "phi": a.phi, "mu": a.mu,
                                             "lubrication": a.lubrication,
+                                            "contact_lubrication": a.contact_lubrication,
                                             "skip": a.skip, "window": a.window,
                                             "contact_relaxation": c_rel, "wetshear": ours,
                                             "lfdem": lf}, indent=1, default=float))

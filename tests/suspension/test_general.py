@@ -115,10 +115,11 @@ def _potential(sim, u):
             n = r / dist
             a = d[i] * d[j] / (2 * (d[i] + d[j]))
             gm = p.g_min * dm
-            xn = 6 * np.pi * a**2 / gap if gap > gm else 6 * np.pi * a**2 * (2 / gm - gap / gm**2)
+            gl = 0.0 if p.contact_lubrication == "held" and gap < 0 else gap
+            xn = 6 * np.pi * a**2 / gl if gl > gm else 6 * np.pi * a**2 * (2 / gm - gl / gm**2)
             Ri, Rj = d[i] / 2, d[j] / 2
             pref = 6 * np.pi * 4 * Ri * Rj * (2 * Ri**2 + Ri * Rj + 2 * Rj**2) / (15 * (Ri + Rj) ** 3)
-            lg = np.log(dm / (2 * gap)) if gap > gm else np.log(dm / (2 * gm)) - (gap - gm) / gm
+            lg = np.log(dm / (2 * gl)) if gl > gm else np.log(dm / (2 * gm)) - (gl - gm) / gm
             xt = max(pref * lg, 0.0) if p.tangential_lubrication else 0.0
             q = key[(i, j)]
             xd = sim.dashpot if sim.friction and gap < 0 and not sim._slide[q] else 0.0
@@ -141,12 +142,15 @@ def _potential(sim, u):
     return total
 
 
-@pytest.mark.parametrize("control,mu,model", [("pressure", 0.0, "pair"), ("rate", 0.0, "pair"),
-                                              ("pressure", 0.5, "pair"),
-                                              ("pressure", 0.5, "jeffrey_onishi")])
+@pytest.mark.parametrize("control,mu,model,held", [("pressure", 0.0, "pair", False),
+                                                   ("rate", 0.0, "pair", False),
+                                                   ("pressure", 0.5, "pair", False),
+                                                   ("pressure", 0.5, "jeffrey_onishi", False),
+                                                   ("rate", 0.5, "jeffrey_onishi", True)])
 def test_resistance_matrix_with_rotations_is_the_hessian_of_the_dissipation_function(
-        warm_kernels, control, mu, model):
-    sim = _dense_sim(11, control=control, mu=mu, lubrication_model=model)
+        warm_kernels, control, mu, model, held):
+    sim = _dense_sim(11, control=control, mu=mu, lubrication_model=model,
+                     contact_lubrication="held" if held else "tangent_line")
     sysm = sim._system(sim._pos, sim._box, sim._shift)
     assert sim.ndof == NB * sim.params.N + (control == "pressure")
     if mu:
@@ -339,6 +343,21 @@ def test_jeffrey_onishi_resists_rolling_without_sliding(warm_kernels):
     assert np.abs(m["vt"]).max() < 1e-12
     with pytest.raises(ValueError, match="needs tangential_lubrication: true"):
         SuspensionParams(lubrication_model="jeffrey_onishi")
+
+
+def test_held_contact_lubrication_keeps_the_g0_value_inside_overlaps(warm_kernels):
+    # contact_lubrication: held (LF-DEM's at-contact resistance): every overlap has the
+    # lubrication of g = 0; the SPEC's tangent line grows with the overlap
+    held = _two_grains(1.0, 1.4, -2e-4, contact_lubrication="held")
+    touch = _two_grains(1.0, 1.4, 0.0)
+    line = _two_grains(1.0, 1.4, -2e-4)
+    h, t, ln = (s._system(s._pos, s._box, s._shift) for s in (held, touch, line))
+    assert h["gap"][0] < 0 and abs(t["gap"][0]) < 1e-12
+    assert h["xi"][0] == pytest.approx(t["xi"][0], rel=1e-9)
+    assert h["xit"][0] == pytest.approx(t["xit"][0], rel=1e-9)
+    assert ln["xi"][0] > 1.5 * t["xi"][0] and ln["xit"][0] > t["xit"][0]
+    with pytest.raises(ValueError, match="general case only"):
+        SuspensionParams(contact_lubrication="held")
 
 
 def _follower_load(sim, load, Ft):

@@ -310,7 +310,7 @@ class SuspensionSimulation(Simulation):
         jo = p.lubrication_model == "jeffrey_onishi"
         nrm, lev, levl, xin, xit, xir, xid = gen.pair_coefficients(
             r, gap, self._diam, self._pi, self._pj, p.g_min, p.g_max, p.tangential_lubrication,
-            self.dashpot, slide, self.friction, jo)
+            self.dashpot, slide, self.friction, jo, p.contact_lubrication == "held")
         fcon = gen.contact_forces(gap, nrm, xt, self.kn, self.kt)
         N = p.N
         f_ext = np.zeros((N, 6))

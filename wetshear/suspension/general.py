@@ -131,14 +131,15 @@ def jeffrey_onishi_factors(di, dj):
 
 @njit(cache=True)
 def pair_coefficients(r, gap, diam, pi, pj, g_min, g_max, tangential, dashpot, sliding, mu_on,
-                      jeffrey_onishi):
+                      jeffrey_onishi, held):
     """Normals n (M, 3), lever arms (M, 2) of the contact point, those of the tangential
     lubrication (M, 2), xi_N (M,), lubrication xi_T (M,), the rolling resistance k_R (M,) and
     the contact dashpot coefficient (M,): ``dashpot`` on sticking contacts (gap < 0, not
     sliding) when friction is on, else 0. ``tangential``: xi_T on (else 0);
     ``jeffrey_onishi``: the complete Jeffrey–Onishi form (:func:`jeffrey_onishi_factors`:
     lubrication lever arms of Y^B and k_R of Y^C), else the pair drag of T1.62 (lubrication
-    at the contact point, k_R = 0)."""
+    at the contact point, k_R = 0). ``held``: overlapping pairs keep the lubrication of
+    g = 0 (else the tangent lines continue into the overlap)."""
     m = pi.shape[0]
     nrm = np.empty((m, 3))
     lev = np.empty((m, 2))
@@ -160,9 +161,10 @@ def pair_coefficients(r, gap, diam, pi, pj, g_min, g_max, tangential, dashpot, s
         lev[p, 1] = dist * dj / (di + dj)
         levl[p, 0] = lev[p, 0]
         levl[p, 1] = lev[p, 1]
-        xin[p] = xi_normal(g, dmean, a_red * a_red, g_min, g_max)  # the special case's law
+        gl = 0.0 if held and g < 0.0 else g
+        xin[p] = xi_normal(gl, dmean, a_red * a_red, g_min, g_max)  # the special case's law
         if tangential:
-            xit[p] = xi_tangential(g, dmean, di, dj, g_min, g_max)
+            xit[p] = xi_tangential(gl, dmean, di, dj, g_min, g_max)
             if jeffrey_onishi:
                 frac, ratio = jeffrey_onishi_factors(di, dj)
                 levl[p, 0] = dist * frac

@@ -85,6 +85,12 @@ class SuspensionParams(BaseModel):
                     "the complete Jeffrey-Onishi leading log terms Y^A, Y^B, Y^C of two spheres "
                     "(LF-DEM's model, SPEC §2.7): the same xi_T with the Y^B lever arms and a "
                     "rolling resistance from Y^C (docs/suspension.md)")
+    contact_lubrication: Literal["tangent_line", "held"] = Field(
+        "tangent_line", json_schema_extra={"identity_neutral": "tangent_line"},
+        description="lubrication of overlapping pairs (g < 0): tangent_line = SPEC §2.1, the "
+                    "tangent line of xi_N (and of xi_T's log) at g_min continued into the "
+                    "overlap, growing with it; held = the value at g = 0 for every overlap "
+                    "(LF-DEM's at-contact resistance, for side-by-side runs); general case only")
     stokes_drag: bool = Field(True, description="one-body drag 3 pi eta0 a_i per grain (SPEC §2.3); "
                                                 "with rotations also the rotational drag pi eta0 a_i^3 "
                                                 "(SPEC §2.7)")
@@ -143,6 +149,10 @@ class SuspensionParams(BaseModel):
                 "lubrication_model: jeffrey_onishi is a form of the tangential lubrication: it "
                 "needs tangential_lubrication: true (allowed: lubrication_model pair | "
                 "jeffrey_onishi)")
+        if self.contact_lubrication == "held" and not self.rotations:
+            raise ValueError(
+                "contact_lubrication: held is implemented for the general case only "
+                "(tangential_lubrication: true or mu > 0); allowed otherwise: tangent_line")
         if self.rotations and not self.stokes_drag:
             raise ValueError(
                 "stokes_drag: false is allowed only for the central-force case: with rotations "
