@@ -5,8 +5,9 @@
 # and reports for mu*, Phi and z_c the share of the replicas whose mean lies within its
 # own 1-sigma bar of the replica mean (~0.68 when the bars are right) and the replicas'
 # spread over their median bar (~1).
-# Cost measured on the shared 2-core development machine, under load (so an upper bound):
-# see docs/measurements.md. One run at a time on one core (NUMBA_NUM_THREADS=1).
+# Cost: 48.5 s CPU per run of 20 strain on one core (48 runs: 39 min of one core; 62 min wall under
+# nice on the shared, loaded 2-core machine); docs/measurements.md. One run at a time, one core:
+# NUMBA_NUM_THREADS=1 python scripts/coverage.py --run --compare
 name: coverage
 engine: dem
 output: ../runs/coverage

@@ -15,8 +15,9 @@ Reasons a run's value of a variable is left out (each unless its ``include_*`` i
 
 Why values without a plateau are fitted by default: measured on 48 fresh-packing replicas
 (dem, N = 500, I = 0.1, P* = 1; docs/measurements.md "Coverage"), Phi reaches a blocking
-plateau in no run at any length up to 20 strain units, yet from 10 strain on its fallback
-bar is close to the replicas' spread; leaving such values out would leave most campaigns
+plateau in no run at any length up to 20 strain units, yet at 20 strain its fallback bar
+matches the replicas' spread (spread/bar 0.98; 1.45 at 10 strain, 2.1 at 5), and mu*'s
+fallback bar is right at every length; leaving such values out would leave most campaigns
 of that size without a Phi fit. The fits' sqrt(chi2_red) scaling and the replicas'
 scatter catch the bars that are too small; the figures draw these points apart (open
 diamonds) all the same.
