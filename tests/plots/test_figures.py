@@ -427,7 +427,9 @@ def test_viscosity_figure_draws_drifting_runs_apart(tmp_path, drawn):
     ds = merge_campaign(c)
     fits = fit_campaign(ds)
     assert fits["divergence"]["n_points"].sel(param="A").item() == len(Vi) - 1
-    make_figures(ds, fits, tmp_path / "figs")
+    from wetshear.plots.figures import fig_viscosity
+
+    fig_viscosity(FigureContext(ds, fits, tmp_path / "figs"))
     ax = drawn["viscosity_Phi"]["axes"][0]
     assert "drifting (not fitted)" in ax["legend"]
     assert "sheared, pressure imposed" in ax["legend"]
