@@ -76,6 +76,19 @@ def assert_same_run(store_a, store_b):
     assert_bitwise_equal(store_a.latest_checkpoint().state, store_b.latest_checkpoint().state)
 
 
+def run_interrupted(out: Path, run, stop_file: Path, limit: int) -> list[str]:
+    """Execute ``run`` in ``out`` with ``stop_file`` present (every call advances one trigger
+    event, checkpoints and returns) until it is done, at most ``limit`` calls; the outcomes."""
+    from wetshear.execution.runner import execute_run
+
+    outcomes = []
+    for _ in range(limit):
+        outcomes.append(execute_run(out, run, stop_file=stop_file)["outcome"])
+        if outcomes[-1] == "done":
+            break
+    return outcomes
+
+
 def counter_lines(counter: Path) -> list[list[str]]:
     return [line.split() for line in counter.read_text().splitlines()] if counter.exists() else []
 

@@ -8,7 +8,7 @@ from wetshear.campaign.spec import CheckpointRule, RunSpec, SampleRule, StopRule
 from wetshear.dem.params import DEMParams
 from wetshear.execution.runner import execute_run, run_store
 
-from .helpers import assert_same_run
+from .helpers import assert_same_run, run_interrupted
 
 
 def _run(stop: float) -> RunSpec:
@@ -25,11 +25,7 @@ def test_an_interrupted_migration_run_resumes_bitwise(tmp_path):
     execute_run(tmp_path / "ref", run)
     stop = tmp_path / "stop"
     stop.touch()
-    outcomes = []
-    for _ in range(40):  # every call advances one trigger event, checkpoints, returns
-        outcomes.append(execute_run(tmp_path / "cut", run, stop_file=stop)["outcome"])
-        if outcomes[-1] == "done":
-            break
+    outcomes = run_interrupted(tmp_path / "cut", run, stop, 40)
     assert outcomes[-1] == "done" and outcomes.count("interrupted") >= 5
     ref, cut = run_store(tmp_path / "ref", "migr"), run_store(tmp_path / "cut", "migr")
     assert_same_run(ref, cut)

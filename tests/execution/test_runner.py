@@ -10,7 +10,7 @@ import numpy as np
 from wetshear.execution.lock import RunLock
 from wetshear.execution.runner import execute_run, plan, run_store
 
-from .helpers import assert_same_run, counter_lines, toy_run
+from .helpers import assert_same_run, counter_lines, run_interrupted, toy_run
 
 
 def test_checkpoint_schedule_does_not_change_the_trajectory(tmp_path, toy_env):
@@ -25,11 +25,7 @@ def test_many_interruptions_and_resumes_are_bitwise_identical(tmp_path, toy_env)
     execute_run(tmp_path / "ref", run)
     stop = tmp_path / "stop"
     stop.touch()
-    outcomes = []
-    for _ in range(100):  # every call advances one trigger event, checkpoints, returns
-        outcomes.append(execute_run(tmp_path / "cut", run, stop_file=stop)["outcome"])
-        if outcomes[-1] == "done":
-            break
+    outcomes = run_interrupted(tmp_path / "cut", run, stop, 100)
     assert outcomes[-1] == "done" and outcomes.count("interrupted") > 10
     assert run_store(tmp_path / "cut", "toyrun").status()["state"] == "done"
     assert_same_run(run_store(tmp_path / "ref", "toyrun"), run_store(tmp_path / "cut", "toyrun"))

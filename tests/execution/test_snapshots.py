@@ -16,7 +16,7 @@ from wetshear.campaign.expand import load_campaign
 from wetshear.execution.runner import execute_run, run_store
 from wetshear.execution.trajectory import Trajectory, simulation_frame
 
-from .helpers import assert_same_run, toy_run, wait_for, wetshear, write_campaign
+from .helpers import assert_same_run, run_interrupted, toy_run, wait_for, wetshear, write_campaign
 from .test_disk_faults import small_tmpfs  # noqa: F401 - the fixture
 
 SAMPLE = "{every_strain: 0.05, microstructure_every_strain: 0.25%s}"
@@ -74,11 +74,7 @@ def test_interruptions_leave_one_frame_per_grid_strain(tmp_path, toy_env):
     execute_run(tmp_path / "ref", run)
     stop = tmp_path / "stop"
     stop.touch()
-    outcomes = []
-    for _ in range(100):
-        outcomes.append(execute_run(tmp_path / "cut", run, stop_file=stop)["outcome"])
-        if outcomes[-1] == "done":
-            break
+    outcomes = run_interrupted(tmp_path / "cut", run, stop, 100)
     assert outcomes.count("interrupted") > 10
     ref, cut = (run_store(tmp_path / d, "toyrun").trajectory_path for d in ("ref", "cut"))
     assert len(chunks(ref)) == 11
