@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wetshear.measure.blocksum import BLOCK, outer_sum
 from wetshear.measure.compute import Compute
 
 N_U = 10
@@ -52,7 +53,7 @@ def fabric_tensor(normals: np.ndarray) -> np.ndarray:
     n = np.asarray(normals, float).reshape(-1, 3)
     if len(n) == 0:
         return np.full((3, 3), np.nan)
-    return n.T @ n / len(n)
+    return outer_sum(np.ascontiguousarray(n), np.ascontiguousarray(n), BLOCK) / len(n)
 
 
 def sphere_bins(normals: np.ndarray, n_u: int = N_U, n_phi: int = N_PHI) -> np.ndarray:

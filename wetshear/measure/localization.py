@@ -25,6 +25,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from wetshear.measure.blocksum import BLOCK, n_blocks
 from wetshear.numba_cache import refresh_if_changed
 from wetshear.space.lees_edwards import affine_velocity, image_velocity_x
 
@@ -43,8 +44,8 @@ def _below(t, r):
     return np.pi * (r * r * (t + r) - (t * t * t + r * r * r) / 3.0)
 
 
-@nb.njit(cache=True)
-def slice_sums(x2, radius, density, v1, shear_rate, L2, n_slices):
+@nb.njit(cache=True, parallel=True)
+def slice_sums(x2, radius, density, v1, shear_rate, L2, n_slices, block=BLOCK):
     """Mass, 1-momentum and solid volume per slice (each (n_slices,)), each grain shared
     between the slices it overlaps by the volume of the sphere inside each, periodic along
     2 (T2.3).
@@ -53,36 +54,45 @@ def slice_sums(x2, radius, density, v1, shear_rate, L2, n_slices):
     it (K covers its diameter): its volume in slice k is the difference of its volumes below
     the edges (k + 1) dz and k dz; an index outside [0, n_slices) is the slice k mod
     n_slices of the periodic image displaced by -floor(k / n_slices) L2, whose 1-velocity
-    is v1 - floor(k / n_slices) gamma_dot L2 (Lees–Edwards). Sums in grain order, then
-    slice order.
+    is v1 - floor(k / n_slices) gamma_dot L2 (Lees–Edwards).
 
-    x2 : (N,) positions along 2 in [0, L2); radius, density (mass per volume), v1 (N,).
-    Compiled, with the operations and the order of sums of the numpy form it replaces
-    ((N, K) arrays of volumes and bincounts): :func:`profiles` at N = 4000 from 1.4 to
-    0.4 ms, the same profiles bit for bit."""
+    Sums: per fixed block of ``block`` consecutive grains (in parallel, grain order, then
+    slice order within a block), the blocks' partial slices then added in block order
+    (wetshear.measure.blocksum): the same bits on any number of threads (since issue 29
+    item 6; before, one running sum per slice in grain order).
+
+    x2 : (N,) positions along 2 in [0, L2); radius, density (mass per volume), v1 (N,)."""
+    N = x2.shape[0]
+    if N == 0:
+        return np.zeros(n_slices), np.zeros(n_slices), np.zeros(n_slices)
+    dz = L2 / n_slices
+    K = int(np.ceil(2.0 * radius.max() / dz)) + 2
+    nbk = n_blocks(N, block)
+    part = np.zeros((nbk, 3, n_slices))
+    for b in nb.prange(nbk):
+        for i in range(b * block, min(N, (b + 1) * block)):
+            r = radius[i]
+            k0 = np.int64(np.floor((x2[i] - r) / dz))
+            below = _below(k0 * dz - x2[i], r)
+            for m in range(K):
+                k = k0 + m
+                above = _below((k + 1) * dz - x2[i], r)
+                vol = above - below
+                below = above
+                image = -(k // n_slices)
+                sl = k % n_slices
+                w = density[i] * vol
+                part[b, 0, sl] += w
+                part[b, 1, sl] += w * (v1[i] + image_velocity_x(image, shear_rate, L2))
+                part[b, 2, sl] += vol
     mass = np.zeros(n_slices)
     momentum = np.zeros(n_slices)
     solid = np.zeros(n_slices)
-    N = x2.shape[0]
-    if N == 0:
-        return mass, momentum, solid
-    dz = L2 / n_slices
-    K = int(np.ceil(2.0 * radius.max() / dz)) + 2
-    for i in range(N):
-        r = radius[i]
-        k0 = np.int64(np.floor((x2[i] - r) / dz))
-        below = _below(k0 * dz - x2[i], r)
-        for m in range(K):
-            k = k0 + m
-            above = _below((k + 1) * dz - x2[i], r)
-            vol = above - below
-            below = above
-            image = -(k // n_slices)
-            sl = k % n_slices
-            w = density[i] * vol
-            mass[sl] += w
-            momentum[sl] += w * (v1[i] + image_velocity_x(image, shear_rate, L2))
-            solid[sl] += vol
+    for b in range(nbk):
+        for sl in range(n_slices):
+            mass[sl] += part[b, 0, sl]
+            momentum[sl] += part[b, 1, sl]
+            solid[sl] += part[b, 2, sl]
     return mass, momentum, solid
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from wetshear.measure.ages import AGE_EDGES, age_histograms
+from wetshear.measure.blocksum import BLOCK, fabric_sums
 from wetshear.measure.clusters import LOG_SIZE_EDGES, TAU_CL, Clusters
 from wetshear.measure.coordination import Z_OF_H_GRID, Coordination, coordination, saturation
 from wetshear.measure.distributions import COORD_NAMES, EDGES, distributions
@@ -42,8 +43,12 @@ def scalar_measures(config, stress: Stress | None = None) -> dict[str, float]:
     contact = np.asarray(p.contact, bool)
     distant = np.asarray(p.bridge, bool) & ~contact
     n = p.normal if len(p.i) else np.zeros((0, 3))
-    for suffix, sel in (("c", contact), ("d", distant)):
-        F = fabric_tensor(n[sel])
+    # both fabrics in one parallel pass over fixed blocks of pairs (thread-count
+    # independent bits, wetshear.measure.blocksum; the blocks run over all pairs, so the
+    # last bits may differ from fabric_tensor of the selected normals)
+    sums, counts = fabric_sums(np.ascontiguousarray(n, float), contact, distant, BLOCK)
+    for q, suffix in enumerate(("c", "d")):
+        F = sums[q] / counts[q] if counts[q] else np.full((3, 3), np.nan)
         for a, b in ((0, 0), (1, 1), (2, 2), (0, 1)):
             out[f"F{a + 1}{b + 1}_{suffix}"] = float(F[a, b])
     V = config.parameters.get("V")

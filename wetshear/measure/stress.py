@@ -20,6 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from wetshear.measure.blocksum import (BLOCK, PAIR_PARTS, outer_sum, pair_stress_sums,
+                                       weighted_outer_sum)
+
 PARTS = ("kinetic", "contact", "distant", "capillary", "normal_elastic", "normal_viscous",
          "tangential", "other")
 
@@ -36,15 +39,18 @@ def pair_stress(force: np.ndarray, branch: np.ndarray, volume: float) -> np.ndar
     -------
     (3, 3) float64, ``[a, b] = sum F_a r_b / Omega``.
     """
-    force = np.asarray(force, float).reshape(-1, 3)
-    branch = np.asarray(branch, float).reshape(-1, 3)
-    return force.T @ branch / volume
+    force = np.ascontiguousarray(np.asarray(force, float).reshape(-1, 3))
+    branch = np.ascontiguousarray(np.asarray(branch, float).reshape(-1, 3))
+    # fixed blocks of pairs, parallel, partials added in block order: thread-count
+    # independent bits (wetshear.measure.blocksum)
+    return outer_sum(force, branch, BLOCK) / volume
 
 
 def kinetic_stress(peculiar: np.ndarray, masses: np.ndarray, volume: float) -> np.ndarray:
     """(1/Omega) sum_i m_i dv_i ⊗ dv_i of peculiar velocities dv (N, 3); (3, 3)."""
-    dv = np.asarray(peculiar, float)
-    return (np.asarray(masses)[:, None] * dv).T @ dv / volume
+    dv = np.ascontiguousarray(np.asarray(peculiar, float).reshape(-1, 3))
+    m = np.ascontiguousarray(np.asarray(masses, float))
+    return weighted_outer_sum(m, dv, BLOCK) / volume
 
 
 class Stress:
@@ -63,18 +69,16 @@ class Stress:
         V = config.volume
         n = p.normal if len(p.i) else np.zeros((0, 3))
         parts = {"kinetic": kinetic_stress(config.peculiar_velocities(), config.masses, V)}
-        contact = np.asarray(p.contact, bool)
-        parts["contact"] = pair_stress(p.force[contact], p.branch[contact], V)
-        parts["distant"] = pair_stress(p.force[~contact], p.branch[~contact], V)
-        f_cap = np.asarray(p.force_capillary, float)[:, None] * n
-        f_ne = np.asarray(p.force_normal_elastic, float)[:, None] * n
-        f_nv = np.asarray(p.force_normal_viscous, float)[:, None] * n
-        f_t = np.asarray(p.force_tangential, float).reshape(-1, 3)
-        parts["capillary"] = pair_stress(f_cap, p.branch, V)
-        parts["normal_elastic"] = pair_stress(f_ne, p.branch, V)
-        parts["normal_viscous"] = pair_stress(f_nv, p.branch, V)
-        parts["tangential"] = pair_stress(f_t, p.branch, V)
-        parts["other"] = pair_stress(p.force - f_cap - f_ne - f_nv - f_t, p.branch, V)
+        # every pair part in one parallel pass over fixed blocks of pairs (thread-count
+        # independent bits, wetshear.measure.blocksum)
+        c = np.ascontiguousarray
+        sums = pair_stress_sums(
+            c(np.asarray(p.branch, float).reshape(-1, 3)), c(n), c(np.asarray(p.force, float).reshape(-1, 3)),
+            c(np.asarray(p.force_normal_elastic, float)), c(np.asarray(p.force_normal_viscous, float)),
+            c(np.asarray(p.force_capillary, float)), c(np.asarray(p.force_tangential, float).reshape(-1, 3)),
+            c(np.asarray(p.contact, bool)), BLOCK)
+        for q, name in enumerate(PAIR_PARTS):
+            parts[name] = sums[q] / V
         self._parts = parts
         return self
 
