@@ -4,6 +4,7 @@ over many noise realizations the pulls (fit - true)/err have unit scatter and ch
 from __future__ import annotations
 
 import functools
+import json
 import math
 
 import numpy as np
@@ -292,7 +293,6 @@ def test_quasistatic_fit_and_yield_locus_on_a_dataset(tmp_path):
     assert "mu_inf" in q["param"].values
     with xr.open_dataset(nc, group="quasistatic") as plain:  # CF labels (CF 6.1)
         assert "mu_inf" in plain["param_label"].values and "param" not in plain.coords
-    import json
 
     data = json.loads(js.read_text())
     assert data["rate"]["fits"][0]["coords"]["Pstar"] == 0.436
@@ -353,3 +353,38 @@ def test_value_plus_minus_error_formatting(value, err, text):
     from wetshear.analysis.fits import pm
 
     assert pm(value, err) == text
+
+
+def test_analyse_exclude_no_plateau_on_the_command_line(tmp_path):
+    """`wetshear analyse dataset.nc --exclude-no-plateau` leaves the no-plateau Phi out; the
+    default fits it and says so; the table prints the pulls."""
+    from click.testing import CliRunner
+
+    from wetshear.analysis.merge import merge_campaign, write_dataset
+    from wetshear.cli import main
+
+    from .test_merge_helpers import make_campaign, write_run
+
+    I = [0.01, 0.03, 0.1, 0.2, 0.4]
+    c = make_campaign(tmp_path, {"I": I})
+    rng = np.random.default_rng(2)
+    for run in c.runs:
+        i = run.axes["I"]
+        write_run(c, run, {"mu": (0.34 + 0.9 * i**0.85 + rng.normal(0, 0.003), 0.003),
+                           "Phi": (1 / (1 / 0.6 + 0.4 * i**0.9) + rng.normal(0, 0.0005), 0.0005)},
+                  no_plateau=("Phi",) if i == 0.1 else ())
+    nc = write_dataset(merge_campaign(c), tmp_path / "dataset.nc")
+    runner = CliRunner()
+    default = runner.invoke(main, ["analyse", "--no-figures", str(nc)])
+    assert default.exit_code == 0, default.output
+    assert "without a blocking plateau (bars are lower bounds) fitted: 1 of Phi" in default.output
+    assert "pulls (y - law)/err at I = 0.01 " in default.output
+    data = json.loads((tmp_path / "fits.json").read_text())
+    rows = {r["law"]: r for r in data["rate"]["fits"]}
+    assert rows["Phi_I"]["n_points"] == 5 and len(rows["Phi_I"]["pulls"]["pull"]) == 5
+    left_out = runner.invoke(main, ["analyse", "--no-figures", "--exclude-no-plateau", str(nc)])
+    assert left_out.exit_code == 0, left_out.output
+    assert "excluded from the fits: 1 of Phi" in left_out.output
+    rows = {r["law"]: r for r in json.loads((tmp_path / "fits.json").read_text())["rate"]["fits"]}
+    assert rows["Phi_I"]["n_points"] == 4 and rows["mu_I"]["n_points"] == 5
+    assert 0.1 not in rows["Phi_I"]["pulls"]["x"]
