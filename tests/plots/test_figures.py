@@ -435,3 +435,26 @@ def test_viscosity_figure_draws_drifting_runs_apart(tmp_path, drawn):
     assert "sheared, pressure imposed" in ax["legend"]
     sizes = sorted(int(np.isfinite(y).sum()) for y in ax["y"])
     assert sizes == [1, len(Vi) - 1]
+
+
+def test_quasistatic_figure_draws_the_points_the_fit_used(tmp_path, drawn):
+    """At the smallest I a drifting replica is left out of the P* fit: the drawn point is the
+    mean of the other replicas, not of all three."""
+    from wetshear.plots.figures import fig_quasistatic
+
+    c = make_campaign(tmp_path, {"I": [0.01, 0.1], "Pstar": [1.0, 5.0, math.inf]}, seeds=(1, 2, 3))
+    rng = np.random.default_rng(9)
+    values = {}
+    for run in c.runs:
+        s = 0.0 if math.isinf(run.axes["Pstar"]) else 1.0 / run.axes["Pstar"]
+        mu = 0.34 + 0.3 * s + 0.9 * run.axes["I"] ** 0.85 + rng.normal(0, 0.003)
+        odd = run.axes["I"] == 0.01 and run.axes["Pstar"] == 1.0 and run.seed == 2
+        values[(run.axes["I"], run.axes["Pstar"], run.seed)] = mu
+        write_run(c, run, {"mu": (mu + (0.5 if odd else 0.0), 0.003), "Phi": (0.58 - 0.02 * s, 0.001)},
+                  drift={"mu": odd, "Phi": False})
+    ds = merge_campaign(c)
+    fits = fit_campaign(ds)
+    fig_quasistatic(FigureContext(ds, fits, tmp_path / "figs"))
+    mu_ax = drawn["quasistatic_Pstar"]["axes"][0]
+    assert mu_ax["x"][0][0] == 1.0
+    assert mu_ax["y"][0][0] == pytest.approx(np.mean([values[(0.01, 1.0, s)] for s in (1, 3)]))

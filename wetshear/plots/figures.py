@@ -319,7 +319,11 @@ def fig_quasistatic(ctx):
         for ax, var, params, model in (
                 (axs[0, 0], "mu", ["mu_inf", "B", "beta"], lambda P, a, b, p: a + b * P**-p),
                 (axs[0, 1], "Phi", ["Phi_inf", "C", "lambda"], lambda P, a, b, p: a - b * P**-p)):
-            da, err = seed_mean(ds[var], ds[f"{var}_err"])
+            # the points the fit used: its exclusions applied, replicas combined
+            drop = xr.zeros_like(ds[var], dtype=bool)
+            for mask in fit_exclusions(ds, var, qs).values():
+                drop = drop | mask
+            da, err = seed_mean(ds[var].where(~drop), ds[f"{var}_err"].where(~drop))
             ps = ds["Pstar"].values
             y = np.array([da.sel(sel | {"Pstar": p, "I": i}).item() if np.isfinite(i) else np.nan
                           for p, i in zip(ps, used, strict=False)])
