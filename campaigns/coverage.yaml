@@ -1,13 +1,13 @@
 # Coverage of the error bars (issue 27, item 1; docs/measurements.md "Coverage"): R
 # replicas of one state point, each from a fresh random packing (its seed), sheared 20
-# strain units; scripts/coverage.py truncates every run's series at total strains 5, 10
+# strain units; scripts/error_bar_coverage.py truncates every run's series at total strains 5, 10
 # and 20, re-analyses each truncation as a run of that length (transient, blocking, drift)
 # and reports for mu*, Phi and z_c the share of the replicas whose mean lies within its
 # own 1-sigma bar of the replica mean (~0.68 when the bars are right) and the replicas'
 # spread over their median bar (~1).
 # Cost: 48.5 s CPU per run of 20 strain on one core (48 runs: 39 min of one core; 62 min wall under
 # nice on the shared, loaded 2-core machine); docs/measurements.md. One run at a time, one core:
-# NUMBA_NUM_THREADS=1 python scripts/coverage.py --run --compare
+# NUMBA_NUM_THREADS=1 python scripts/error_bar_coverage.py --run --compare
 name: coverage
 engine: dem
 output: ../runs/coverage

@@ -19,18 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-# the repository instead of scripts/ first on the path (scripts/coverage.py would shadow the
-# coverage package numba imports)
-sys.path[0] = str(Path(__file__).resolve().parents[1])
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from wetshear.campaign.expand import load_campaign  # noqa: E402
-from wetshear.execution.runner import run_store  # noqa: E402
-from wetshear.statistics.blocking import blocking  # noqa: E402
+from wetshear.campaign.expand import load_campaign
+from wetshear.execution.runner import run_store
+from wetshear.statistics.blocking import blocking
 
 COLUMNS = ("mu", "Phi", "z_d", "S_w", "S_w_bridges", "Delta_mean", "w_band", "w_outside",
            "bridge_volume_mean", "w_spread")

@@ -1,4 +1,4 @@
-"""scripts/coverage.py (issue 27, item 1): truncation of a run's series, the coverage of the
+"""scripts/error_bar_coverage.py (issue 27, item 1): truncation of a run's series, the coverage of the
 replica mean by each run's own bar and the spread over the median bar, on synthetic
 replicas whose truth is known."""
 
@@ -13,7 +13,7 @@ import pytest
 
 from .test_drift import ar1
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "coverage.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "error_bar_coverage.py"
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ reports their coverage and spread/bar next to the blocking ones. (Both are optio
 
 Usage::
 
-    python scripts/coverage.py [CAMPAIGN] [--replicas R] [--lengths 5 10 20] [--run]
+    python scripts/error_bar_coverage.py [CAMPAIGN] [--replicas R] [--lengths 5 10 20] [--run]
                                [--compare] [--json OUT.json]
 
 ``--run`` first runs the missing replicas (``wetshear run CAMPAIGN --only 'seed<=R'``,
@@ -49,9 +49,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-# this file is named like the `coverage` package, which numba imports when present: keep
-# its folder off the import path so `import coverage` finds the package, not this script
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 VARIABLES = ("mu", "Phi", "z_c")
 LENGTHS = (5.0, 10.0, 20.0)
 
