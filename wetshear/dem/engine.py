@@ -35,6 +35,7 @@ import numpy as np
 
 from wetshear.dem import kernel as K
 from wetshear.dem import migration as MG
+from wetshear.dem import snapshot_kernels as SK
 from wetshear.dem.capillary import LAWS, RULES, law_constants, rupture_distance
 from wetshear.dem.contact import hertz_contact_time, tangential_stiffness_ratio
 from wetshear.dem.neighbours import (
@@ -622,6 +623,10 @@ class DEMSimulation(Simulation):
         from wetshear.measure.sampling import scalar_measures
         from wetshear.measure.stress import Stress
 
+        # the compiled parts of a sample (snapshot, stress and fabric sums, slice sums) run
+        # on the run's threads, over blocks fixed by the state: the same bits on any count
+        # (issue 29 item 6)
+        numba.set_num_threads(max(1, min(self.threads, numba.config.NUMBA_NUM_THREADS)))
         # one snapshot and one stress computation for the stress columns and the
         # microstructure scalars; interacting pairs are all in the engine's list
         config = self.configuration(full=False)
@@ -697,21 +702,31 @@ class DEMSimulation(Simulation):
         branch, gap, Ne, Nv, Fcap, T, contact, bridge = self._snapshot(pi, pj, spring, bridge, bc)
         if vol is None:
             vol = np.zeros(pi.shape[0], np.int64)
-        if not full:
-            keep = np.flatnonzero(contact | bridge)  # indices: one count, not one per array
-            pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth, bbirth, vol = (
-                x[keep] for x in (pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge, cbirth,
-                                  bbirth, vol))
-        n = branch / np.linalg.norm(branch, axis=1)[:, None]
-        force = (Ne + Nv + Fcap)[:, None] * n + T
         t = self.time
-        cage = np.where(contact, np.where(cbirth >= 0.0, t - cbirth, 0.0), np.nan)
-        bage = np.where(bridge, np.where(bbirth >= 0.0, t - bbirth, 0.0), np.nan)
         gid = a["grain_id"]
-        pairs = PairData(i=gid[pi], j=gid[pj], branch=branch, gap=gap, force=force,
+        if full:
+            n = branch / np.linalg.norm(branch, axis=1)[:, None]
+            force = (Ne + Nv + Fcap)[:, None] * n + T
+            cage = np.where(contact, np.where(cbirth >= 0.0, t - cbirth, 0.0), np.nan)
+            bage = np.where(bridge, np.where(bbirth >= 0.0, t - bbirth, 0.0), np.nan)
+            gi, gj = gid[pi], gid[pj]
+            positions, velocities = self.positions(), self.velocities()
+            omega = self._in_id_order(a["omega"])
+        else:
+            # the per-sample path: compaction to the interacting pairs, normals, forces,
+            # ages and the grains in id order in compiled parallel passes, the same bits as
+            # the numpy form above on any number of threads (dem/snapshot_kernels.py)
+            (gi, gj, branch, gap, n, force, Ne, Nv, Fcap, T, contact, bridge, cage, bage,
+             vol) = SK.interacting_pairs(pi, pj, branch, gap, Ne, Nv, Fcap, T, contact, bridge,
+                                         cbirth, bbirth, np.ascontiguousarray(vol, np.int64),
+                                         gid, float(t), SK.BLOCK)
+            positions, velocities, omega = SK.grains_in_id_order(
+                a["s"], a["s_dot"], a["omega"], gid, L1, L2, L3, L2d)
+        pairs = PairData(i=gi, j=gj, branch=branch, gap=gap, force=force,
                          force_normal_elastic=Ne, force_normal_viscous=Nv, force_capillary=Fcap,
                          force_tangential=T, contact=contact, bridge=bridge,
                          contact_age=cage, bridge_age=bage)
+        pairs.__dict__["normal"] = n  # PairData.normal's cache: the same bits, computed once
         N = self.params.N
         p = self.params
         extra = {}
@@ -723,11 +738,11 @@ class DEMSimulation(Simulation):
         else:
             extra_params = {}
         return Configuration(
-            positions=self.positions(), velocities=self.velocities(),
+            positions=positions, velocities=velocities,
             diameters=np.full(N, DIAMETER), masses=np.full(N, MASS),
             box=np.array([L1, L2, L3]), shear_rate=self.shear_rate, image_shift=float(delta % L1),
             strain=self.strain, time=t, pairs=pairs, dilation_rate=L2d / L2,
-            angular_velocities=self._in_id_order(a["omega"]),
+            angular_velocities=omega,
             parameters={"F0": p.F0, "D0": self.D0, "Pstar": p.Pstar, "P": 1.0, "V": p.V,
                         "mu": p.mu, "kappa": p.kappa, "I": p.I, "dt": self.dt, **extra_params},
             **extra)

@@ -1497,7 +1497,7 @@ def run_steps(nsteps, step0, s, sd, sdd, sddd, w, wd, wdd, cellv, nlref, disp,
     return last + 1, outcome[O_STATUS], stepv[V_HMAX]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L2d, delta, bc):
     """Per-pair quantities at the current state, history untouched (for stress and
     configuration snapshots).
@@ -1526,7 +1526,9 @@ def pair_snapshot(s, sd, w, pi, pj, spring, bridge, consts, flags, L1, L2, L3, L
     Fcap = np.zeros(M)
     T = np.zeros((M, 3))
     contact = np.zeros(M, np.bool_)
-    for p in range(M):
+    # each pair writes its own slots only: parallel over the pairs, the same bits on any
+    # number of threads (issue 29 item 6)
+    for p in nb.prange(M):
         i = pi[p]
         j = pj[p]
         dx, dy, dz, nimg = nearest_image(s[i, 0], s[i, 1], s[i, 2], s[j, 0], s[j, 1], s[j, 2],

@@ -1,0 +1,92 @@
+"""What one ``DEMSimulation.sample()`` costs on 1 and 2 threads (issue 29 item 6).
+
+The benchmark state (wetshear.bench.dem.make_simulation) sheared for ``--warmup`` steps,
+then ``--repeats`` samples per thread count, interleaved (1, 2, 1, 2, ...) so that a
+neighbour's load hits both alike; prints the median and the fastest sample (ms), one
+step's time on 1 thread and the load average. ``--parts`` adds the split of one sample on
+1 thread (snapshot, stress, per-sample scalars).
+
+    python scripts/bench_sample.py --N 4000 32000 --case dry wet
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+
+import numba
+import numpy as np
+
+
+def _median_min(ts):
+    return 1e3 * float(np.median(ts)), 1e3 * float(np.min(ts))
+
+
+def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
+    from wetshear.bench.dem import make_simulation
+
+    mig = {"chi": 0.8, "film": 3.0e-3} if case == "mig" else None
+    sim, origin = make_simulation(N, 1, math.inf if case == "dry" else 1.0, migration=mig)
+    sim.advance_steps(warmup)
+    t0 = time.perf_counter()
+    sim.advance_steps(50)
+    step = (time.perf_counter() - t0) / 50
+    threads = [t for t in (1, 2) if t <= numba.config.NUMBA_NUM_THREADS]
+    times = {t: [] for t in threads}
+    for t in threads:
+        sim.threads = t
+        numba.set_num_threads(t)
+        sim.sample()
+    for _ in range(repeats):
+        for t in threads:
+            sim.threads = t
+            numba.set_num_threads(t)  # also for a tree whose sample() sets none
+            t0 = time.perf_counter()
+            sim.sample()
+            times[t].append(time.perf_counter() - t0)
+    out = {"N": N, "case": case, "origin": origin, "step_ms_1thread": 1e3 * step,
+           "pairs": int(len(sim.configuration(full=False).pairs.i)),
+           "load_avg": os.getloadavg()}
+    for t in threads:
+        med, fast = _median_min(times[t])
+        out[f"sample_ms_{t}thr_median"] = med
+        out[f"sample_ms_{t}thr_fastest"] = fast
+    if parts:
+        from wetshear.measure.sampling import scalar_measures
+        from wetshear.measure.stress import Stress
+
+        sim.threads = 1
+        numba.set_num_threads(1)
+        cfg = sim.configuration(full=False)
+        st = Stress().compute(cfg)
+        for name, f in (("configuration", lambda: sim.configuration(full=False)),
+                        ("stress", lambda: Stress().compute(cfg)),
+                        ("scalars", lambda: scalar_measures(cfg, st))):
+            ts = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                f()
+                ts.append(time.perf_counter() - t0)
+            out[f"part_ms_{name}_median"], out[f"part_ms_{name}_fastest"] = _median_min(ts)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--N", type=int, nargs="+", default=[4000, 32000])
+    ap.add_argument("--case", nargs="+", default=["dry", "wet"], choices=["dry", "wet", "mig"])
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--warmup", type=int, default=200)
+    ap.add_argument("--parts", action="store_true")
+    args = ap.parse_args(argv)
+    for N in args.N:
+        for case in args.case:
+            print(json.dumps(measure(N, case, args.repeats, args.warmup, args.parts)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
