@@ -4,7 +4,7 @@ The benchmark state (wetshear.bench.dem.make_simulation) sheared for ``--warmup`
 then ``--repeats`` samples per thread count, interleaved (1, 2, 1, 2, ...) so that a
 neighbour's load hits both alike; prints the median and the fastest sample (ms), one
 step's time on 1 thread and the load average. ``--parts`` adds the split of one sample on
-1 thread (snapshot, stress, per-sample scalars).
+1 thread (snapshot, stress, per-sample scalars) and the time in the compiled kernels.
 
     python scripts/bench_sample.py --N 4000 32000 --case dry wet
 """
@@ -23,6 +23,19 @@ import numpy as np
 
 def _median_min(ts):
     return 1e3 * float(np.median(ts)), 1e3 * float(np.min(ts))
+
+
+def _KERNELS():
+    """(module, name) of the compiled kernels of a sample (none before issue 29 item 6)."""
+    try:
+        from wetshear.dem import kernel as K
+        from wetshear.dem import snapshot_kernels as SK
+        from wetshear.measure import localization, sampling, stress
+    except ImportError:
+        return []
+    return [(K, "pair_snapshot"), (SK, "interacting_pairs"), (SK, "grains_in_id_order"),
+            (stress, "pair_stress_sums"), (stress, "weighted_outer_sum"),
+            (sampling, "fabric_sums"), (localization, "slice_sums")]
 
 
 def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
@@ -54,6 +67,33 @@ def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
         med, fast = _median_min(times[t])
         out[f"sample_ms_{t}thr_median"] = med
         out[f"sample_ms_{t}thr_fastest"] = fast
+    if parts and _KERNELS():
+        # the compiled (parallel) kernels' share of a 1-thread sample: each wrapped with a
+        # timer; the rest of sample() is serial numpy and Python
+        sim.threads = 1
+        spent = {}
+        undo = []
+        for mod, name in _KERNELS():
+            f = getattr(mod, name)
+
+            def timed(*a, _f=f, _n=name):
+                t0 = time.perf_counter()
+                r = _f(*a)
+                spent[_n] = spent.get(_n, 0.0) + time.perf_counter() - t0
+                return r
+
+            setattr(mod, name, timed)
+            undo.append((mod, name, f))
+        totals = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            sim.sample()
+            totals.append(time.perf_counter() - t0)
+        for mod, name, f in undo:
+            setattr(mod, name, f)
+        out["kernel_ms_1thr_mean"] = {k: 1e3 * v / repeats for k, v in spent.items()}
+        out["compiled_ms_1thr_mean"] = 1e3 * sum(spent.values()) / repeats
+        out["sample_ms_1thr_mean_timed"] = 1e3 * float(np.mean(totals))
     if parts:
         from wetshear.measure.sampling import scalar_measures
         from wetshear.measure.stress import Stress
