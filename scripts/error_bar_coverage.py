@@ -29,6 +29,10 @@ Usage::
     python scripts/error_bar_coverage.py [CAMPAIGN] [--replicas R] [--lengths 5 10 20] [--run]
                                [--compare] [--json OUT.json]
 
+In a chained campaign (``init: {chain: ...}``, e.g. ``campaigns/coverage_chained.yaml``) only
+the final link of each chain is analysed (the run no other run starts from); its series starts
+at the chained run's own strain 0, so the truncations are lengths of that link.
+
 ``--run`` first runs the missing replicas (``wetshear run CAMPAIGN --only 'seed<=R'``,
 one run at a time: set ``NUMBA_NUM_THREADS=1`` and use ``nice`` on a shared machine).
 """
@@ -51,6 +55,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 VARIABLES = ("mu", "Phi", "z_c")
 LENGTHS = (5.0, 10.0, 20.0)
+
+
+def final_links(runs) -> list:
+    """The runs no other run starts from: every run of an unchained campaign, the last link
+    of each chain of a chained one (``coverage_chained.yaml``: the I = 0.1 run that starts
+    from the I = 0.316 one's final state); the earlier links only prepare its start."""
+    starts = {r.after for r in runs if r.after is not None}
+    return [r for r in runs if r.run_id not in starts]
 
 
 def truncated(ts: dict[str, np.ndarray], strain: float) -> dict[str, np.ndarray]:
@@ -214,7 +226,7 @@ def main(argv=None) -> int:
     from wetshear.execution.store import RunStore
 
     campaign = load_campaign(Path(args.campaign))
-    runs = [r for r in campaign.runs if args.replicas is None or r.seed <= args.replicas]
+    runs = [r for r in final_links(campaign.runs) if args.replicas is None or r.seed <= args.replicas]
     if args.run:
         cmd = [sys.executable, "-m", "wetshear.cli", "run", str(args.campaign)]
         if args.replicas is not None:

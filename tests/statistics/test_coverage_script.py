@@ -59,3 +59,14 @@ def test_bars_three_times_too_small_are_caught(cov):
     assert 0.6 < honest["coverage"] < 0.77 and honest["spread_over_bar"] == pytest.approx(1.0, abs=0.1)
     assert small["coverage"] < 0.4 and small["spread_over_bar"] > 2.4
     assert math.isnan(cov.coverage_stats([1.0, 2.0], [1.0, 1.0])["coverage"])
+
+
+def test_a_chained_campaign_is_analysed_at_its_final_links(cov):
+    from types import SimpleNamespace as Run
+
+    runs = [Run(run_id="a1", after=None, seed=1), Run(run_id="b1", after="a1", seed=1),
+            Run(run_id="a2", after=None, seed=2), Run(run_id="b2", after="a2", seed=2),
+            Run(run_id="c", after=None, seed=3)]  # an unchained run is its own final link
+    assert [r.run_id for r in cov.final_links(runs)] == ["b1", "b2", "c"]
+    fresh = runs[-1:]
+    assert cov.final_links(fresh) == fresh
