@@ -1,12 +1,16 @@
 """What one ``DEMSimulation.sample()`` costs on 1 and 2 threads (issue 29 item 6).
 
 The benchmark state (wetshear.bench.dem.make_simulation) sheared for ``--warmup`` steps,
-then ``--repeats`` samples per thread count, interleaved (1, 2, 1, 2, ...) so that a
+then ``--repeats`` samples per thread count, interleaved (1, 2, 1, 2, ... for --threads 1 2) so that a
 neighbour's load hits both alike; prints the median and the fastest sample (ms), one
-step's time on 1 thread and the load average. ``--parts`` adds the split of one sample on
+step's time on 1 thread, the load average and a compute-bound control loop's time per
+thread count (what more threads can gain on the machine at that moment). ``--parts`` adds the split of one sample on
 1 thread (snapshot, stress, per-sample scalars) and the time in the compiled kernels.
 
-    python scripts/bench_sample.py --N 4000 32000 --case dry wet
+    OMP_WAIT_POLICY=PASSIVE python -P scripts/bench_sample.py --N 4000 32000 --case dry wet
+    NUMBA_NUM_THREADS=16 python -P scripts/bench_sample.py --N 32000 --threads 1 2 4 8 16
+
+(``-P``: scripts/coverage.py would otherwise shadow the coverage package numba imports.)
 """
 
 from __future__ import annotations
@@ -38,7 +42,27 @@ def _KERNELS():
             (sampling, "fabric_sums"), (localization, "slice_sums")]
 
 
-def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
+def _control(n: int = 200_000):
+    """A compute-bound parallel loop (no memory traffic): how much a second thread can
+    gain on the machine at the moment, beside the samples' timings."""
+
+    @numba.njit(parallel=True)
+    def work(x):
+        out = np.empty_like(x)
+        for i in numba.prange(x.shape[0]):
+            s = 0.0
+            for k in range(200):
+                s += np.sin(x[i] + k)
+            out[i] = s
+        return out
+
+    x = np.random.default_rng(0).random(n)
+    work(x)
+    return work, x
+
+
+def measure(N: int, case: str, repeats: int, warmup: int, parts: bool,
+            thread_counts=(1, 2)) -> dict:
     from wetshear.bench.dem import make_simulation
 
     mig = {"chi": 0.8, "film": 3.0e-3} if case == "mig" else None
@@ -47,8 +71,10 @@ def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
     t0 = time.perf_counter()
     sim.advance_steps(50)
     step = (time.perf_counter() - t0) / 50
-    threads = [t for t in (1, 2) if t <= numba.config.NUMBA_NUM_THREADS]
+    threads = [t for t in thread_counts if t <= numba.config.NUMBA_NUM_THREADS]
     times = {t: [] for t in threads}
+    control, cx = _control()
+    ctimes = {t: [] for t in threads}
     for t in threads:
         sim.threads = t
         numba.set_num_threads(t)
@@ -60,6 +86,9 @@ def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
             t0 = time.perf_counter()
             sim.sample()
             times[t].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            control(cx)
+            ctimes[t].append(time.perf_counter() - t0)
     out = {"N": N, "case": case, "origin": origin, "step_ms_1thread": 1e3 * step,
            "pairs": int(len(sim.configuration(full=False).pairs.i)),
            "load_avg": os.getloadavg()}
@@ -67,6 +96,7 @@ def measure(N: int, case: str, repeats: int, warmup: int, parts: bool) -> dict:
         med, fast = _median_min(times[t])
         out[f"sample_ms_{t}thr_median"] = med
         out[f"sample_ms_{t}thr_fastest"] = fast
+        out[f"control_ms_{t}thr_median"] = _median_min(ctimes[t])[0]
     if parts and _KERNELS():
         # the compiled (parallel) kernels' share of a 1-thread sample: each wrapped with a
         # timer; the rest of sample() is serial numpy and Python
@@ -121,10 +151,13 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--parts", action="store_true")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2],
+                    help="thread counts (at most NUMBA_NUM_THREADS)")
     args = ap.parse_args(argv)
     for N in args.N:
         for case in args.case:
-            print(json.dumps(measure(N, case, args.repeats, args.warmup, args.parts)), flush=True)
+            print(json.dumps(measure(N, case, args.repeats, args.warmup, args.parts,
+                                     args.threads)), flush=True)
     return 0
 
 
