@@ -102,7 +102,7 @@ def test_compaction_gives_the_numpy_bits_for_any_block_partition(block):
     ref = (gid[pi[keep]], gid[pj[keep]], b, gap[keep], n, force, Ne[keep], Nv[keep],
            Fcap[keep], T[keep], contact[keep], bridge[keep], cage, bage, vol[keep])
     assert len(out) == len(ref)
-    for k, (x, y) in enumerate(zip(out, ref)):
+    for k, (x, y) in enumerate(zip(out, ref, strict=True)):
         assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True), k
 
 
@@ -173,3 +173,18 @@ def test_block_sums_differ_from_one_running_sum_only_by_rounding():
     assert np.allclose(got, a.T @ b, rtol=1e-12, atol=1e-10)
     assert math.isclose(BS.weighted_outer_sum(np.ones(10007), a, 512)[0, 1], (a.T @ a)[0, 1],
                         rel_tol=1e-12, abs_tol=1e-10)
+
+
+def test_peculiar_velocities_remove_a_block_summed_mass_weighted_mean():
+    rng = np.random.default_rng(5)
+    N = 3 * BS.BLOCK + 11
+    x, v, m = rng.random((N, 3)) * 10.0, rng.normal(size=(N, 3)), rng.random(N) + 0.5
+    gd, dil = 0.3, -1e-3
+    got = BS.peculiar(x, v, m, gd, dil, BS.BLOCK)
+    dv = v.copy()
+    dv[:, 0] -= gd * x[:, 1]
+    dv[:, 1] -= dil * x[:, 1]
+    msum = _block_reference(m, BS.BLOCK)
+    mean = np.array([_block_reference(m * dv[:, a], BS.BLOCK) for a in range(3)]) / msum
+    assert np.array_equal(got, dv - mean)
+    assert np.allclose((m[:, None] * got).sum(axis=0), 0.0, atol=1e-11)

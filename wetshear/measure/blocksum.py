@@ -144,6 +144,58 @@ def fabric_sums(normal, contact, distant, block):
     return out, counts
 
 
+@nb.njit(cache=True, parallel=True)
+def peculiar(positions, velocities, masses, shear_rate, dilation_rate, block):
+    """(N, 3) velocities relative to the mean flow ``gamma_dot x2 e1 + dilation_rate x2 e2``,
+    less their mass-weighted mean (T1.15): the elementwise operations of the numpy form
+    (Configuration.peculiar_velocities), the mean from sums over fixed blocks of grains."""
+    N = positions.shape[0]
+    dv = np.empty((N, 3))
+    nbk = n_blocks(N, block)
+    part = np.zeros((nbk, 4))
+    for k in nb.prange(nbk):
+        for i in range(k * block, min(N, (k + 1) * block)):
+            x2 = positions[i, 1]
+            dv[i, 0] = velocities[i, 0] - shear_rate * x2
+            dv[i, 1] = velocities[i, 1] - dilation_rate * x2
+            dv[i, 2] = velocities[i, 2]
+            for x in range(3):
+                part[k, x] += masses[i] * dv[i, x]
+            part[k, 3] += masses[i]
+    if N == 0:
+        return dv
+    tot = np.zeros(4)
+    for k in range(nbk):
+        for x in range(4):
+            tot[x] += part[k, x]
+    m0 = tot[0] / tot[3]
+    m1 = tot[1] / tot[3]
+    m2 = tot[2] / tot[3]
+    for i in nb.prange(N):
+        dv[i, 0] -= m0
+        dv[i, 1] -= m1
+        dv[i, 2] -= m2
+    return dv
+
+
+@nb.njit(cache=True, parallel=True)
+def mass_weighted_drift(masses, v1, x2, shear_rate, block):
+    """sum m (v1 - gamma_dot x2) / sum m over fixed blocks of grains (N,) (0 if N = 0)."""
+    N = masses.shape[0]
+    nbk = n_blocks(N, block)
+    part = np.zeros((nbk, 2))
+    for k in nb.prange(nbk):
+        for i in range(k * block, min(N, (k + 1) * block)):
+            part[k, 0] += masses[i] * (v1[i] - shear_rate * x2[i])
+            part[k, 1] += masses[i]
+    a = 0.0
+    b = 0.0
+    for k in range(nbk):
+        a += part[k, 0]
+        b += part[k, 1]
+    return a / b if N else 0.0
+
+
 # numba caches this module's compiled code keyed on this file only: recompile when the njit
 # code it calls from other modules changes (see wetshear.numba_cache)
 refresh_if_changed(globals())

@@ -147,14 +147,15 @@ class Configuration:
         uniform translation, physically immaterial, and removed here so that kinetic
         stresses and profiles are measured in the centre-of-mass frame. Subtracting the
         mean also makes ``dv`` independent of the (arbitrary) origin of x2."""
-        x2 = np.asarray(self.positions, float)[:, 1]
-        dv = np.array(self.velocities, float)
-        dv[:, 0] -= self.shear_rate * x2
-        dv[:, 1] -= self.dilation_rate * x2
-        m = np.asarray(self.masses, float)
-        if len(m):
-            dv -= (m[:, None] * dv).sum(axis=0) / m.sum()
-        return dv
+        from wetshear.measure.blocksum import BLOCK, peculiar
+
+        # compiled, parallel over fixed blocks of grains: the same bits on any number of
+        # threads (measure/blocksum.py)
+        c = np.ascontiguousarray
+        return peculiar(c(np.asarray(self.positions, float).reshape(-1, 3)),
+                        c(np.asarray(self.velocities, float).reshape(-1, 3)),
+                        c(np.asarray(self.masses, float)), float(self.shear_rate),
+                        float(self.dilation_rate), BLOCK)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Flat dict for ``np.savez``."""

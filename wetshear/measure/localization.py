@@ -25,9 +25,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from wetshear.measure.blocksum import BLOCK, n_blocks
+from wetshear.measure.blocksum import BLOCK, mass_weighted_drift, n_blocks
 from wetshear.numba_cache import refresh_if_changed
-from wetshear.space.lees_edwards import affine_velocity, image_velocity_x
+from wetshear.space.lees_edwards import image_velocity_x
 
 N_SLICES = 100
 
@@ -119,8 +119,9 @@ def profiles(positions: np.ndarray, velocities: np.ndarray, diameters: np.ndarra
     v1 = np.array(velocities, float)[:, 0]
     m = np.asarray(masses, float)
     if len(m):
-        # centre-of-mass frame (T1.15): mean of v1 - gamma_dot x2 removed
-        v1 -= np.sum(m * (v1 - affine_velocity(x2, shear_rate))) / m.sum()
+        # centre-of-mass frame (T1.15): mean of v1 - gamma_dot x2 removed (sums over fixed
+        # blocks of grains, measure/blocksum.py)
+        v1 -= mass_weighted_drift(np.ascontiguousarray(m), v1, x2, float(shear_rate), BLOCK)
     mass, momentum, solid = slice_sums(x2, radius, density, v1, float(shear_rate), L2,
                                        int(n_slices))
     with np.errstate(invalid="ignore", divide="ignore"):

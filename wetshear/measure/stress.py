@@ -20,8 +20,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from wetshear.measure.blocksum import (BLOCK, PAIR_PARTS, outer_sum, pair_stress_sums,
-                                       weighted_outer_sum)
+from wetshear.measure.blocksum import (
+    BLOCK,
+    PAIR_PARTS,
+    outer_sum,
+    pair_stress_sums,
+    weighted_outer_sum,
+)
 
 PARTS = ("kinetic", "contact", "distant", "capillary", "normal_elastic", "normal_viscous",
          "tangential", "other")
