@@ -34,12 +34,16 @@ def _KERNELS():
     try:
         from wetshear.dem import kernel as K
         from wetshear.dem import snapshot_kernels as SK
-        from wetshear.measure import localization, sampling, stress
+        from wetshear.measure import blocksum, localization, sampling, stress
     except ImportError:
         return []
-    return [(K, "pair_snapshot"), (SK, "interacting_pairs"), (SK, "grains_in_id_order"),
-            (stress, "pair_stress_sums"), (stress, "weighted_outer_sum"),
-            (sampling, "fabric_sums"), (localization, "slice_sums")]
+    out = [(K, "pair_snapshot"), (SK, "interacting_pairs"), (SK, "grains_in_id_order"),
+           (stress, "pair_stress_sums"), (stress, "weighted_outer_sum"),
+           (sampling, "fabric_sums"), (localization, "slice_sums")]
+    # called through the module (peculiar) or imported by name (the drift)
+    out += [(m, n) for m, n in ((blocksum, "peculiar"), (localization, "mass_weighted_drift"))
+            if hasattr(m, n)]
+    return out
 
 
 def _control(n: int = 200_000):

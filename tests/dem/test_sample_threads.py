@@ -1,5 +1,5 @@
 """The per-sample path in parallel (issue 29 item 6): every column of ``sample()`` has the
-same bits on 1, 2, 3 and 8 threads, dry, wet and under liquid migration; the parallel
+same bits on 1, 2, 3, 4, 7 and 8 threads, dry, wet and under liquid migration; the parallel
 snapshot gives the bits of its numpy form; the sums run over fixed blocks in the
 documented order."""
 
@@ -32,7 +32,7 @@ SCRIPT = textwrap.dedent("""
         base.initialize(1)
         base.advance_to(0.05)
         start = base.state()
-        for threads in (1, 2, 3, 8):
+        for threads in (1, 2, 3, 4, 7, 8):
             sim = DEMSimulation(params, threads=threads)
             sim.load_state(start)
             row = sim.sample()
@@ -51,12 +51,12 @@ def rows():
 
 
 @pytest.mark.parametrize("case", ["dry", "wet", "migration"])
-def test_every_sample_column_is_bitwise_identical_on_1_2_3_and_8_threads(rows, case):
+def test_every_sample_column_is_bitwise_identical_on_1_2_3_4_7_and_8_threads(rows, case):
     ref = rows[f"{case} 1"][1]
     assert len(ref) > 40
     if case == "migration":
         assert "w_spread" in ref  # the liquid columns are there
-    for threads in (2, 3, 8):
+    for threads in (2, 3, 4, 7, 8):
         used, row = rows[f"{case} {threads}"]
         assert used == threads  # the threads were really used
         assert row.keys() == ref.keys()
