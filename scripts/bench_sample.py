@@ -7,10 +7,8 @@ step's time on 1 thread, the load average and a compute-bound control loop's tim
 thread count (what more threads can gain on the machine at that moment). ``--parts`` adds the split of one sample on
 1 thread (snapshot, stress, per-sample scalars) and the time in the compiled kernels.
 
-    OMP_WAIT_POLICY=PASSIVE python -P scripts/bench_sample.py --N 4000 32000 --case dry wet
-    NUMBA_NUM_THREADS=16 python -P scripts/bench_sample.py --N 32000 --threads 1 2 4 8 16
-
-(``-P``: scripts/coverage.py would otherwise shadow the coverage package numba imports.)
+    OMP_WAIT_POLICY=PASSIVE python scripts/bench_sample.py --N 4000 32000 --case dry wet
+    NUMBA_NUM_THREADS=16 python scripts/bench_sample.py --N 32000 --threads 1 2 4 8 16
 """
 
 from __future__ import annotations
