@@ -53,7 +53,9 @@ def test_the_dependencies_are_the_modules_of_the_njit_code_called():
     from wetshear.numba_cache import njit_dependencies
 
     # (wetshear.pairs: the objective rotation of the tangential spring, shared with the
-    # suspension engine's frictional contacts)
+    # suspension engine's frictional contacts; wetshear.dem.migration: the per-bridge volumes
+    # and law constants of liquid migration, issue 30)
     assert njit_dependencies(vars(kernel)) == {"wetshear.dem.capillary", "wetshear.dem.contact",
+                                               "wetshear.dem.migration",
                                                "wetshear.dem.neighbours", "wetshear.pairs",
                                                "wetshear.space.lees_edwards"}
