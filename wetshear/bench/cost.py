@@ -70,6 +70,12 @@ DRY_COST_PER_DECADE = 0.15
 DRY_COST_RANGE = (0.8, 1.15)
 TILES_COST = 1.0 / 0.88  # 1-thread cost of schedule: tiles against blocks (N = 32000)
 SNAPSHOT_SAMPLES = 3.0  # a snapshot costs ~ 3 samples (docs/snapshots.md: 7.5-10 ms at N = 4000)
+#: A dem sample() runs its compiled parts on the run's threads (issue 29 item 6): the serial
+#: rest was 17 % of a 1-thread sample at N = 32000 and 23-32 % at N = 4000 (docs/benchmarks.md,
+#: "Issue 29 item 6"); the compiled part splits over fixed blocks at ~0.87 efficiency (the
+#: block model there). Modelled beyond 2 threads: no many-core machine was lent.
+SAMPLE_SERIAL_SHARE = 0.25
+SAMPLE_THREAD_EFFICIENCY = 0.87
 
 #: Modelled thread speed-ups of the dem step (scripts/dem_thread_scaling.py: the work per
 #: tile of a sheared state and the engine's thread plan; each schedule against its own
@@ -276,6 +282,11 @@ def run_cost(engine: str, params: dict[str, Any], strain: float, sample: Any,
             modelled.append(f"{threads} threads: the thread-scaling model of docs/benchmarks.md")
         step = (d.step_seconds + N * per_grain) * rebuilds / speedup
         per_sample = (d.sample_seconds + N * d.sample_seconds_per_grain) * (1.25 if wet else 1.0)
+        if threads > 1:
+            per_sample *= SAMPLE_SERIAL_SHARE + (1.0 - SAMPLE_SERIAL_SHARE) / (
+                SAMPLE_THREAD_EFFICIENCY * threads)
+            modelled.append(f"sample() on {threads} threads: {SAMPLE_SERIAL_SHARE:.0%} serial, "
+                            "the rest split over the threads (docs/benchmarks.md, issue 29 item 6)")
         per_micro = d.microstructure_seconds + N * d.microstructure_seconds_per_grain
         setup = calibration.run_overhead_seconds + (
             d.packing_seconds_1000 * (N / 1000.0) ** d.packing_exponent if fresh else 0.0)
