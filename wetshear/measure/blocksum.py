@@ -30,6 +30,17 @@ def n_blocks(M, block):
     return max(1, (M + block - 1) // block)
 
 
+@nb.njit(cache=True)
+def _block_total(part):
+    """sum over the first axis of the (n_blocks, 3, 3) partials, in block order."""
+    out = np.zeros((3, 3))
+    for k in range(part.shape[0]):
+        for x in range(3):
+            for y in range(3):
+                out[x, y] += part[k, x, y]
+    return out
+
+
 @nb.njit(cache=True, parallel=True)
 def outer_sum(a, b, block):
     """sum_k a_k ⊗ b_k of (M, 3) arrays a, b: (3, 3), ``[x, y] = sum a_x b_y``."""
@@ -41,12 +52,7 @@ def outer_sum(a, b, block):
             for x in range(3):
                 for y in range(3):
                     part[k, x, y] += a[p, x] * b[p, y]
-    out = np.zeros((3, 3))
-    for k in range(nbk):
-        for x in range(3):
-            for y in range(3):
-                out[x, y] += part[k, x, y]
-    return out
+    return _block_total(part)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -61,12 +67,7 @@ def weighted_outer_sum(w, a, block):
                 wa = w[p] * a[p, x]
                 for y in range(3):
                     part[k, x, y] += wa * a[p, y]
-    out = np.zeros((3, 3))
-    for k in range(nbk):
-        for x in range(3):
-            for y in range(3):
-                out[x, y] += part[k, x, y]
-    return out
+    return _block_total(part)
 
 
 #: rows of :func:`pair_stress_sums`
