@@ -16,6 +16,7 @@ from wetshear.dem.capillary import LAWS, law_constants, rupture_distance
 from wetshear.dem.engine import DEMSimulation, placeholder_packing
 from wetshear.dem.neighbours import grain_pair_csr
 from wetshear.dem.params import DEMParams
+from wetshear.errors import RunFailure
 
 Q = 2**MG.QUANTUM_BITS  # quanta of a bridge of volume V_max
 LIQUID_KEYS = ("film_volume", "bridge_volume")
@@ -297,3 +298,38 @@ def test_liquid_is_conserved_for_other_laws_rules_and_volumes(cap):
     assert np.count_nonzero((vol > 0) & (vol < Q)) > 20
     if cap["migration"].get("V_min"):  # no bridge below V_min
         assert vol[vol > 0].min() >= int(sim.mconsts[MG.M_VMIN])
+
+
+def test_a_migration_run_chained_from_a_constant_v_state_keeps_its_bridges():
+    """Chaining from a constant-V state (docs/migration.md): each inherited bridge holds V;
+    by default the run's liquid is V per inherited bridge (empty films); with films that
+    always fill a bridge and V_max = V the chained run is the constant-V chain to the bit;
+    a film / saturation smaller than what the bridges hold is a clear error."""
+    cap = {"law": "maugis_classic"}
+    ref = _sim(dict(N=300, I=0.1, Pstar=0.5, capillary=cap))
+    ref.advance_steps(1500)
+    start = {k: np.array(v, copy=True) for k, v in ref.state().items()}
+    n_b = int(start["bridge_alive"].sum())
+    assert n_b > 100
+    nxt = dict(N=300, I=0.05, Pstar=0.5)
+    plain = DEMSimulation(dict(nxt, capillary=cap))
+    plain.initialize(0, start=start)
+    full = DEMSimulation(dict(nxt, capillary={**cap, "migration": {"film": 1.0}}))
+    full.initialize(0, start=start)
+    vol = full._a["bridge_volume"]
+    assert np.array_equal(vol > 0, full._a["bridge_alive"]) and set(np.unique(vol)) == {0, Q}
+    total = full.liquid_total()
+    plain.advance_steps(1500)
+    full.advance_steps(1500)
+    assert _digest(plain.state()) == _digest(full.state(), LIQUID_KEYS)
+    assert full.liquid_total() == total
+    _check_invariants(full)
+    default = DEMSimulation(dict(nxt, capillary={**cap, "migration": {"chi": 0.8}}))
+    default.initialize(0, start=start)
+    assert default.liquid_total() == n_b * Q and default._a["film_volume"].sum() == 0
+    default.advance_steps(500)
+    assert default.liquid_total() == n_b * Q
+    _check_invariants(default)
+    short = DEMSimulation(dict(nxt, capillary={**cap, "migration": {"film": 1e-6}}))
+    with pytest.raises(RunFailure, match=r"capillary.migration: the start state's \d+ bridges hold"):
+        short.initialize(0, start=start)

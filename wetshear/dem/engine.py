@@ -268,27 +268,29 @@ class DEMSimulation(Simulation):
         self._steps = 0
         self._rebuild()
         if self.migration is not None:
-            a["film_volume"] = MG.even_films(self._initial_liquid(), a["grain_id"])
+            a["film_volume"] = MG.even_films(self._initial_liquid(a["cell"]), a["grain_id"])
 
-    def _initial_liquid(self) -> int:
-        """Total liquid of a fresh migration run, in quanta (docs/migration.md): ``film``
-        on every grain, or ``saturation`` x the pore volume of the initial cell, or (the
-        default) V times the bridges the constant-V engine forms at the first step (the
-        contacts of the initial packing)."""
+    def _initial_liquid(self, cell: np.ndarray, bridges: int | None = None) -> int:
+        """Total liquid of a migration run at its start, in quanta (docs/migration.md):
+        ``film`` on every grain, or ``saturation`` x the pore volume of the initial
+        ``cell``, or (the default) V times the bridges the constant-V engine has at the
+        start: ``bridges`` when given (a chain from a constant-V state), else those it
+        forms at the first step (the contacts of the initial packing)."""
         mig, a = self.migration, self._a
         q = self.mconsts[MG.M_QUANTUM]
         N = self.params.N
+        c = cell
         if mig.film is not None:
             total = N * int(round(mig.film / q))
         elif mig.saturation is not None:
-            c = a["cell"]
             pores = c[K.K_L1] * c[K.K_L2] * c[K.K_L3] - N * math.pi * DIAMETER**3 / 6.0
             total = int(round(mig.saturation * pores / q))
         else:
-            c = a["cell"]
-            pi, _ = pairs_within_unit(a["s"], c[K.K_L1], c[K.K_L2], c[K.K_L3], c[K.K_DELTA],
-                                      DIAMETER)
-            total = int(pi.shape[0]) * int(round(self.params.V / q))
+            if bridges is None:
+                pi, _ = pairs_within_unit(a["s"], c[K.K_L1], c[K.K_L2], c[K.K_L3], c[K.K_DELTA],
+                                          DIAMETER)
+                bridges = int(pi.shape[0])
+            total = bridges * int(round(self.params.V / q))
         if total >= 2**62:
             raise RunFailure(f"initial liquid {total * q:.4g} a^3 is too large for the "
                              f"volume counts (at most {2**62 * q:.4g} a^3 with V_max = {self.V_max})")
@@ -301,10 +303,35 @@ class DEMSimulation(Simulation):
             return 0
         return int(self._a["film_volume"].sum()) + int(self._a["bridge_volume"].sum())
 
+    def _liquid_from_constant_v(self, start: State) -> State:
+        """``start`` (a constant-V state: bridges without volumes) with the liquid of a
+        migration run (docs/migration.md, chaining): every bridge of the state holds V
+        (capped at V_max), so the capillary forces are those of the state; the run's
+        liquid (``film``, ``saturation`` or, by default, V per inherited bridge) less what
+        the bridges hold goes evenly to the films."""
+        mc = self.mconsts
+        alive = np.asarray(start["bridge_alive"]).astype(np.bool_)
+        per = min(int(round(self.params.V / mc[MG.M_QUANTUM])), int(mc[MG.M_VMAX]))
+        n_b = int(np.count_nonzero(alive))
+        total = self._initial_liquid(np.asarray(start["cell"]), bridges=n_b)
+        rest = total - n_b * per
+        if rest < 0:
+            q = mc[MG.M_QUANTUM]
+            raise RunFailure(
+                f"capillary.migration: the start state's {n_b} bridges hold {n_b * per * q:.4g} a^3 "
+                f"(V = {min(self.params.V, self.V_max):.4g} each), more than the {total * q:.4g} a^3 "
+                "of liquid that 'film' / 'saturation' give this run: raise them or leave both out "
+                "(then the run's liquid is V per inherited bridge)")
+        N = self.params.N
+        gid = np.asarray(start["grain_id"]) if "grain_id" in start else np.arange(N, dtype=np.int64)
+        out = dict(start)
+        out["bridge_volume"] = np.where(alive, per, 0).astype(np.int64)
+        out["film_volume"] = MG.even_films(rest, gid)
+        return out
+
     def _chain_from(self, start: State) -> None:
         if self.migration is not None and "film_volume" not in start:
-            raise RunFailure("a liquid-migration run cannot be chained from a state without "
-                             "liquid volumes (a constant-V run): chain it from a migration run")
+            start = self._liquid_from_constant_v(start)
         self.load_state(start, _check_params=False)
         a = self._a
         old_gd = float(start["shear_rate"])
