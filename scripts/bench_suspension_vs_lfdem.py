@@ -41,6 +41,15 @@ continues the lubrication's tangent line and grows with the overlap, so our cont
 the normal load in the dashpot, the elastic F_N (the Coulomb limit) stays ~10x smaller, ~80 %
 of the contacts slide and eta_r comes out 2-4x below LF-DEM's
 (scripts/diag_suspension_friction_lfdem.py shows the strain series of both).
+The like-for-like frictional case is ``--lubrication tangential --contact-lubrication held
+--g-min 1e-4``: the complete Jeffrey–Onishi terms in both, overlaps holding the
+lubrication of g = 0, whose value 2/g_min is then LF-DEM's 1/delta; there the two codes
+agree (docs/validation.md, session 14: eta_r within 0.6 and 1.7 combined standard errors at
+Phi = 0.50 and 0.55, the same contact numbers and overlaps).
+
+Both codes' window means of the structure are printed after the timing table (ours: the
+sample columns in ``STRUCTURE``; LF-DEM: its viscosity split and contact numbers,
+:func:`lfdem_structure`).
 """
 
 from __future__ import annotations
@@ -167,7 +176,24 @@ def run_lfdem(binary: str, work: Path, conf: Path, params_file: Path, skip: floa
             "seconds_per_step": wall / steps_total, "cpu_seconds_per_step": cpu / steps_total,
             "steps_per_unit_strain": steps_window / (s[-1] - s[0]) if s.size > 1 else steps_total / (skip + window),
             "eta_r": float(np.mean(eta[sel])), "eta_r_sd": float(np.std(eta[sel])),
-            "eta_r_err": _blocking_err(eta[sel]), "strain": float(strain[-1])}
+            "eta_r_err": _blocking_err(eta[sel]), "strain": float(strain[-1]),
+            "structure": lfdem_structure(data[sel])}
+
+
+def lfdem_structure(rows: np.ndarray) -> dict:
+    """Window means of LF-DEM's stress split and contact numbers (its data_ columns 4-7, 18,
+    19: viscosity total / contact springs / contact dashpots / hydrodynamic, contacts and
+    frictional contacts per grain), named as our sample columns."""
+    eta = rows[:, 3]
+    return {"sigma12_contact_share": float(np.mean(rows[:, 4] / eta)),
+            "sigma12_dashpot_share": float(np.mean(rows[:, 5] / eta)),
+            "sigma12_lubrication_share": float(np.mean(rows[:, 6] / eta)),
+            "z_c": float(np.mean(rows[:, 17])), "z_frictional": float(np.mean(rows[:, 18]))}
+
+
+#: sample columns of ours averaged over the window for the structure table
+STRUCTURE = ("sigma12_contact_share", "sigma12_friction_share", "sigma12_lubrication_share",
+             "z_c", "sliding_fraction", "max_overlap")
 
 
 def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_min: float = 5e-5,
@@ -194,14 +220,16 @@ def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_
         sim.timers[k] = 0.0
     c0, t0 = time.process_time(), time.perf_counter()
     n0, s0 = sim.steps, sim.strain
-    etas, n_skip, s_skip = [], None, None
+    etas, rows, n_skip, s_skip = [], [], None, None
     target = every
     while sim.strain < skip + window:
         sim.advance_to(target)
         if sim.strain >= skip:
             if n_skip is None:
                 n_skip, s_skip = sim.steps, sim.strain
-            etas.append(sim.sample()["eta_r"])
+            row = sim.sample()
+            etas.append(row["eta_r"])
+            rows.append([row.get(k, float("nan")) for k in STRUCTURE])
         target += every
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = sim.steps - n0
@@ -210,6 +238,7 @@ def run_ours(pos, diam, box, skip: float, window: float, every: float = 0.01, g_
             "cpu_seconds_per_step": cpu / steps,
             "steps_per_unit_strain": (sim.steps - n_skip) / (sim.strain - s_skip) if sim.strain > s_skip else steps / (sim.strain - s0),
             "eta_r": float(np.mean(etas)), "eta_r_err": err, "eta_r_series": [float(e) for e in etas],
+            "structure": dict(zip(STRUCTURE, (float(v) for v in np.nanmean(np.array(rows), axis=0)), strict=True)),
             "split_ms": {k: 1e3 * v / steps for k, v in sim.timers.items()},
             "cg_iterations_per_solve": sim._solver.counts["iterations"] / max(sim._solver.counts["solves"], 1)}
 
@@ -290,6 +319,11 @@ def main(argv=None) -> int:
               f"{r['steps_per_unit_strain']:13.0f} {r['seconds_per_step'] * r['steps_per_unit_strain']:9.1f} "
               f"{r['cpu_seconds_per_step'] * r['steps_per_unit_strain']:13.1f} "
               f"{r['eta_r']:8.2f} ± {err:4.2f}")
+    keys = sorted({k for _, r in rows for k in r.get("structure", {})})
+    print("window means: " + ", ".join(keys))
+    for name, r in rows:
+        st = r.get("structure", {})
+        print(f"{name:10s} " + " ".join(f"{st.get(k, float('nan')):8.3f}" for k in keys))
     if a.json:
         import json
 
