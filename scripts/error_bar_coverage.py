@@ -53,7 +53,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIABLES = ("mu", "Phi", "z_c")
+VARIABLES = ("mu", "Phi", "z_c", "eta_r")  # eta_r: suspension runs only
 LENGTHS = (5.0, 10.0, 20.0)
 
 
