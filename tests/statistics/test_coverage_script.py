@@ -70,3 +70,15 @@ def test_a_chained_campaign_is_analysed_at_its_final_links(cov):
     assert [r.run_id for r in cov.final_links(runs)] == ["b1", "b2", "c"]
     fresh = runs[-1:]
     assert cov.final_links(fresh) == fresh
+
+
+def test_suspension_runs_get_an_eta_r_row(cov):
+    """eta_r (the suspension engine's column) is reported when the series has it."""
+    reps = _replicas(R=6, n=2000)
+    rng = np.random.default_rng(3)
+    for ts in reps:
+        ts["eta_r"] = 50.0 + ar1(ts["strain"].size, 0.9, 2.0, rng)
+    per_run = [cov.analyse_run(ts, (10.0,), compare=False) for ts in reps]
+    rows, table = cov.summary_table(per_run, (10.0,), compare=False)
+    assert [r["variable"] for r in rows] == ["mu", "Phi", "z_c", "eta_r"]
+    assert "| eta_r | 10 | 6 |" in table
