@@ -270,16 +270,15 @@ class DEMSimulation(Simulation):
         if self.migration is not None:
             a["film_volume"] = MG.even_films(self._initial_liquid(a["cell"]), a["grain_id"])
 
-    def _initial_liquid(self, cell: np.ndarray, bridges: int | None = None) -> int:
+    def _initial_liquid(self, c: np.ndarray, bridges: int | None = None) -> int:
         """Total liquid of a migration run at its start, in quanta (docs/migration.md):
         ``film`` on every grain, or ``saturation`` x the pore volume of the initial
-        ``cell``, or (the default) V times the bridges the constant-V engine has at the
+        cell ``c``, or (the default) V times the bridges the constant-V engine has at the
         start: ``bridges`` when given (a chain from a constant-V state), else those it
         forms at the first step (the contacts of the initial packing)."""
         mig, a = self.migration, self._a
         q = self.mconsts[MG.M_QUANTUM]
         N = self.params.N
-        c = cell
         if mig.film is not None:
             total = N * int(round(mig.film / q))
         elif mig.saturation is not None:

@@ -31,14 +31,19 @@ def n_blocks(M, block):
 
 
 @nb.njit(cache=True)
+def _row_total(part):
+    """sum over the first axis of (n_blocks, n) partials, in block order (n,)."""
+    out = np.zeros(part.shape[1])
+    for k in range(part.shape[0]):
+        for x in range(part.shape[1]):
+            out[x] += part[k, x]
+    return out
+
+
+@nb.njit(cache=True)
 def _block_total(part):
     """sum over the first axis of the (n_blocks, 3, 3) partials, in block order."""
-    out = np.zeros((3, 3))
-    for k in range(part.shape[0]):
-        for x in range(3):
-            for y in range(3):
-                out[x, y] += part[k, x, y]
-    return out
+    return _row_total(part.reshape(part.shape[0], 9)).reshape(3, 3)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -165,10 +170,7 @@ def peculiar(positions, velocities, masses, shear_rate, dilation_rate, block):
             part[k, 3] += masses[i]
     if N == 0:
         return dv
-    tot = np.zeros(4)
-    for k in range(nbk):
-        for x in range(4):
-            tot[x] += part[k, x]
+    tot = _row_total(part)
     m0 = tot[0] / tot[3]
     m1 = tot[1] / tot[3]
     m2 = tot[2] / tot[3]
@@ -189,12 +191,8 @@ def mass_weighted_drift(masses, v1, x2, shear_rate, block):
         for i in range(k * block, min(N, (k + 1) * block)):
             part[k, 0] += masses[i] * (v1[i] - shear_rate * x2[i])
             part[k, 1] += masses[i]
-    a = 0.0
-    b = 0.0
-    for k in range(nbk):
-        a += part[k, 0]
-        b += part[k, 1]
-    return a / b if N else 0.0
+    tot = _row_total(part)
+    return tot[0] / tot[1] if N else 0.0
 
 
 # numba caches this module's compiled code keyed on this file only: recompile when the njit

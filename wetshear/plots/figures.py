@@ -38,6 +38,7 @@ from wetshear.statistics.selection import (
     INCLUDE_NO_PLATEAU,
     REASONS,
     combine_replicas,
+    excluded,
     exclusions,
 )
 
@@ -199,13 +200,18 @@ def rate_axis(ds: xr.Dataset) -> str | None:
 EXCLUDED_MARKERS = {"localized": "s", "drifting": "^", "no_plateau": "D"}
 
 
-def fit_exclusions(ds: xr.Dataset, var: str, fit: xr.Dataset | None) -> dict[str, xr.DataArray]:
-    """The runs the fit ``fit`` left out of its ``var`` points, per reason, with the
-    ``include_*`` choices it records (none recorded: the defaults, all left out)."""
+def _fit_includes(fit: xr.Dataset | None) -> dict[str, bool]:
+    """The ``include_*`` choices the fit ``fit`` records (none recorded: the defaults)."""
     attrs = fit.attrs if fit is not None else {}
     defaults = {"include_localized": 0, "include_drifting": 0,
                 "include_no_plateau": int(INCLUDE_NO_PLATEAU)}
-    return exclusions(ds, var, **{k: bool(int(attrs.get(k, d))) for k, d in defaults.items()})
+    return {k: bool(int(attrs.get(k, d))) for k, d in defaults.items()}
+
+
+def fit_exclusions(ds: xr.Dataset, var: str, fit: xr.Dataset | None) -> dict[str, xr.DataArray]:
+    """The runs the fit ``fit`` left out of its ``var`` points, per reason, with the
+    ``include_*`` choices it records (none recorded: the defaults, all left out)."""
+    return exclusions(ds, var, **_fit_includes(fit))
 
 
 def _per_run_along(da: xr.DataArray, sel: dict, x: str) -> np.ndarray:
@@ -320,9 +326,7 @@ def fig_quasistatic(ctx):
                 (axs[0, 0], "mu", ["mu_inf", "B", "beta"], lambda P, a, b, p: a + b * P**-p),
                 (axs[0, 1], "Phi", ["Phi_inf", "C", "lambda"], lambda P, a, b, p: a - b * P**-p)):
             # the points the fit used: its exclusions applied, replicas combined
-            drop = xr.zeros_like(ds[var], dtype=bool)
-            for mask in fit_exclusions(ds, var, qs).values():
-                drop = drop | mask
+            drop = excluded(ds, var, **_fit_includes(qs))
             da, err = seed_mean(ds[var].where(~drop), ds[f"{var}_err"].where(~drop))
             ps = ds["Pstar"].values
             y = np.array([da.sel(sel | {"Pstar": p, "I": i}).item() if np.isfinite(i) else np.nan
