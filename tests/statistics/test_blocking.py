@@ -56,10 +56,68 @@ def test_short_correlated_series_has_no_plateau(seed):
     x = ar1(0.99, 1000, seed)
     r = blocking(x)
     assert not r.plateau
-    # The reported bar is the largest of the levels with >= 4 blocks, never the naive one.
+    # The reported bar is the larger of the curve's highest level with >= 4 blocks and its
+    # exponential extrapolation, never the naive one.
     usable = r.levels[r.levels[:, 1] >= 4]
-    assert r.err == pytest.approx(usable[:, 2].max())
+    assert r.err == pytest.approx(max(usable[:, 2].max(), r.err_model))
+    assert r.err >= usable[:, 2].max()
     assert r.err > 2.0 * r.naive_err
+
+
+def _expected_levels(sigma, tau, n):
+    """The blocking curve an exponentially correlated series has on average (the formula the
+    extrapolation fits), levels as blocking_levels gives them."""
+    from wetshear.statistics.blocking import _mean_variance
+
+    r = np.exp(-1.0 / tau)
+    rows, B, nk = [], 1, n
+    while nk >= 2:
+        s2 = sigma**2 * (_mean_variance(B, r) - _mean_variance(nk * B, r)) / (nk - 1)
+        rows.append((B, nk, np.sqrt(s2), np.sqrt(s2 / (2 * (nk - 1)))))
+        B, nk = 2 * B, nk // 2
+    return np.array(rows)
+
+
+def test_expected_blocking_curve_of_ar1_matches_monte_carlo():
+    # The exact finite-length expectation E[s_k^2] = (v(B) - v(n_k B)) / (n_k - 1), mean
+    # subtraction included, against the average over 400 AR(1) series of 512 samples.
+    from wetshear.statistics.blocking import blocking_levels
+
+    phi, n = 0.97, 512
+    sigma, tau = 1.0 / np.sqrt(1.0 - phi**2), -1.0 / np.log(phi)
+    mc = np.mean([blocking_levels(ar1(phi, n, 100 + s))[:, 2] ** 2 for s in range(400)], axis=0)
+    exact = _expected_levels(sigma, tau, n)[:, 2] ** 2
+    # 400 series: each level's mean of s_k^2 is known to sqrt(2 / (400 (n_k - 1))) or better
+    nk = _expected_levels(sigma, tau, n)[:, 1]
+    tol = 4.0 * np.sqrt(2.0 / (400 * (nk - 1))) + 0.02
+    assert np.all(np.abs(mc / exact - 1.0) < tol)
+
+
+def test_extrapolation_recovers_the_process_from_its_expected_curve():
+    from wetshear.statistics.blocking import _mean_variance, exponential_extrapolation
+
+    for tau, n in [(50.0, 1000), (300.0, 4096), (5.0, 256)]:
+        err, tau_fit = exponential_extrapolation(_expected_levels(2.0, tau, n), n)
+        assert tau_fit == pytest.approx(tau, rel=1e-4)
+        assert err == pytest.approx(2.0 * np.sqrt(_mean_variance(n, np.exp(-1.0 / tau))), rel=1e-4)
+
+
+def test_no_plateau_bars_of_short_series_are_less_biased():
+    # AR(1) with 2 tau_int = 199 samples, 1000 samples (5 correlation times): the curve's highest
+    # level alone gives a median bar ~0.63 of the true error and covers the true mean ~44 % of
+    # the time; with the extrapolation ~0.85 and ~0.6 (docs/measurements.md).
+    phi, n = 0.99, 1000
+    from wetshear.statistics.blocking import _mean_variance
+
+    exact = np.sqrt(_mean_variance(n, phi) / (1.0 - phi**2))  # finite-n exact error
+    res = [blocking(ar1(phi, n, 1000 + s)) for s in range(200)]
+    assert not any(r.plateau for r in res)
+    highest = np.array([r.levels[r.levels[:, 1] >= 4][:, 2].max() for r in res])
+    err = np.array([r.err for r in res])
+    means = np.array([r.mean for r in res])
+    assert np.median(highest) / exact < 0.72
+    assert 0.78 < np.median(err) / exact < 1.0
+    assert np.mean(np.abs(means) < err) > np.mean(np.abs(means) < highest) + 0.08
 
 
 def test_constant_series_has_zero_error():

@@ -42,7 +42,11 @@ def test_the_issues_drifting_window_is_flagged():
     strain, phi = issue_27_run()
     first, second = phi[strain < 6].mean(), phi[strain >= 6].mean()
     assert first - second == pytest.approx(0.0064, abs=0.001)
-    assert blocking(phi).err == pytest.approx(0.0016, abs=0.0004)  # the bar it reported
+    r = blocking(phi)
+    highest = r.levels[r.levels[:, 1] >= 4][:, 2].max()
+    assert highest == pytest.approx(0.0016, abs=0.0004)  # the bar it reported
+    # the curve still rises (a trend): its extrapolation now widens the bar to the drift's size
+    assert not r.plateau and r.err > 2.0 * highest
     d = drift_test(phi)
     assert d["drifting"] and d["z"] > DRIFT_Z
     assert d["first"] > d["last"]

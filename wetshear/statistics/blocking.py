@@ -18,10 +18,23 @@ Plateau criterion (documented choice)
 3. every higher level that still has ``min_blocks`` blocks must agree with it:
    ``s_j - s_k <= 2 sqrt(ds_j**2 + ds_k**2)`` (a still-rising curve is not a plateau).
 
-If any condition fails, ``plateau = False`` and the reported error is the *largest*
-``s_k`` over the levels with at least 4 blocks: the best bar the series allows, flagged.
-It may still be too small (the curve has not levelled off), so treat it as a lower
-bound; it is never silently reported as converged.
+If any condition fails, ``plateau = False`` and the reported error is the larger of
+
+* the *largest* ``s_k`` over the levels with at least 4 blocks (the curve's highest point), and
+* the curve's **exponential extrapolation**: the two parameters (variance sigma^2, correlation
+  time tau) of a process with autocorrelation exp(-t/tau) are fitted to every level's s_k
+  (weights 2 (n_k - 1), on log s_k) using the *exact* expectation of the blocked estimate for
+  such a process, finite length and mean subtraction included,
+  ``E[s_k^2] = (v(B_k) - v(n_k B_k)) / (n_k - 1)`` with ``v(m)`` the variance of a mean of m
+  samples; the bar is ``sqrt(v(n))``. It corrects the bias that makes a curve which has not
+  levelled off under-estimate the error when the series holds only a few correlation times
+  (measured in docs/measurements.md: on N = 500 Phi series of 5-10 strain units it raises the
+  bar 1.2-1.35x, and the replicas' spread says that is right; on AR(1) series of 5-10
+  correlation times it takes the median bar from 0.63-0.75 to 0.85 of the true error).
+
+The bar is flagged, never silently reported as converged: with few correlation times in the
+window even the extrapolation is uncertain (its own tau comes from the same short series), so
+treat a ``plateau = False`` bar as an estimate of the right size, not a converged one.
 
 Why not a package: ``pyblock`` (PyPI, last release 2020, tested on Python <= 3.4,
 pandas-centred) implements step 1 only and returns NaN without a usable bar when it fails;
@@ -31,6 +44,8 @@ we need the plateau flag, the fallback and plain-numpy inputs, which is ~60 line
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import math
 
 import numpy as np
 
@@ -70,6 +85,10 @@ class BlockingResult:
     level: int
     n: int
     levels: np.ndarray
+    #: the exponential extrapolation of the curve (module docstring; NaN on a plateau)
+    err_model: float = float("nan")
+    #: its fitted correlation time in samples (NaN on a plateau)
+    tau_model: float = float("nan")
 
     @property
     def naive_err(self) -> float:
@@ -135,8 +154,64 @@ def blocking(x: np.ndarray, *, min_blocks: int = MIN_BLOCKS) -> BlockingResult:
         return BlockingResult(mean, float("nan"), float("nan"), False, -1, n, lv)
     err, err_err, plateau, level = _choose(lv[:, 0], lv[:, 1], lv[:, 2:3], lv[:, 3:4], n,
                                            min_blocks)
-    return BlockingResult(mean, float(err[0]), float(err_err[0]), bool(plateau[0]),
-                          int(level[0]), n, lv)
+    err, err_err, plateau = float(err[0]), float(err_err[0]), bool(plateau[0])
+    err_model = tau_model = float("nan")
+    if not plateau:
+        err_model, tau_model = exponential_extrapolation(lv, n)
+        if err_model > err:
+            err_err *= err_model / err  # the same relative uncertainty as the highest level
+            err = err_model
+    return BlockingResult(mean, err, err_err, plateau, int(level[0]), n, lv,
+                          err_model, tau_model)
+
+
+def _mean_variance(m, r):
+    """Variance of the mean of ``m`` consecutive samples of a unit-variance process with
+    autocorrelation ``r**lag``: (1 + 2 sum_{l<m} (1 - l/m) r^l) / m (closed form)."""
+    m = np.asarray(m, dtype=np.float64)
+    q = 1.0 - r
+    g = r / q - r * (1.0 - r**m) / (m * q * q)
+    return (1.0 + 2.0 * g) / m
+
+
+def exponential_extrapolation(levels: np.ndarray, n: int) -> tuple[float, float]:
+    """Standard error of the mean from an exponential-correlation fit to the blocking curve.
+
+    Parameters
+    ----------
+    levels : (K, 4) float
+        :func:`blocking_levels` of the series (B, n_k, s_k, ds_k).
+    n : int
+        Number of samples.
+
+    Returns
+    -------
+    err : float
+        ``sigma sqrt(v(n))`` of the fitted process (module docstring); NaN when the curve has
+        fewer than three levels or the series is constant.
+    tau : float
+        Fitted correlation time in samples (bounded to 0.1 ... 10 n).
+    """
+    from scipy.optimize import least_squares
+
+    use = levels[:, 1] >= 2
+    B, nk, s = levels[use, 0], levels[use, 1], levels[use, 2]
+    if len(B) < 3 or not np.all(s > 0):
+        return float("nan"), float("nan")
+    weight = np.sqrt(2.0 * (nk - 1.0))
+    log_s = np.log(s)
+
+    def residual(p):
+        r = math.exp(-math.exp(-p[1]))  # p[1] = log tau
+        pred = (_mean_variance(B, r) - _mean_variance(nk * B, r)) / (nk - 1.0)
+        return (p[0] + 0.5 * np.log(pred) - log_s) * weight  # p[0] = log sigma
+
+    tau0 = max(0.5 * (s.max() / s[0]) ** 2, 0.5)
+    lo, hi = math.log(0.1), math.log(10.0 * n)
+    p0 = [math.log(s[0] * math.sqrt(n)), min(max(math.log(tau0), lo), hi)]
+    fit = least_squares(residual, p0, bounds=([-np.inf, lo], [np.inf, hi]))
+    sigma, tau = math.exp(fit.x[0]), math.exp(fit.x[1])
+    return float(sigma * math.sqrt(_mean_variance(n, math.exp(-1.0 / tau)))), float(tau)
 
 
 def blocking_columns(X: np.ndarray, *, min_blocks: int = MIN_BLOCKS):
