@@ -137,15 +137,19 @@ def merge(campaign):
 @click.option("--include-localized", is_flag=True, help="Also fit localized runs.")
 @click.option("--include-drifting", is_flag=True,
               help="Also fit runs whose steady window still drifts (mu, Phi or eta_r).")
+@click.option("--include-ordered", is_flag=True,
+              help="Also fit runs whose packing ordered (crystallised: bond order Q6 > 0.15).")
 @click.option("--exclude-no-plateau", is_flag=True,
               help="Leave out values whose blocking error reached no plateau (a lower-bound bar).")
 @click.option("--no-figures", is_flag=True, help="Skip the standard figures.")
-def analyse(source, include_localized, include_drifting, exclude_no_plateau, no_figures):
+def analyse(source, include_localized, include_drifting, include_ordered, exclude_no_plateau,
+            no_figures):
     """Fit the constitutive laws (CAMPAIGN.yaml or dataset.nc); write fits and figures."""
     from wetshear.analysis.commands import analyse_command
 
     analyse_command(source, include_localized=include_localized, figures=not no_figures,
-                    include_drifting=include_drifting, include_no_plateau=not exclude_no_plateau)
+                    include_drifting=include_drifting, include_no_plateau=not exclude_no_plateau,
+                    include_ordered=include_ordered)
 
 
 @main.command()

@@ -245,6 +245,25 @@ def test_drifting_runs_are_excluded_unless_asked():
     assert with_drift["n_points"].sel(Pstar=0.436, param="Phi0").item() == len(I_GRID)
     assert with_drift["chi2_red"].sel(Pstar=0.436, param="Phi0").item() > 100
 
+def test_ordered_runs_are_excluded_unless_asked():
+    """A run whose packing crystallised (Q6 above the threshold: ``ordered`` = 1) is another
+    phase: left out of every fit unless ``include_ordered``; a NaN flag (older result) stays in."""
+    rng = np.random.default_rng(8)
+    ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
+    point = {"I": I_GRID[1], "Pstar": 1.0, "seed": 1}
+    ds["ordered"] = xr.zeros_like(ds["mu"])
+    ds["ordered"].loc[point] = 1.0
+    ds["ordered"].loc[{"I": I_GRID[0], "Pstar": 1.0, "seed": 1}] = np.nan
+    ds["mu"].loc[point] = 0.05  # an ordered packing slides on its planes
+    fits = fit_rate_laws(ds)
+    assert fits["n_points"].sel(Pstar=1.0, param="mu0").item() == len(I_GRID) - 1
+    assert fits.attrs["include_ordered"] == 0
+    with_ordered = fit_rate_laws(ds, include_ordered=True)
+    assert with_ordered["n_points"].sel(Pstar=1.0, param="mu0").item() == len(I_GRID)
+    assert with_ordered["chi2_red"].sel(Pstar=1.0, param="mu0").item() > 100
+    assert fit_campaign(ds, include_ordered=True)["quasistatic"].attrs["include_ordered"] == 1
+
+
 def test_values_without_a_blocking_plateau_are_fitted_unless_left_out_per_variable():
     """A Phi without plateau (its bar a lower bound) is fitted by default (the pulls name it
     when it is off); include_no_plateau=False leaves it out of the Phi fit, not the mu fit."""

@@ -106,6 +106,17 @@ def test_drifting_flag_per_run_and_older_results_without_it(tmp_path):
     assert np.isnan(ds.drifting.sel(seed=3).item())
     assert np.isfinite(ds.mu.values).all()
 
+def test_ordered_flag_per_run_and_older_results_without_it(tmp_path):
+    c = make_campaign(tmp_path, {"Vi": [0.01]}, seeds=(1, 2, 3), engine="suspension")
+    write_run(c, c.runs[0], {"mu": (0.4, 0.01)}, ordered=True)
+    write_run(c, c.runs[1], {"mu": (0.5, 0.01)}, ordered=False)
+    write_run(c, c.runs[2], {"mu": (0.5, 0.01)})  # written before the bond-order flag
+    ds = merge_campaign(c)
+    assert list(ds.ordered.sel(Vi=0.01).values[:2]) == [1.0, 0.0]
+    assert np.isnan(ds.ordered.sel(seed=3).item())
+    assert ds.ordered.attrs["flag_meanings"] == "disordered ordered"
+
+
 def test_suspension_eta_r_is_mu_over_Vi(tmp_path):
     c = make_campaign(tmp_path, {"Vi": [0.1, 0.01]}, engine="suspension")
     for run in c.runs:

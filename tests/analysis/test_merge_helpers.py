@@ -43,9 +43,11 @@ def make_campaign(tmp_path: Path, axes: dict, *, engine: str = "dem", seeds=(1,)
 
 def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: str = "done",
               strain: float = 10.0, localized: bool = False, microstructure: dict | None = None,
-              drift: dict | None = None, no_plateau: tuple[str, ...] = ()) -> Path:
+              drift: dict | None = None, no_plateau: tuple[str, ...] = (),
+              ordered: bool | None = None) -> Path:
     """Write a run folder; ``values`` = {name: (mean, err)} or None for no result.json;
     ``drift`` = ``steady.drift`` ({column: bool}; None: a result older than the drift test);
+    ``ordered``: result.json's bond-order flag (None: a result older than it);
     ``no_plateau``: the values whose blocking curve reached no plateau."""
     d = campaign.run_dir(run)
     d.mkdir(parents=True, exist_ok=True)
@@ -69,6 +71,8 @@ def write_run(campaign: Campaign, run: RunSpec, values: dict | None, *, state: s
         }
         if drift is not None:
             result["steady"]["drift"] = drift
+        if ordered is not None:
+            result["ordered"] = ordered
         (d / "result.json").write_text(json.dumps(result, allow_nan=True))
     return d
 

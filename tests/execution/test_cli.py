@@ -201,3 +201,22 @@ def test_status_notes_a_drifting_run_and_reads_results_without_the_drift_test(tm
     assert record["drifting"] == ["Phi"] and record["note"] == "drifting (Phi)"
     table = CliRunner().invoke(main, ["status", str(tmp_path / "ref.yaml")]).output
     assert "drifting (Phi)" in table
+
+
+def test_status_notes_an_ordered_run(tmp_path, toy_env):
+    """A finished run whose packing crystallised (result.json ``ordered``, Q6 above the
+    threshold) says so with its Q6; results without the flag show as before."""
+    ref = _reference(tmp_path, stop="{strain: 1.0}")
+    run = ref.runs[0]
+    store = run_store(ref.output, run.run_id)
+    result = store.result()
+    result["steady"].pop("drift", None)
+    result.pop("ordered", None)
+    store.write_result(result)
+    assert run_state(ref.output, run)["note"] is None
+    result["ordered"] = True
+    result.setdefault("microstructure", {})["Q6"] = {"mean": 0.41, "err": 0.01}
+    store.write_result(result)
+    assert run_state(ref.output, run)["note"] == "ordered (Q6 = 0.41)"
+    table = CliRunner().invoke(main, ["status", str(tmp_path / "ref.yaml")]).output
+    assert "ordered (Q6 = 0.41)" in table

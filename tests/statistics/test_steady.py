@@ -115,3 +115,22 @@ def test_age_decay_is_fitted_on_the_accumulated_histograms():
     fit = out["values"]["contact_age_decay"]
     assert fit["mean"] == pytest.approx(0.8, abs=3 * fit["err"])
     assert fit["err"] < 0.02
+
+
+def test_ordered_flag_from_the_microstructure_bond_order():
+    """result["ordered"]: the steady-window mean of the microstructure's Q6 against
+    ORDERED_Q6; None without a Q6 (older runs, no microstructure)."""
+    from wetshear.measure.order import ORDERED_Q6
+
+    rng = np.random.default_rng(4)
+    n = 2000
+    ts = {"strain": np.arange(n) * 0.01, "mu": 0.4 + 0.01 * rng.standard_normal(n),
+          "Phi": 0.6 + 0.001 * rng.standard_normal(n)}
+    strain_m = np.arange(0.0, 20.0, 0.5)
+    for q6, expected in ((ORDERED_Q6 + 0.2, True), (0.04, False)):
+        micro = {"strain": strain_m, "time": strain_m,
+                 "Q6": q6 + 0.005 * rng.standard_normal(len(strain_m))}
+        out = summarize(ts, micro)
+        assert out["ordered"] is expected
+        assert out["microstructure"]["Q6"]["mean"] == pytest.approx(q6, abs=0.01)
+    assert summarize(ts)["ordered"] is None

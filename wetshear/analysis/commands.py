@@ -11,6 +11,7 @@ import xarray as xr
 
 from wetshear.errors import InputError
 from wetshear.execution.store import RunStore
+from wetshear.measure.order import ORDERED_Q6
 
 log = logging.getLogger("wetshear.analysis")
 
@@ -68,7 +69,8 @@ def _isotropic_dataset(ds: xr.Dataset, outdir: Path) -> xr.Dataset | None:
 
 
 def analyse_command(source: str | Path, include_localized: bool = False, figures: bool = True,
-                    include_drifting: bool = False, include_no_plateau: bool = True) -> dict:
+                    include_drifting: bool = False, include_no_plateau: bool = True,
+                    include_ordered: bool = False) -> dict:
     """Fits (SPEC §1.10, §2.6) of a campaign (YAML: merged afresh) or of a ``dataset.nc``;
     writes ``fits.nc``, ``fits.json`` and (unless ``figures=False``) ``figures/`` next to the
     dataset, and prints the table of fitted laws with uncertainties."""
@@ -95,7 +97,8 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
     n = int(ds.attrs.get("n_results", 0))
     click.echo(f"{path}: {n} of {ds.attrs.get('n_runs', '?')} runs with results ({_state_counts(ds)})")
     fits = fit_campaign(ds, include_localized=include_localized,
-                        include_drifting=include_drifting, include_no_plateau=include_no_plateau)
+                        include_drifting=include_drifting, include_no_plateau=include_no_plateau,
+                        include_ordered=include_ordered)
     nc, js = write_fits(fits, outdir, provenance=provenance())
     if "localized" in ds and not include_localized:
         n_loc = int((ds["localized"] == 1).sum())
@@ -105,6 +108,11 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
         n_drift = int((ds["drifting"] == 1).sum())
         if n_drift:
             click.echo(f"{n_drift} drifting run(s) excluded from the fits (--include-drifting to use them)")
+    if "ordered" in ds and not include_ordered:
+        n_ord = int((ds["ordered"] == 1).sum())
+        if n_ord:
+            click.echo(f"{n_ord} run(s) whose packing ordered (Q6 > {ORDERED_Q6:g}) excluded from "
+                       f"the fits (--include-ordered to use them)")
     if "mu_plateau" in ds or "Phi_plateau" in ds or "eta_r_plateau" in ds:
         counts = {v: int((ds[f"{v}_plateau"] == 0).sum()) for v in ("mu", "Phi", "eta_r")
                   if f"{v}_plateau" in ds and v in ds}

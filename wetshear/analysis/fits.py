@@ -47,7 +47,8 @@ fewer points than parameters, or one that does not converge, gives NaN and a ``m
 instead of raising. Localized runs (``localized == 1``) are excluded unless asked, and so
 are runs whose steady window still drifts (``drifting == 1``: the drift test of
 :mod:`wetshear.statistics.steady`; ``include_drifting`` / ``analyse --include-drifting``
-uses them); with ``include_no_plateau=False`` (``analyse --exclude-no-plateau``) also,
+uses them), and runs whose packing ordered (``ordered == 1``, Q6 above
+:data:`wetshear.measure.order.ORDERED_Q6`; ``include_ordered`` / ``--include-ordered``); with ``include_no_plateau=False`` (``analyse --exclude-no-plateau``) also,
 per variable, the values whose blocking curve reached no plateau (``<var>_plateau == 0``:
 the bar is a lower bound; fitted by default, see
 :mod:`wetshear.statistics.selection` for the measurement behind that default).
@@ -324,17 +325,19 @@ def fit_viscosity_divergence(Phi, Phi_err, eta_r, eta_r_err) -> FitResult:
 
 # -- on datasets -----------------------------------------------------------------------------
 def _usable(ds: xr.Dataset, include_localized: bool, include_drifting: bool = False,
-            include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
+            include_no_plateau: bool = INCLUDE_NO_PLATEAU, include_ordered: bool = False
+            ) -> xr.Dataset:
     """``ds`` with the values (and errors) of the fitted variables masked (NaN) in the runs
     :func:`wetshear.statistics.selection.exclusions` leaves out: localized unless
-    ``include_localized``, drifting unless ``include_drifting``, without a blocking plateau
+    ``include_localized``, drifting unless ``include_drifting``, ordered unless
+    ``include_ordered``, without a blocking plateau
     of that variable when ``include_no_plateau`` is False."""
     out = ds.copy()
     for name in FITTED:
         if name not in out:
             continue
         drop = excluded(ds, name, include_localized=include_localized,
-                        include_drifting=include_drifting,
+                        include_drifting=include_drifting, include_ordered=include_ordered,
                         include_no_plateau=include_no_plateau)
         if bool(drop.any()):
             for var in (name, f"{name}_err"):
@@ -434,7 +437,8 @@ def _same(coord: np.ndarray, v) -> np.ndarray:
 
 
 def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = False, *,
-                  include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
+                  include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU,
+                  include_ordered: bool = False) -> xr.Dataset:
     """mu*(rate) and 1/Phi(rate) laws at each point of the other axes (e.g. per P*).
 
     Parameters
@@ -448,7 +452,8 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
     """
     if rate not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": f"no '{rate}' axis or no mu in the dataset"})
-    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau))
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau,
+                                     include_ordered))
     gdims = _group_dims(ds["mu"], [rate])
     results = []
     for sel in _iter_groups(ds["mu"], gdims):
@@ -466,16 +471,19 @@ def fit_rate_laws(ds: xr.Dataset, rate: str = "I", include_localized: bool = Fal
         "laws": f"mu*({rate}) = mu0 + c {rate}^alpha; 1/Phi({rate}) = 1/Phi0 + e {rate}^nu (SPEC 1.10, T2.12)",
         "rate_axis": rate, "include_localized": int(include_localized),
         "include_drifting": int(include_drifting),
+        "include_ordered": int(include_ordered),
         "include_no_plateau": int(include_no_plateau)})
 
 
 def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
-                    include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
+                    include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU,
+                    include_ordered: bool = False) -> xr.Dataset:
     """mu* = mu_inf + B P*^-beta and Phi = Phi_inf - C P*^-lambda (T2.13) at the smallest
     I available for each P* (``I_used``, recorded), at each point of the other axes."""
     if "Pstar" not in ds.dims or "I" not in ds.dims or "mu" not in ds:
         return xr.Dataset(attrs={"message": "needs I and Pstar axes"})
-    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau))
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau,
+                                     include_ordered))
     gdims = _group_dims(ds["mu"], ["I", "Pstar"])
     results = []
     i_used = np.full(tuple(ds.sizes[d] for d in gdims) + (ds.sizes["Pstar"],), np.nan)
@@ -507,6 +515,7 @@ def fit_quasistatic(ds: xr.Dataset, include_localized: bool = False, *,
         "laws": "mu* = mu_inf + B Pstar^-beta; Phi = Phi_inf - C Pstar^-lambda at the smallest I (SPEC 1.10, T2.13)",
         "include_localized": int(include_localized),
         "include_drifting": int(include_drifting),
+        "include_ordered": int(include_ordered),
         "include_no_plateau": int(include_no_plateau)})
     out["I_used"] = xr.DataArray(i_used, dims=tuple(gdims) + ("Pstar",),
                                  coords={"Pstar": ds["Pstar"].values},
@@ -575,11 +584,13 @@ def yield_locus(quasistatic: xr.Dataset, sigma=None) -> xr.Dataset:
 
 
 def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
-                   include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> xr.Dataset:
+                   include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU,
+                   include_ordered: bool = False) -> xr.Dataset:
     """eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta over all Vi (at each point of other axes)."""
     if "eta_r" not in ds or "Phi" not in ds or "Vi" not in ds.dims:
         return xr.Dataset(attrs={"message": "needs eta_r, Phi and a Vi axis"})
-    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau))
+    ds = combined_for_fits(_usable(ds, include_localized, include_drifting, include_no_plateau,
+                                     include_ordered))
     gdims = _group_dims(ds["eta_r"], ["Vi"])
     results = []
     for sel in _iter_groups(ds["eta_r"], gdims):
@@ -592,12 +603,13 @@ def fit_divergence(ds: xr.Dataset, include_localized: bool = False, *,
     return _results_to_dataset(results, gdims, {d: ds[d].values for d in gdims}, {
         "law": "eta/eta0 = A (1 - Phi/Phi_star)^-alpha_eta (SPEC 2.6, T1.56), fitted on ln(eta/eta0)",
         "include_localized": int(include_localized), "include_drifting": int(include_drifting),
+        "include_ordered": int(include_ordered),
         "include_no_plateau": int(include_no_plateau)})
 
 
 def fit_campaign(ds: xr.Dataset, include_localized: bool = False, *,
-                 include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU
-                 ) -> dict[str, xr.Dataset]:
+                 include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU,
+                 include_ordered: bool = False) -> dict[str, xr.Dataset]:
     """All fits that the dataset supports: ``rate`` (per P*: mu_I, Phi_I; or mu_Vi, Phi_Vi),
     ``quasistatic`` and ``yield_locus`` (dem with a P* axis), ``divergence`` (suspension)."""
     fits: dict[str, xr.Dataset] = {}
@@ -605,10 +617,12 @@ def fit_campaign(ds: xr.Dataset, include_localized: bool = False, *,
     if rate in ds.dims and ds.sizes[rate] > 1:
         fits["rate"] = fit_rate_laws(ds, rate, include_localized,
                                      include_drifting=include_drifting,
-                                     include_no_plateau=include_no_plateau)
+                                     include_no_plateau=include_no_plateau,
+                                     include_ordered=include_ordered)
     if "Pstar" in ds.dims and "I" in ds.dims and ds.sizes["Pstar"] > 1:
         qs = fit_quasistatic(ds, include_localized, include_drifting=include_drifting,
-                             include_no_plateau=include_no_plateau)
+                             include_no_plateau=include_no_plateau,
+                             include_ordered=include_ordered)
         fits["quasistatic"] = qs
         finite = ds["Pstar"].values[np.isfinite(ds["Pstar"].values)]
         sigma = np.unique(np.concatenate([finite, np.geomspace(0.1, 100.0, 31)]))
@@ -616,7 +630,8 @@ def fit_campaign(ds: xr.Dataset, include_localized: bool = False, *,
     if rate == "Vi":
         fits["divergence"] = fit_divergence(ds, include_localized,
                                             include_drifting=include_drifting,
-                                            include_no_plateau=include_no_plateau)
+                                            include_no_plateau=include_no_plateau,
+                                            include_ordered=include_ordered)
     return fits
 
 

@@ -8,7 +8,8 @@ a run's ``result.json`` (``values``) there is a variable ``<name>`` and ``<name>
 ``<name>_plateau`` (1 = blocking plateau reached, 0 = not: the error bar is then a lower
 bound). Per run: ``run_id``, ``state``, ``strain``, ``localized``, ``drifting`` (the steady
 window still trends in a key column, ``steady.drift`` of result.json: 1 yes, 0 no, NaN for
-results written before the drift test), ``transient_strain``.
+results written before the drift test), ``ordered`` (the steady window's mean bond order Q6
+exceeds 0.15: the packing crystallised; NaN for results without Q6), ``transient_strain``.
 
 With several seeds, ``mu``, ``Phi``, ``eta_r``, ``z_c`` also have replica-combined
 variables ``<name>_rep`` (mean over ``seed``), ``<name>_rep_err`` (the larger of the
@@ -111,7 +112,7 @@ DERIVED_VARIABLES: dict[str, tuple[str, str]] = {
 }
 
 #: Per-run bookkeeping variables (not averages, no ``_err``).
-RUN_VARIABLES = ("run_id", "state", "strain", "localized", "drifting", "transient_strain",
+RUN_VARIABLES = ("run_id", "state", "strain", "localized", "drifting", "ordered", "transient_strain",
                  "n_samples",
                  "wall_time")
 
@@ -194,6 +195,8 @@ def apply_cf(ds: xr.Dataset, *, unit_system: str | None = None, history: str | N
             _flag(da, "not_localized localized")
         elif name == "drifting" and da.dtype.kind == "f":
             _flag(da, "not_drifting drifting")
+        elif name == "ordered" and da.dtype.kind == "f":
+            _flag(da, "disordered ordered")
         _cf_variable_attrs(da)
         da.attrs.setdefault("long_name", str(name).replace("_", " "))
         companions = [c for c in (f"{name}_err", f"{name}_plateau") if c in ds.variables]
@@ -559,6 +562,7 @@ class _RunColumns:
         self.strain = np.full(shape, np.nan)
         self.localized = np.full(shape, np.nan)
         self.drifting = np.full(shape, np.nan)
+        self.ordered = np.full(shape, np.nan)
         self.transient = np.full(shape, np.nan)
         self.n_samples = np.full(shape, np.nan)
         self.wall = np.full(shape, np.nan)
@@ -581,6 +585,9 @@ class _RunColumns:
             "drifting": xr.DataArray(self.drifting, dims=dims, attrs={
                 "long_name": "steady window still drifts in mu or Phi (first vs last third, "
                              "issue 27): 1 yes, 0 no, NaN unknown", "units": "1"}),
+            "ordered": xr.DataArray(self.ordered, dims=dims, attrs={
+                "long_name": "packing ordered: steady-window mean bond order Q6 > 0.15 "
+                             "(measure/order.py): 1 yes, 0 no, NaN unknown", "units": "1"}),
             "transient_strain": xr.DataArray(self.transient, dims=dims, attrs={
                 "long_name": "strain discarded as transient", "units": "1"}),
             "n_samples": xr.DataArray(self.n_samples, dims=dims, attrs={
@@ -632,6 +639,8 @@ def _read_runs(campaign: Campaign, coords: dict[str, np.ndarray], b: _Builder) -
         drift = [v for v in (steady.get("drift") or {}).values() if v is not None]
         if drift:  # older results (no drift test) stay NaN
             cols.drifting[pos] = float(any(drift))
+        if result.get("ordered") is not None:  # older results (no Q6) stay NaN
+            cols.ordered[pos] = float(bool(result["ordered"]))
         cols.transient[pos] = _as_float(steady.get("transient_strain"))
         cols.n_samples[pos] = _as_float(steady.get("n_samples"))
         b.add_result(pos, result)

@@ -16,7 +16,7 @@ point that have both finite:
 
 :func:`wetshear.analysis.merge.merge_campaign` writes them as ``<x>_rep``, ``<x>_rep_err``,
 ``<x>_rep_n`` (campaigns with several seeds; the runs the fits leave out by default,
-localized and drifting, left out) and
+localized, drifting and ordered, left out) and
 :mod:`wetshear.analysis.fits` fits the combined points (after its own masks).
 """
 

@@ -131,6 +131,10 @@ def run_state(campaign_output: Path, run: RunSpec) -> dict[str, Any]:
     if drifting:
         text = f"drifting ({', '.join(drifting)})"
         note = f"{note}; {text}" if note else text
+    if state in ("done", "localized") and (result or {}).get("ordered"):
+        q6 = (((result.get("microstructure") or {}).get("Q6") or {}).get("mean"))
+        text = "ordered (Q6 = %.2f)" % q6 if isinstance(q6, (int, float)) else "ordered"
+        note = f"{note}; {text}" if note else text
     mu, mu_err = _value(result, "mu")
     phi, phi_err = _value(result, "Phi")
     steady_spu, _ = _value(result, "steps_per_strain")  # adaptive-dt engines: steady window

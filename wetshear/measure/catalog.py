@@ -122,6 +122,8 @@ MICROSTRUCTURE: dict[str, tuple[str, str]] = {
     "bridge_age_mean": ("1", "mean bridge age in strain units"),
     "cluster_size_hist": ("1", "clusters per log10(size) bin of width 1/4, per tau_cl"),
     "cluster_mass_size": ("1", "mass-averaged cluster size <S>_m (T2.28) per tau_cl"),
+    "Q6": ("1", "global bond-order parameter Q6 of the bonds with gap < 0.3 a (fcc 0.575, "
+                "hcp 0.485, disordered ~0)"),
     # liquid migration (measure/liquid.py)
     "w_profile": ("1", "liquid content w/<w> (liquid / solid volume) over slices of 0.01 L2"),
     "bridge_volume_pdf": ("1", "pdf of bridge volumes V_b/V_max"),

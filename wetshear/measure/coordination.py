@@ -68,6 +68,17 @@ def neighbour_gaps(config, reach: float) -> tuple[np.ndarray, np.ndarray, np.nda
     -------
     i, j : (K,) int64 sorted by (i, j); gap : (K,) float64 (length units).
     """
+    i, j, _, gap = neighbour_branches(config, reach)
+    return i, j, gap
+
+
+def neighbour_branches(config, reach: float):
+    """:func:`neighbour_gaps` with the nearest-image branch vectors r_ij = x_j - x_i.
+
+    Returns
+    -------
+    i, j : (K,) int64; r : (K, 3) float64 (length units); gap : (K,) float64.
+    """
     x = np.ascontiguousarray(config.positions, np.float64)
     d = np.ascontiguousarray(config.diameters, np.float64)
     box = np.asarray(config.box, np.float64)
@@ -80,7 +91,7 @@ def neighbour_gaps(config, reach: float) -> tuple[np.ndarray, np.ndarray, np.nda
     _separations(x, float(box[0]), float(box[1]), float(box[2]), shift, i, j, r)
     gap = np.sqrt(np.sum(r * r, axis=1)) - 0.5 * (d[i] + d[j])
     sel = gap < reach
-    return i[sel], j[sel], gap[sel]
+    return i[sel], j[sel], r[sel], gap[sel]
 
 
 @nb.njit(cache=True)

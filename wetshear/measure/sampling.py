@@ -24,6 +24,7 @@ from wetshear.measure.fabric import Fabric, fabric_tensor
 from wetshear.measure.liquid import liquid_coords, liquid_microstructure, liquid_scalars
 from wetshear.measure.localization import N_SLICES, Localization, slice_centres
 from wetshear.measure.micromechanics import micromechanics
+from wetshear.measure.order import bond_order
 from wetshear.measure.stress import Stress
 
 _AXES = ("1", "2", "3")
@@ -79,6 +80,7 @@ MICROSTRUCTURE_SHAPES = {
     "contact_age_mean": (), "bridge_age_mean": (),
     "cluster_size_hist": (len(TAU_CL), len(LOG_SIZE_EDGES) - 1),
     "cluster_mass_size": (len(TAU_CL),),
+    "Q6": (),
 }
 
 
@@ -91,7 +93,8 @@ def microstructure_measures(config) -> dict[str, np.ndarray]:
     ``_c``, distant bridges ``_d``); mean normal force and distant branch length; the
     micro-mechanical estimates with their direct values (stress units, T2.19, T2.25–2.27);
     force/deflection/gap pdfs; age histograms (counts per grain) and mean ages (strain
-    units); cluster-size histograms (per tau_cl, counts) and <S>_m (T2.28).
+    units); cluster-size histograms (per tau_cl, counts) and <S>_m (T2.28); the global
+    bond-order parameter Q6 (:mod:`wetshear.measure.order`: ordering under shear).
     """
     loc = Localization().compute(config)
     coord = Coordination().compute(config)
@@ -116,6 +119,7 @@ def microstructure_measures(config) -> dict[str, np.ndarray]:
     cl = Clusters().compute(config)
     out["cluster_size_hist"] = cl.size_histogram
     out["cluster_mass_size"] = cl.mass_averaged_size
+    out["Q6"] = bond_order(config)
     res = {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
     for k, shape in MICROSTRUCTURE_SHAPES.items():
         assert res[k].shape == shape, (k, res[k].shape, shape)

@@ -15,8 +15,9 @@ replica-combined point (mean, error max(sqrt(sum err^2)/n, std/sqrt(n)):
 are drawn as lines in the colour of their data. The fitted figures (mu*, Phi against I or
 Vi) draw the runs a fit left out apart, with open markers and a legend entry naming the
 reason (:func:`wetshear.statistics.selection.exclusions`, with the ``include_*`` choices the
-fits record in their attributes): localized (squares), drifting (triangles), no blocking
-plateau (diamonds; "(fitted)" when the fit used them, the default).
+fits record in their attributes): localized (squares), drifting (triangles), ordered
+(hexagons: a crystallised packing, Q6 > 0.15), no blocking plateau (diamonds; "(fitted)" when
+the fit used them, the default).
 """
 
 from __future__ import annotations
@@ -197,13 +198,13 @@ def rate_axis(ds: xr.Dataset) -> str | None:
 
 # -- figures: rheology ----------------------------------------------------------------------
 #: open marker of the runs a fit left out, per reason (:data:`REASONS`)
-EXCLUDED_MARKERS = {"localized": "s", "drifting": "^", "no_plateau": "D"}
+EXCLUDED_MARKERS = {"localized": "s", "drifting": "^", "ordered": "h", "no_plateau": "D"}
 
 
 def _fit_includes(fit: xr.Dataset | None) -> dict[str, bool]:
     """The ``include_*`` choices the fit ``fit`` records (none recorded: the defaults)."""
     attrs = fit.attrs if fit is not None else {}
-    defaults = {"include_localized": 0, "include_drifting": 0,
+    defaults = {"include_localized": 0, "include_drifting": 0, "include_ordered": 0,
                 "include_no_plateau": int(INCLUDE_NO_PLATEAU)}
     return {k: bool(int(attrs.get(k, d))) for k, d in defaults.items()}
 

@@ -43,9 +43,8 @@ we need the plateau flag, the fallback and plain-numpy inputs, which is ~60 line
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 

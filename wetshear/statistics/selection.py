@@ -9,6 +9,8 @@ Reasons a run's value of a variable is left out (each unless its ``include_*`` i
 * ``localized``: ``localized == 1`` (SPEC §1.8; the average is not a homogeneous flow);
 * ``drifting``: ``drifting == 1`` (the drift test of :mod:`wetshear.statistics.steady`:
   the steady window still trends in a key column);
+* ``ordered``: ``ordered == 1`` (the steady window's mean bond order Q6 exceeds
+  :data:`wetshear.measure.order.ORDERED_Q6`: the packing crystallised, a different phase);
 * ``no_plateau``: ``<var>_plateau == 0`` (the blocking curve of this variable reached no
   plateau: its bar is a lower bound, SPEC §1.9), only when asked
   (``include_no_plateau=False``; default :data:`INCLUDE_NO_PLATEAU`).
@@ -38,20 +40,22 @@ import xarray as xr
 
 #: Exclusion reasons in the order they are reported (a run with several counts under the
 #: first), with their legend text.
-REASONS = {"localized": "localized", "drifting": "drifting", "no_plateau": "no blocking plateau"}
+REASONS = {"localized": "localized", "drifting": "drifting", "ordered": "ordered (Q6)",
+           "no_plateau": "no blocking plateau"}
 #: values whose blocking curve reached no plateau are fitted unless asked (module docstring)
 INCLUDE_NO_PLATEAU = True
 
 
 def exclusions(ds: xr.Dataset, var: str, *, include_localized: bool = False,
-               include_drifting: bool = False, include_no_plateau: bool = INCLUDE_NO_PLATEAU
-               ) -> dict[str, xr.DataArray]:
+               include_drifting: bool = False, include_ordered: bool = False,
+               include_no_plateau: bool = INCLUDE_NO_PLATEAU) -> dict[str, xr.DataArray]:
     """{reason: boolean mask over the runs (the dims of ``ds[var]``)} of the runs whose
     value of ``var`` is left out (module docstring); a reason appears only when it is
     active (not included) and its flag exists. Each run counts under its first reason."""
     flags = {
         "localized": None if include_localized or "localized" not in ds else ds["localized"] == 1,
         "drifting": None if include_drifting or "drifting" not in ds else ds["drifting"] == 1,
+        "ordered": None if include_ordered or "ordered" not in ds else ds["ordered"] == 1,
         "no_plateau": None if include_no_plateau or f"{var}_plateau" not in ds
         else ds[f"{var}_plateau"] == 0,
     }

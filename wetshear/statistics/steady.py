@@ -56,6 +56,7 @@ import warnings
 import numpy as np
 
 from wetshear.measure.catalog import describe, describe_microstructure
+from wetshear.measure.order import ORDERED_Q6
 from wetshear.measure.sampling import microstructure_coords
 from wetshear.statistics.blocking import blocking, blocking_columns
 
@@ -258,8 +259,10 @@ def summarize(timeseries: dict[str, np.ndarray],
         "drift": {c: d["drifting"] for c, d in drift.items()},
         "drift_test": drift,
     }
+    q6 = (micro_out.get("Q6") or {}).get("mean")
+    ordered = bool(q6 > ORDERED_Q6) if q6 is not None and math.isfinite(q6) else None
     return {"steady": steady, "values": values, "localized": localized,
-            "drifting": any(d["drifting"] for d in drift.values()),
+            "drifting": any(d["drifting"] for d in drift.values()), "ordered": ordered,
             "microstructure": micro_out}
 
 
