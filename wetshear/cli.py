@@ -123,13 +123,19 @@ def plan(campaign, cores, jobs, threads, nodes, only, as_json):
                  as_json=as_json)
 
 
+_RECOMPUTE_HELP = ("Re-analyse each finished run's stored samples with this version's "
+                   "estimators (transient, error bars, drift, order) instead of its result.json "
+                   "(left as it is).")
+
+
 @main.command()
 @click.argument("campaign", type=CAMPAIGN)
-def merge(campaign):
+@click.option("--recompute", is_flag=True, help=_RECOMPUTE_HELP)
+def merge(campaign, recompute):
     """Merge all runs of CAMPAIGN into <output>/dataset.nc."""
     from wetshear.analysis.commands import merge_command
 
-    merge_command(campaign)
+    merge_command(campaign, recompute=recompute)
 
 
 @main.command()
@@ -141,15 +147,16 @@ def merge(campaign):
               help="Also fit runs whose packing ordered (crystallised: bond order Q6 > 0.15).")
 @click.option("--exclude-no-plateau", is_flag=True,
               help="Leave out values whose blocking error reached no plateau (a lower-bound bar).")
+@click.option("--recompute", is_flag=True, help=_RECOMPUTE_HELP + " Campaign files only.")
 @click.option("--no-figures", is_flag=True, help="Skip the standard figures.")
 def analyse(source, include_localized, include_drifting, include_ordered, exclude_no_plateau,
-            no_figures):
+            recompute, no_figures):
     """Fit the constitutive laws (CAMPAIGN.yaml or dataset.nc); write fits and figures."""
     from wetshear.analysis.commands import analyse_command
 
     analyse_command(source, include_localized=include_localized, figures=not no_figures,
                     include_drifting=include_drifting, include_no_plateau=not exclude_no_plateau,
-                    include_ordered=include_ordered)
+                    include_ordered=include_ordered, recompute=recompute)
 
 
 @main.command()

@@ -220,3 +220,29 @@ def test_status_notes_an_ordered_run(tmp_path, toy_env):
     assert run_state(ref.output, run)["note"] == "ordered (Q6 = 0.41)"
     table = CliRunner().invoke(main, ["status", str(tmp_path / "ref.yaml")]).output
     assert "ordered (Q6 = 0.41)" in table
+
+
+def test_merge_recompute_reanalyses_the_stored_samples_and_leaves_result_json(tmp_path, toy_env):
+    """Results written by an older estimator are re-analysed from the run's samples with
+    ``--recompute`` (here: a doctored error bar and a missing order flag), never rewritten."""
+    from wetshear.analysis.merge import merge_campaign
+    from wetshear.statistics.steady import summarize
+
+    ref = _reference(tmp_path, stop="{strain: 1.0}")
+    run = ref.runs[0]
+    store = run_store(ref.output, run.run_id)
+    result = store.result()
+    result["values"]["mu"]["err"] = 123.0
+    result.pop("ordered", None)
+    store.write_result(result)
+    before = (store.run_dir / "result.json").read_bytes()
+    assert merge_campaign(ref)["mu_err"].values.ravel()[0] == 123.0
+    ds = merge_campaign(ref, recompute=True)
+    fresh = summarize(store.timeseries(), store.microstructure() or None)
+    assert ds["mu_err"].values.ravel()[0] == pytest.approx(fresh["values"]["mu"]["err"])
+    assert ds.attrs["results_recomputed"] == 1
+    assert (store.run_dir / "result.json").read_bytes() == before
+    out = CliRunner().invoke(main, ["merge", "--recompute", str(tmp_path / "ref.yaml")])
+    assert out.exit_code == 0, out.output
+    bad = CliRunner().invoke(main, ["analyse", "--recompute", str(ref.output / "dataset.nc")])
+    assert bad.exit_code != 0 and "campaign file" in bad.output

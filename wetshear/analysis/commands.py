@@ -16,11 +16,12 @@ from wetshear.measure.order import ORDERED_Q6
 log = logging.getLogger("wetshear.analysis")
 
 
-def merge_to_file(campaign) -> tuple[xr.Dataset, Path]:
-    """Merge an expanded campaign and write ``<output>/dataset.nc`` atomically."""
+def merge_to_file(campaign, recompute: bool = False) -> tuple[xr.Dataset, Path]:
+    """Merge an expanded campaign and write ``<output>/dataset.nc`` atomically
+    (``recompute``: :func:`wetshear.analysis.merge.merge_campaign`)."""
     from wetshear.analysis.merge import DATASET_NAME, merge_campaign, write_dataset
 
-    ds = merge_campaign(campaign)
+    ds = merge_campaign(campaign, recompute=recompute)
     path = write_dataset(ds, Path(campaign.output) / DATASET_NAME)
     return ds, path
 
@@ -40,12 +41,12 @@ def _state_counts(ds: xr.Dataset) -> str:
     return ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
 
 
-def merge_command(campaign_path: str | Path) -> Path:
+def merge_command(campaign_path: str | Path, recompute: bool = False) -> Path:
     """Merge every run of the campaign file into ``<output>/dataset.nc``; print a summary."""
     from wetshear.campaign.expand import load_campaign
 
     campaign = load_campaign(Path(campaign_path))
-    ds, path = merge_to_file(campaign)
+    ds, path = merge_to_file(campaign, recompute)
     click.echo(f"merged {ds.attrs['n_results']} of {ds.attrs['n_runs']} runs "
                f"({_state_counts(ds)}) -> {path}")
     return path
@@ -70,7 +71,7 @@ def _isotropic_dataset(ds: xr.Dataset, outdir: Path) -> xr.Dataset | None:
 
 def analyse_command(source: str | Path, include_localized: bool = False, figures: bool = True,
                     include_drifting: bool = False, include_no_plateau: bool = True,
-                    include_ordered: bool = False) -> dict:
+                    include_ordered: bool = False, recompute: bool = False) -> dict:
     """Fits (SPEC §1.10, §2.6) of a campaign (YAML: merged afresh) or of a ``dataset.nc``;
     writes ``fits.nc``, ``fits.json`` and (unless ``figures=False``) ``figures/`` next to the
     dataset, and prints the table of fitted laws with uncertainties."""
@@ -83,9 +84,13 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
         from wetshear.campaign.expand import load_campaign
 
         campaign = load_campaign(source)
-        ds, path = merge_to_file(campaign)
+        ds, path = merge_to_file(campaign, recompute)
         outdir = Path(campaign.output)
     elif source.suffix in (".nc", ".nc4"):
+        if recompute:
+            raise InputError("--recompute re-analyses the runs' stored samples: give the "
+                             "campaign file, not a merged dataset", file=str(source),
+                             allowed=".yaml or .yml with --recompute")
         try:
             ds = open_dataset(source)
         except (OSError, ValueError) as exc:

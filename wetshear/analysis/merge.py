@@ -518,13 +518,19 @@ class _Builder:
         return out
 
 
-def merge_campaign(campaign: Campaign) -> xr.Dataset:
+def merge_campaign(campaign: Campaign, *, recompute: bool = False) -> xr.Dataset:
     """One Dataset for all runs of ``campaign`` (PRODUCT.md "Dataset conventions").
 
     Parameters
     ----------
     campaign : Campaign
         An expanded campaign (``wetshear.campaign.expand.load_campaign``).
+    recompute : bool
+        Re-analyse every finished run's stored samples with this wetshear's
+        :func:`wetshear.statistics.steady.summarize` (transient, error bars, drift, order
+        flags) instead of taking the values its ``result.json`` was written with (e.g. by an
+        older estimator); ``result.json`` itself is not touched. The dataset records it
+        (attribute ``results_recomputed``).
 
     Returns
     -------
@@ -537,7 +543,7 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     """
     coords = _coords_of(campaign)
     b = _Builder(coords)
-    runs = _read_runs(campaign, coords, b)
+    runs = _read_runs(campaign, coords, b, recompute)
     _derive_eta_r(b, runs.vi)
     renamed = _rename_measured_axes(b, coords)
     coords = {renamed.get(k, k): v for k, v in coords.items()}
@@ -548,7 +554,9 @@ def merge_campaign(campaign: Campaign) -> xr.Dataset:
     axis_of = {renamed.get(a, a): a for a in _coords_of(campaign)}
     ds = xr.Dataset(data, coords=_coordinates(coords, renamed, axis_of))
     ds = ds.assign(replica_variables(ds))
-    return _finish_dataset(ds, campaign, renamed, axis_of, runs)
+    ds = _finish_dataset(ds, campaign, renamed, axis_of, runs)
+    ds.attrs["results_recomputed"] = int(recompute)
+    return ds
 
 
 class _RunColumns:
@@ -606,8 +614,23 @@ class _RunColumns:
         return out
 
 
-def _read_runs(campaign: Campaign, coords: dict[str, np.ndarray], b: _Builder) -> _RunColumns:
-    """Read every run folder into ``b`` (its averaged values) and the per-run columns."""
+def _recomputed(run_dir: Path, result: dict) -> dict:
+    """``result`` with the parts :func:`~wetshear.statistics.steady.summarize` writes redone
+    from the run's stored samples (unchanged when it has none)."""
+    from wetshear.execution.store import RunStore
+    from wetshear.statistics.steady import summarize
+
+    store = RunStore(run_dir)
+    ts = store.timeseries()
+    if not ts or len(ts.get("strain", ())) == 0:
+        return result
+    return {**result, **summarize(ts, store.microstructure() or None)}
+
+
+def _read_runs(campaign: Campaign, coords: dict[str, np.ndarray], b: _Builder,
+               recompute: bool = False) -> _RunColumns:
+    """Read every run folder into ``b`` (its averaged values) and the per-run columns
+    (``recompute``: the results re-analysed from the stored samples, :func:`merge_campaign`)."""
     cols = _RunColumns(b.shape)
     for run in campaign.runs:
         try:
@@ -626,6 +649,8 @@ def _read_runs(campaign: Campaign, coords: dict[str, np.ndarray], b: _Builder) -
         if run.params.get("control", "pressure") == "pressure":
             cols.vi[pos] = _as_float(run.params.get("Vi", run.axes.get("Vi")))
         result = info["result"]
+        if recompute and result is not None:
+            result = _recomputed(campaign.run_dir(run), result)
         for name, value in _derived_of(run, result).items():
             cols.derived.setdefault(name, np.full(b.shape, np.nan))[pos] = _as_float(value)
         if result is None:
