@@ -27,7 +27,7 @@ reports their coverage and spread/bar next to the blocking ones. (Both are optio
 Usage::
 
     python scripts/error_bar_coverage.py [CAMPAIGN] [--replicas R] [--lengths 5 10 20] [--run]
-                               [--compare] [--json OUT.json]
+                               [--compare] [--json OUT.json] [--estimator extrapolated|highest]
 
 In a chained campaign (``init: {chain: ...}``, e.g. ``campaigns/coverage_chained.yaml``) only
 the final link of each chain is analysed (the run no other run starts from); its series starts
@@ -220,7 +220,15 @@ def main(argv=None) -> int:
     ap.add_argument("--run", action="store_true", help="run the missing replicas first")
     ap.add_argument("--compare", action="store_true", help="also pymbar and emcee estimates")
     ap.add_argument("--json", type=Path, default=None, help="write the per-run numbers and the table")
+    ap.add_argument("--estimator", choices=("extrapolated", "highest"), default="extrapolated",
+                    help="no-plateau bars: the curve's exponential extrapolation (default, since "
+                         "session 15) or its highest level only (the estimator before: the "
+                         "'before' columns of docs/measurements.md)")
     args = ap.parse_args(argv)
+    if args.estimator == "highest":
+        from wetshear.statistics import blocking as _blocking
+
+        _blocking.exponential_extrapolation = lambda levels, n: (math.nan, math.nan)
 
     from wetshear.campaign.expand import load_campaign
     from wetshear.execution.store import RunStore
