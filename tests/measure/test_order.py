@@ -60,17 +60,17 @@ def test_isotropic_bonds_give_the_finite_size_floor():
     assert np.mean(q2) * K == pytest.approx(1.0, rel=0.15)
 
 
-def fcc_configuration(cells=4, spacing=1.05, shift=0.0):
-    """An fcc lattice of unit spheres, nearest neighbours ``spacing`` apart, in a cubic
-    periodic box of ``cells`` conventional cells."""
-    a0 = spacing * np.sqrt(2.0)  # conventional cell edge
+def fcc_configuration(cells=4, spacing=1.05, shift=0.0, diameter=1.0):
+    """An fcc lattice of spheres of ``diameter``, nearest neighbours ``spacing`` diameters
+    apart, in a cubic periodic box of ``cells`` conventional cells."""
+    a0 = spacing * diameter * np.sqrt(2.0)  # conventional cell edge
     basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
     x = np.array([(np.array(c) + b) * a0 for c in itertools.product(range(cells), repeat=3)
                   for b in basis])
     N = len(x)
     box = np.full(3, cells * a0)
     empty = make_pairs(np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.ones(N))
-    return Configuration(positions=x, velocities=np.zeros((N, 3)), diameters=np.ones(N),
+    return Configuration(positions=x, velocities=np.zeros((N, 3)), diameters=np.full(N, diameter),
                          masses=np.ones(N), box=box, shear_rate=0.0, image_shift=shift,
                          strain=0.0, time=0.0, pairs=empty, parameters={})
 
@@ -83,6 +83,14 @@ def test_fcc_packing_is_ordered_and_the_shift_by_whole_cells_keeps_it():
     a0 = 1.05 * np.sqrt(2.0)
     cfg.image_shift = 2 * a0
     assert bond_order(cfg) == pytest.approx(0.57452, abs=1e-4)
+
+
+def test_the_reach_is_in_mean_diameters():
+    # nearest neighbours 1.25 d apart: outside a 0.2 d reach, inside 0.3 d, for any d
+    for d in (1.0, 2.5):
+        cfg = fcc_configuration(spacing=1.25, diameter=d)
+        assert bond_order(cfg, reach=0.3) == pytest.approx(0.57452, abs=1e-4)
+        assert np.isnan(bond_order(cfg, reach=0.2))
 
 
 def test_disordered_packing_is_near_the_floor():

@@ -78,6 +78,13 @@ def _expected_levels(sigma, tau, n):
     return np.array(rows)
 
 
+def _mean_variance_levels(tau, n):
+    from wetshear.statistics.blocking import _mean_variance
+
+    lv = _expected_levels(1.0, tau, n)
+    return _mean_variance(lv[:, 0], np.exp(-1.0 / tau)) / 1.0
+
+
 def test_expected_blocking_curve_of_ar1_matches_monte_carlo():
     # The exact finite-length expectation E[s_k^2] = (v(B) - v(n_k B)) / (n_k - 1), mean
     # subtraction included, against the average over 400 AR(1) series of 512 samples.
@@ -85,27 +92,36 @@ def test_expected_blocking_curve_of_ar1_matches_monte_carlo():
 
     phi, n = 0.97, 512
     sigma, tau = 1.0 / np.sqrt(1.0 - phi**2), -1.0 / np.log(phi)
-    mc = np.mean([blocking_levels(ar1(phi, n, 100 + s))[:, 2] ** 2 for s in range(400)], axis=0)
+    samples = np.array([blocking_levels(ar1(phi, n, 100 + s))[:, 2] ** 2 for s in range(2000)])
+    mc = samples.mean(axis=0)
+    se = samples.std(axis=0, ddof=1) / np.sqrt(len(samples))  # the Monte Carlo mean's own error
     exact = _expected_levels(sigma, tau, n)[:, 2] ** 2
-    # 400 series: each level's mean of s_k^2 is known to sqrt(2 / (400 (n_k - 1))) or better
-    nk = _expected_levels(sigma, tau, n)[:, 1]
-    tol = 4.0 * np.sqrt(2.0 / (400 * (nk - 1))) + 0.02
-    assert np.all(np.abs(mc / exact - 1.0) < tol)
+    assert np.all(np.abs(mc - exact) < 4.0 * se)
+    # and the formula without the finite-length term (v(n_k B) dropped) is rejected at the
+    # last levels, where the mean subtraction matters
+    naive = sigma**2 * _mean_variance_levels(tau, n)
+    assert np.abs(mc[-3] - naive[-3]) > 4.0 * se[-3]
 
 
 def test_extrapolation_recovers_the_process_from_its_expected_curve():
     from wetshear.statistics.blocking import _mean_variance, exponential_extrapolation
 
+    from scipy.special import digamma
+
     for tau, n in [(50.0, 1000), (300.0, 4096), (5.0, 256)]:
-        err, tau_fit = exponential_extrapolation(_expected_levels(2.0, tau, n), n)
+        lv = _expected_levels(2.0, tau, n)
+        # the typical curve: each level at exp(E[log s_k]), chi-square with n_k - 1 dof
+        nu = lv[:, 1] - 1.0
+        lv[:, 2] *= np.exp(0.5 * (digamma(0.5 * nu) - np.log(0.5 * nu)))
+        err, tau_fit = exponential_extrapolation(lv, n)
         assert tau_fit == pytest.approx(tau, rel=1e-4)
         assert err == pytest.approx(2.0 * np.sqrt(_mean_variance(n, np.exp(-1.0 / tau))), rel=1e-4)
 
 
 def test_no_plateau_bars_of_short_series_are_less_biased():
     # AR(1) with 2 tau_int = 199 samples, 1000 samples (5 correlation times): the curve's highest
-    # level alone gives a median bar ~0.63 of the true error and covers the true mean ~44 % of
-    # the time; with the extrapolation ~0.85 and ~0.6 (docs/measurements.md).
+    # level alone gives a median bar ~0.63 of the true error and covers the true mean ~46 % of
+    # the time; with the extrapolation ~1.2 and ~0.73 (docs/measurements.md).
     phi, n = 0.99, 1000
     from wetshear.statistics.blocking import _mean_variance
 
@@ -116,7 +132,7 @@ def test_no_plateau_bars_of_short_series_are_less_biased():
     err = np.array([r.err for r in res])
     means = np.array([r.mean for r in res])
     assert np.median(highest) / exact < 0.72
-    assert 0.78 < np.median(err) / exact < 1.0
+    assert 0.9 < np.median(err) / exact < 1.4
     assert np.mean(np.abs(means) < err) > np.mean(np.abs(means) < highest) + 0.08
 
 

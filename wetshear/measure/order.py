@@ -13,7 +13,8 @@ of the packing, each counted once, with unit vectors n_k,
 Y_6m(-n) = Y_6m(n) (even l), so a bond's sense does not matter. Neighbours are the pairs whose
 surface gap is below ``Q6_REACH`` mean diameters (0.3: the first shell of a dense packing, 1.3 d
 centre to centre, between the nearest neighbours of an fcc crystal at Phi >= 0.55, <= 1.13 d,
-and its second shell, >= 1.6 d), found with all Lees–Edwards images. Reference values:
+and its second shell, >= 1.41 x 1.13 = 1.6 d at Phi = 0.55 and 1.41 d at close packing: at
+Phi < 0.69 the 0.3 a reach holds the first shell only), found with all Lees–Edwards images. Reference values:
 perfect fcc 0.575, hcp 0.485; an isotropic packing has E[Q6^2] = 1/K (each bond's own
 4 pi / 13 sum_m |Y_6m|^2 = 1), i.e. Q6 ~ 1/sqrt(K) ~ 0.02 for N = 500 (K ~ 4 N): values
 well above sqrt(3/K) mean order. Tested on fcc, hcp and random packings

@@ -23,14 +23,18 @@ If any condition fails, ``plateau = False`` and the reported error is the larger
 * the *largest* ``s_k`` over the levels with at least 4 blocks (the curve's highest point), and
 * the curve's **exponential extrapolation**: the two parameters (variance sigma^2, correlation
   time tau) of a process with autocorrelation exp(-t/tau) are fitted to every level's s_k
-  (weights 2 (n_k - 1), on log s_k) using the *exact* expectation of the blocked estimate for
-  such a process, finite length and mean subtraction included,
-  ``E[s_k^2] = (v(B_k) - v(n_k B_k)) / (n_k - 1)`` with ``v(m)`` the variance of a mean of m
-  samples; the bar is ``sqrt(v(n))``. It corrects the bias that makes a curve which has not
-  levelled off under-estimate the error when the series holds only a few correlation times
-  (measured in docs/measurements.md: on N = 500 Phi series of 5-10 strain units it raises the
-  bar 1.2-1.35x, and the replicas' spread says that is right; on AR(1) series of 5-10
-  correlation times it takes the median bar from 0.63-0.75 to 0.85 of the true error).
+  (least squares on log s_k, weights 2 (n_k - 1), each level's log s_k corrected for its
+  chi-square bias with n_k - 1 degrees of freedom) using the *exact* expectation of the blocked
+  estimate for such a process, finite length and mean subtraction included,
+  ``E[s_k^2] = sigma^2 (v(B_k) - v(n_k B_k)) / (n_k - 1)`` with ``v(m)`` the variance of a mean
+  of m unit-variance samples; the bar is ``sigma sqrt(v(n))``. It corrects the bias that makes
+  a curve which has not levelled off under-estimate the error when the series holds only a few
+  correlation times (measured in docs/measurements.md: on AR(1) series of 5-10 correlation
+  times the median bar goes from 0.63-0.77 to 1.05-1.12 of the true error; on the replica
+  campaigns' Phi series of 5-10 strain units the replicas' spread over the bar goes from
+  1.2-2.1 to 0.7-1.3). A series with a trend (non-stationary) fits tau at its upper bound
+  (10 n) and gets a bar of the order of the series' own standard deviation: flagged, and the
+  drift test says why. ``err_err`` keeps the highest level's relative uncertainty.
 
 The bar is flagged, never silently reported as converged: with few correlation times in the
 window even the extrapolation is uncertain (its own tau comes from the same short series), so
@@ -166,10 +170,12 @@ def blocking(x: np.ndarray, *, min_blocks: int = MIN_BLOCKS) -> BlockingResult:
 
 def _mean_variance(m, r):
     """Variance of the mean of ``m`` consecutive samples of a unit-variance process with
-    autocorrelation ``r**lag``: (1 + 2 sum_{l<m} (1 - l/m) r^l) / m (closed form)."""
+    autocorrelation ``r**lag``: (1 + 2 sum_{l<m} (1 - l/m) r^l) / m (closed form; 1 - r and
+    1 - r^m through expm1, accurate to ~1e-9 up to tau = -1/log r ~ 1e7)."""
     m = np.asarray(m, dtype=np.float64)
-    q = 1.0 - r
-    g = r / q - r * (1.0 - r**m) / (m * q * q)
+    a = -math.log(r)  # 1/tau
+    q = -math.expm1(-a)
+    g = r / q - r * (-np.expm1(-a * m)) / (m * q * q)
     return (1.0 + 2.0 * g) / m
 
 
@@ -193,12 +199,18 @@ def exponential_extrapolation(levels: np.ndarray, n: int) -> tuple[float, float]
     """
     from scipy.optimize import least_squares
 
-    use = levels[:, 1] >= 2
-    B, nk, s = levels[use, 0], levels[use, 1], levels[use, 2]
+    from scipy.special import digamma
+
+    B, nk, s = levels[:, 0], levels[:, 1], levels[:, 2]
     if len(B) < 3 or not np.all(s > 0):
         return float("nan"), float("nan")
     weight = np.sqrt(2.0 * (nk - 1.0))
-    log_s = np.log(s)
+    # log s_k is a biased estimate of log sqrt(E[s_k^2]): with s_k^2 ~ E[s_k^2] chi2_nu / nu,
+    # nu = n_k - 1, E[log s_k] = log sqrt(E[s_k^2]) + (psi(nu/2) - log(nu/2)) / 2 (-0.64 at
+    # n_k = 2, -0.14 at 4, -0.02 at 32): without it the last levels, few blocks each, pull the
+    # fit low (docs/measurements.md: median bar 0.79 instead of 1.12 of the true error on AR(1))
+    nu = nk - 1.0
+    log_s = np.log(s) - 0.5 * (digamma(0.5 * nu) - np.log(0.5 * nu))
 
     def residual(p):
         r = math.exp(-math.exp(-p[1]))  # p[1] = log tau
@@ -214,7 +226,10 @@ def exponential_extrapolation(levels: np.ndarray, n: int) -> tuple[float, float]
 
 
 def blocking_columns(X: np.ndarray, *, min_blocks: int = MIN_BLOCKS):
-    """:func:`blocking` applied to each column of ``X`` at once (no NaN handling).
+    """:func:`blocking`'s plateau rule applied to each column of ``X`` at once (no NaN
+    handling). A column without plateau gets the curve's highest level only, not the
+    exponential extrapolation (one least-squares fit per histogram bin would cost more than
+    the microstructure sample; these bars are the lower-bound kind, flagged by ``plateau``).
 
     Parameters
     ----------

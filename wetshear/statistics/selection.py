@@ -17,10 +17,10 @@ Reasons a run's value of a variable is left out (each unless its ``include_*`` i
 
 Why values without a plateau are fitted by default: measured on 48 fresh-packing replicas
 (dem, N = 500, I = 0.1, P* = 1; docs/measurements.md "Coverage"), Phi reaches a blocking
-plateau in no run at any length up to 20 strain units, yet at 20 strain its fallback bar
-matches the replicas' spread (spread/bar 0.98; 1.45 at 10 strain, 2.1 at 5), and mu*'s
-fallback bar is right at every length; leaving such values out would leave most campaigns
-of that size without a Phi fit. The fits' sqrt(chi2_red) scaling and the replicas'
+plateau in no run at any length up to 20 strain units, yet its no-plateau bar (the curve's
+exponential extrapolation, :mod:`wetshear.statistics.blocking`) matches the replicas' spread
+(spread/bar 1.03, 0.97, 0.79 at 5, 10, 20 strain), and mu*'s is right at every length;
+leaving such values out would leave most campaigns of that size without a Phi fit. The fits' sqrt(chi2_red) scaling and the replicas'
 scatter catch the bars that are too small; the figures draw these points apart (open
 diamonds) all the same.
 
