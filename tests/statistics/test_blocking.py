@@ -104,9 +104,9 @@ def test_expected_blocking_curve_of_ar1_matches_monte_carlo():
 
 
 def test_extrapolation_recovers_the_process_from_its_expected_curve():
-    from wetshear.statistics.blocking import _mean_variance, exponential_extrapolation
-
     from scipy.special import digamma
+
+    from wetshear.statistics.blocking import _mean_variance, exponential_extrapolation
 
     for tau, n in [(50.0, 1000), (300.0, 4096), (5.0, 256)]:
         lv = _expected_levels(2.0, tau, n)

@@ -198,7 +198,6 @@ def exponential_extrapolation(levels: np.ndarray, n: int) -> tuple[float, float]
         Fitted correlation time in samples (bounded to 0.1 ... 10 n).
     """
     from scipy.optimize import least_squares
-
     from scipy.special import digamma
 
     B, nk, s = levels[:, 0], levels[:, 1], levels[:, 2]
