@@ -146,7 +146,7 @@ def merge(campaign, recompute):
 @click.option("--include-ordered", is_flag=True,
               help="Also fit runs whose packing ordered (crystallised: bond order Q6 > 0.15).")
 @click.option("--exclude-no-plateau", is_flag=True,
-              help="Leave out values whose blocking error reached no plateau (a lower-bound bar).")
+              help="Leave out values whose blocking error reached no plateau (an extrapolated bar).")
 @click.option("--recompute", is_flag=True, help=_RECOMPUTE_HELP + " Campaign files only.")
 @click.option("--no-figures", is_flag=True, help="Skip the standard figures.")
 def analyse(source, include_localized, include_drifting, include_ordered, exclude_no_plateau,

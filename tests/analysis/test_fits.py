@@ -265,7 +265,7 @@ def test_ordered_runs_are_excluded_unless_asked():
 
 
 def test_values_without_a_blocking_plateau_are_fitted_unless_left_out_per_variable():
-    """A Phi without plateau (its bar a lower bound) is fitted by default (the pulls name it
+    """A Phi without plateau (its bar extrapolated) is fitted by default (the pulls name it
     when it is off); include_no_plateau=False leaves it out of the Phi fit, not the mu fit."""
     rng = np.random.default_rng(7)
     ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
@@ -396,7 +396,7 @@ def test_analyse_exclude_no_plateau_on_the_command_line(tmp_path):
     runner = CliRunner()
     default = runner.invoke(main, ["analyse", "--no-figures", str(nc)])
     assert default.exit_code == 0, default.output
-    assert "without a blocking plateau (bars are lower bounds) fitted: 1 of Phi" in default.output
+    assert "without a blocking plateau (bars extrapolated, not converged) fitted: 1 of Phi" in default.output
     assert "pulls (y - law)/err at I = 0.01 " in default.output
     data = json.loads((tmp_path / "fits.json").read_text())
     rows = {r["law"]: r for r in data["rate"]["fits"]}

@@ -123,7 +123,7 @@ def analyse_command(source: str | Path, include_localized: bool = False, figures
                   if f"{v}_plateau" in ds and v in ds}
         text = ", ".join(f"{n} of {v}" for v, n in counts.items() if n)
         if text and include_no_plateau:
-            click.echo(f"values without a blocking plateau (bars are lower bounds) fitted: {text} "
+            click.echo(f"values without a blocking plateau (bars extrapolated, not converged) fitted: {text} "
                        f"(--exclude-no-plateau leaves them out)")
         elif text:
             click.echo(f"values without a blocking plateau excluded from the fits: {text}")

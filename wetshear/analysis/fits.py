@@ -50,7 +50,7 @@ are runs whose steady window still drifts (``drifting == 1``: the drift test of
 uses them), and runs whose packing ordered (``ordered == 1``, Q6 above
 :data:`wetshear.measure.order.ORDERED_Q6`; ``include_ordered`` / ``--include-ordered``); with ``include_no_plateau=False`` (``analyse --exclude-no-plateau``) also,
 per variable, the values whose blocking curve reached no plateau (``<var>_plateau == 0``:
-the bar is a lower bound; fitted by default, see
+the bar is extrapolated, not converged; fitted by default, see
 :mod:`wetshear.statistics.selection` for the measurement behind that default).
 Results older than a flag (NaN) are fitted. With
 several seeds per grid point the fits use the replica-combined points of

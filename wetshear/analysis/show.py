@@ -88,7 +88,7 @@ def summary_lines(params: dict | None, result: dict, computed: bool = False) -> 
             v = values[k]
             plateau = v.get("plateau")
             flag = ("-" if plateau is None else  # not a blocking error (e.g. a fit)
-                    "yes" if plateau else "NO (err is a lower bound)")
+                    "yes" if plateau else "NO (err extrapolated from the blocking curve)")
             lines.append(f"{k:<{width}}  {format_value(v.get('mean'), v.get('err')):<26} "
                          f"{v.get('units', ''):<6} {flag}")
     return lines

@@ -227,7 +227,7 @@ def draw_fitted_and_excluded(ax, ds: xr.Dataset, var: str, x: str, sel: dict, co
                              labelled: set) -> tuple[np.ndarray, np.ndarray]:
     """Draw the points of ``var`` along ``x`` at ``sel`` that a fit uses (filled, replicas
     combined; an open diamond where a run in it has no blocking plateau of ``var``, its bar
-    a lower bound) and each run it left out (open marker of its reason, one legend entry
+    extrapolated, not converged) and each run it left out (open marker of its reason, one legend entry
     per reason across the figure: ``labelled`` holds those already given). Returns the x
     and y of the fitted points (NaN where none)."""
     err_name = f"{var}_err"

@@ -228,7 +228,7 @@ def blocking_columns(X: np.ndarray, *, min_blocks: int = MIN_BLOCKS):
     """:func:`blocking`'s plateau rule applied to each column of ``X`` at once (no NaN
     handling). A column without plateau gets the curve's highest level only, not the
     exponential extrapolation (one least-squares fit per histogram bin would cost more than
-    the microstructure sample; these bars are the lower-bound kind, flagged by ``plateau``).
+    the microstructure sample; such a bar may be too small: a lower bound, flagged by ``plateau``).
 
     Parameters
     ----------

@@ -12,7 +12,7 @@ Reasons a run's value of a variable is left out (each unless its ``include_*`` i
 * ``ordered``: ``ordered == 1`` (the steady window's mean bond order Q6 exceeds
   :data:`wetshear.measure.order.ORDERED_Q6`: the packing crystallised, a different phase);
 * ``no_plateau``: ``<var>_plateau == 0`` (the blocking curve of this variable reached no
-  plateau: its bar is a lower bound, SPEC §1.9), only when asked
+  plateau: its bar is extrapolated, not converged, SPEC §1.9), only when asked
   (``include_no_plateau=False``; default :data:`INCLUDE_NO_PLATEAU`).
 
 Why values without a plateau are fitted by default: measured on 48 fresh-packing replicas
