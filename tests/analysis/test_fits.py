@@ -230,13 +230,19 @@ def test_rate_fits_per_Pstar_on_a_dataset_and_localized_runs_excluded():
     assert with_loc["chi2_red"].sel(Pstar=0.436, param="mu0").item() > 100
 
 
+def _flag_one_run(ds, flag, point, older):
+    """A per-run flag variable ``flag``: 1 at ``point``, NaN (a result older than the flag) at
+    ``older``, 0 elsewhere."""
+    ds[flag] = xr.zeros_like(ds["mu"])
+    ds[flag].loc[point] = 1.0
+    ds[flag].loc[older] = np.nan
+
+
 def test_drifting_runs_are_excluded_unless_asked():
     rng = np.random.default_rng(7)
     ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
     point = {"I": I_GRID[2], "Pstar": 0.436, "seed": 1}
-    ds["drifting"] = xr.zeros_like(ds["mu"])
-    ds["drifting"].loc[point] = 1.0
-    ds["drifting"].loc[{"I": I_GRID[0], "Pstar": 0.436, "seed": 1}] = np.nan  # older result
+    _flag_one_run(ds, "drifting", point, {"I": I_GRID[0], "Pstar": 0.436, "seed": 1})
     ds["Phi"].loc[point] = 0.3  # a window still on its way
     fits = fit_rate_laws(ds)
     assert fits["n_points"].sel(Pstar=0.436, param="Phi0").item() == len(I_GRID) - 1
@@ -251,9 +257,7 @@ def test_ordered_runs_are_excluded_unless_asked():
     rng = np.random.default_rng(8)
     ds, _, _ = _synthetic_dataset(rng, (0.9, 0.85, 0.4, 0.9))
     point = {"I": I_GRID[1], "Pstar": 1.0, "seed": 1}
-    ds["ordered"] = xr.zeros_like(ds["mu"])
-    ds["ordered"].loc[point] = 1.0
-    ds["ordered"].loc[{"I": I_GRID[0], "Pstar": 1.0, "seed": 1}] = np.nan
+    _flag_one_run(ds, "ordered", point, {"I": I_GRID[0], "Pstar": 1.0, "seed": 1})
     ds["mu"].loc[point] = 0.05  # an ordered packing slides on its planes
     fits = fit_rate_laws(ds)
     assert fits["n_points"].sel(Pstar=1.0, param="mu0").item() == len(I_GRID) - 1
